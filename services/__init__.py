@@ -1,0 +1,1 @@
+"""waggle's services, one package each."""

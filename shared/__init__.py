@@ -1,0 +1,1 @@
+"""Library code shared by waggle's services: messages, keys, zenoh runtime, clock, config, geometry, maps."""

@@ -1,0 +1,533 @@
+"""Every message that travels over zenoh, as a typed dataclass.
+
+Each message is encoded with msgpack as a map that carries the type name
+(``_t``), the schema version (``_v``), a sequence number (``seq``) and a
+stamp (``stamp``, seconds of *sim or sensor* time, never the wall clock of
+the receiver). Decoding checks the type, every field's type and shape, that
+floats are finite (unless a field explicitly allows NaN), and value ranges.
+Anything wrong raises :class:`MessageError` and nothing else, so a service
+can catch exactly one exception type and carry on.
+
+Examples
+--------
+>>> msg = CmdVel(linear=0.1, angular=-0.2, seq=3, stamp=1.5)
+>>> decode(encode(msg), CmdVel) == msg
+True
+>>> decode(b"not msgpack", CmdVel)
+Traceback (most recent call last):
+...
+shared.messages.MessageError: CmdVel: payload is not a msgpack map
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, TypeVar
+
+import msgpack
+import numpy as np
+
+SCHEMA_VERSION = 1
+
+#: Largest image we accept: 4K RGB. Anything bigger is a bug or an attack.
+MAX_IMAGE_BYTES = 3840 * 2160 * 3
+#: Longest list in any message (trace points, detections, landmarks...).
+MAX_LIST_LEN = 100_000
+#: Physical sanity bound on positions [m]; no robot works 10 km from its origin.
+MAX_ABS_POSITION_M = 10_000.0
+
+T = TypeVar("T", bound="Message")
+
+
+class MessageError(ValueError):
+    """A payload that cannot be decoded into the expected message type."""
+
+
+@dataclass
+class Message:
+    """Fields every message carries."""
+
+    seq: int = 0  # sequence number, per publisher
+    stamp: float = 0.0  # [s] sim/sensor time the content refers to
+
+    #: Fields whose floats may be NaN (meaning "unknown").
+    nan_ok: ClassVar[frozenset[str]] = frozenset()
+
+    def validate(self) -> None:
+        """Type-specific range checks; raise MessageError on violation."""
+        if self.seq < 0:
+            raise MessageError(f"{type(self).__name__}: seq must be >= 0")
+        if self.stamp < 0:
+            raise MessageError(f"{type(self).__name__}: stamp must be >= 0")
+
+
+_REGISTRY: dict[str, type[Message]] = {}
+
+
+def message(cls: type[T]) -> type[T]:
+    """Class decorator: make a dataclass message and register it by name."""
+    cls = dataclass(cls)
+    _REGISTRY[cls.__name__] = cls
+    return cls
+
+
+def _require(cond: bool, cls_name: str, text: str) -> None:
+    if not cond:
+        raise MessageError(f"{cls_name}: {text}")
+
+
+# --------------------------------------------------------------------------
+# Message types
+# --------------------------------------------------------------------------
+
+
+@message
+class Image(Message):
+    """A raw image. RGB is ``rgb8`` (H, W, 3) uint8; depth is ``depth_mm``
+    (H, W) uint16 millimetres, 0 meaning no reading."""
+
+    encoding: str = "rgb8"
+    shape: list[int] = field(default_factory=list)
+    dtype: str = "uint8"
+    data: bytes = b""
+    frame_seq: int = 0  # camera frame counter; RGB and depth of one frame share it
+
+    ENCODINGS: ClassVar[dict[str, tuple[str, int]]] = {"rgb8": ("uint8", 3), "depth_mm": ("uint16", 2)}
+
+    def validate(self) -> None:
+        super().validate()
+        name = type(self).__name__
+        _require(self.encoding in self.ENCODINGS, name, f"unknown encoding {self.encoding!r}")
+        dtype, ndim = self.ENCODINGS[self.encoding]
+        _require(self.dtype == dtype, name, f"{self.encoding} needs dtype {dtype}, got {self.dtype!r}")
+        _require(len(self.shape) == ndim, name, f"{self.encoding} needs {ndim} dims, got {self.shape}")
+        _require(all(0 < s <= 8192 for s in self.shape), name, f"bad shape {self.shape}")
+        if ndim == 3:
+            _require(self.shape[2] == 3, name, "rgb8 needs 3 channels")
+        nbytes = int(np.prod(self.shape)) * np.dtype(dtype).itemsize
+        _require(nbytes <= MAX_IMAGE_BYTES, name, "image too large")
+        _require(len(self.data) == nbytes, name, f"data has {len(self.data)} bytes, shape needs {nbytes}")
+
+    @classmethod
+    def from_array(cls, array: np.ndarray, encoding: str, **kw: Any) -> Image:
+        dtype, _ = cls.ENCODINGS[encoding]
+        array = np.ascontiguousarray(array, dtype=dtype)
+        return cls(encoding=encoding, shape=list(array.shape), dtype=dtype, data=array.tobytes(), **kw)
+
+    def to_array(self) -> np.ndarray:
+        return np.frombuffer(self.data, dtype=self.dtype).reshape(self.shape)
+
+
+@message
+class CameraInfo(Message):
+    """Pinhole intrinsics and the camera's mounting on its robot."""
+
+    width: int = 640
+    height: int = 480
+    fx: float = 0.0  # [px]
+    fy: float = 0.0  # [px]
+    cx: float = 0.0  # [px]
+    cy: float = 0.0  # [px]
+    mount_height_m: float = 0.0  # [m] optical centre above the floor
+    tilt_down_rad: float = 0.0  # [rad] pitch below horizontal, positive looks down
+    mount_x_m: float = 0.0  # [m] forward offset from the robot centre
+    has_depth: bool = False
+
+    def validate(self) -> None:
+        super().validate()
+        name = type(self).__name__
+        _require(0 < self.width <= 8192 and 0 < self.height <= 8192, name, "bad image size")
+        _require(self.fx > 0 and self.fy > 0, name, "focal lengths must be > 0")
+        _require(0 <= self.cx <= self.width and 0 <= self.cy <= self.height, name, "principal point off image")
+        _require(0 <= self.mount_height_m < 5, name, "mount height out of range")
+        _require(abs(self.tilt_down_rad) < math.pi / 2, name, "tilt out of range")
+
+
+@message
+class CmdVel(Message):
+    """A velocity command for a differential-drive base."""
+
+    linear: float = 0.0  # [m/s] forward
+    angular: float = 0.0  # [rad/s] counter-clockwise
+
+    def validate(self) -> None:
+        super().validate()
+        # Values beyond the robot's limits are clamped by the base; values
+        # beyond any plausible robot are garbage and rejected.
+        _require(abs(self.linear) <= 10.0, "CmdVel", f"linear {self.linear} m/s is not plausible")
+        _require(abs(self.angular) <= 20.0, "CmdVel", f"angular {self.angular} rad/s is not plausible")
+
+
+@message
+class Odometry(Message):
+    """Wheel odometry of one robot, in its own odom frame (starts at 0,0,0)."""
+
+    x: float = 0.0  # [m]
+    y: float = 0.0  # [m]
+    yaw: float = 0.0  # [rad]
+    linear: float = 0.0  # [m/s]
+    angular: float = 0.0  # [rad/s]
+
+    def validate(self) -> None:
+        super().validate()
+        _require(abs(self.x) < MAX_ABS_POSITION_M and abs(self.y) < MAX_ABS_POSITION_M, "Odometry", "position out of range")
+
+
+@message
+class Pose2D(Message):
+    """A pose in the map frame (ground truth on ``sim/`` keys, or a robot's belief)."""
+
+    x: float = 0.0  # [m]
+    y: float = 0.0  # [m]
+    yaw: float = 0.0  # [rad]
+    name: str = ""
+
+    def validate(self) -> None:
+        super().validate()
+        _require(abs(self.x) < MAX_ABS_POSITION_M and abs(self.y) < MAX_ABS_POSITION_M, "Pose2D", "position out of range")
+
+
+@message
+class SimPoses(Message):
+    """Ground-truth poses of every body in the world. Evaluation only."""
+
+    poses: list[Pose2D] = field(default_factory=list)
+
+
+@message
+class Clock(Message):
+    """The simulator's clock; ``stamp`` is the sim time."""
+
+    real_time_factor: float = 1.0  # sim seconds per wall second (0 = as fast as possible)
+
+
+@message
+class Box(Message):
+    """One detection (or ground-truth box) in pixel coordinates."""
+
+    label: str = ""
+    score: float = 1.0
+    x1: float = 0.0  # [px]
+    y1: float = 0.0  # [px]
+    x2: float = 0.0  # [px]
+    y2: float = 0.0  # [px]
+    track_id: int = -1
+
+    def validate(self) -> None:
+        super().validate()
+        _require(0.0 <= self.score <= 1.0, "Box", f"score {self.score} not in [0, 1]")
+        _require(self.x2 >= self.x1 and self.y2 >= self.y1, "Box", "box corners out of order")
+        _require(max(abs(self.x1), abs(self.x2), abs(self.y1), abs(self.y2)) < 1e5, "Box", "box coordinates out of range")
+
+
+@message
+class Detections(Message):
+    """Detector output for one camera frame."""
+
+    frame_seq: int = 0
+    frame_stamp: float = 0.0  # [s] stamp of the source frame
+    width: int = 0
+    height: int = 0
+    boxes: list[Box] = field(default_factory=list)
+    worker: str = ""
+
+
+@message
+class TrackEstimate(Message):
+    """A Kalman-filtered position of a watched target on the observer's ground plane."""
+
+    label: str = ""
+    x: float = 0.0  # [m] forward of the observer
+    y: float = 0.0  # [m] left of the observer
+    vx: float = 0.0  # [m/s]
+    vy: float = 0.0  # [m/s]
+    covariance: list[float] = field(default_factory=lambda: [0.0] * 16)  # 4x4 row-major, state (x, y, vx, vy)
+    map_x: float = math.nan  # [m] NaN when the observer has no map pose
+    map_y: float = math.nan  # [m]
+    range_m: float = 0.0  # [m] measured camera-to-target distance
+    valid: bool = True  # False while coasting without measurements
+
+    nan_ok: ClassVar[frozenset[str]] = frozenset({"map_x", "map_y"})
+
+    def validate(self) -> None:
+        super().validate()
+        _require(len(self.covariance) == 16, "TrackEstimate", "covariance must have 16 entries")
+
+
+@message
+class GestureTrace(Message):
+    """One segmented gesture: the watched robot's top-view path, observer frame."""
+
+    t: list[float] = field(default_factory=list)  # [s]
+    x: list[float] = field(default_factory=list)  # [m]
+    y: list[float] = field(default_factory=list)  # [m]
+    t_start: float = 0.0  # [s]
+    t_end: float = 0.0  # [s]
+    observer_x: float = math.nan  # [m] observer's map pose when the gesture ended, NaN if unknown
+    observer_y: float = math.nan
+    observer_yaw: float = math.nan  # [rad]
+
+    nan_ok: ClassVar[frozenset[str]] = frozenset({"observer_x", "observer_y", "observer_yaw"})
+
+    @property
+    def duration_s(self) -> float:
+        return self.t_end - self.t_start
+
+    def validate(self) -> None:
+        super().validate()
+        _require(len(self.t) == len(self.x) == len(self.y), "GestureTrace", "t, x and y differ in length")
+        _require(self.t_end >= self.t_start, "GestureTrace", "t_end before t_start")
+        _require(all(b >= a for a, b in zip(self.t, self.t[1:])), "GestureTrace", "t is not sorted")
+        _require(all(abs(v) < MAX_ABS_POSITION_M for v in self.x + self.y), "GestureTrace", "point out of range")
+
+
+SHAPES = ("triangle", "square", "circle", "unknown")
+
+
+@message
+class Classification(Message):
+    """The shape of one gesture trace, with the trace itself for the decoder."""
+
+    shape: str = "unknown"
+    confidence: float = 0.0
+    extent: float = 0.0
+    method: str = "robust"
+    trace: GestureTrace = field(default_factory=GestureTrace)
+
+    def validate(self) -> None:
+        super().validate()
+        _require(self.shape in SHAPES, "Classification", f"shape {self.shape!r} not one of {SHAPES}")
+        _require(0.0 <= self.confidence <= 1.0, "Classification", "confidence not in [0, 1]")
+        self.trace.validate()
+
+
+@message
+class Goal(Message):
+    """A navigation goal in the map frame, decoded from a triangle gesture."""
+
+    x: float = 0.0  # [m]
+    y: float = 0.0  # [m]
+    r_m: float = 0.0  # [m] decoded distance
+    theta_rad: float = 0.0  # [rad] decoded direction, observer frame
+    code: str = "paper"
+    duration_s: float = 0.0  # [s] measured gesture duration
+
+    def validate(self) -> None:
+        super().validate()
+        _require(abs(self.x) < MAX_ABS_POSITION_M and abs(self.y) < MAX_ABS_POSITION_M, "Goal", "goal out of range")
+        _require(0 <= self.r_m < 1000, "Goal", "distance out of range")
+
+
+LANDMARK_COUNT = 33  # MediaPipe BlazePose
+
+
+@message
+class PoseLandmarks(Message):
+    """33 MediaPipe-format landmarks: normalised image x, y, relative z, visibility."""
+
+    human: str = ""
+    points: list[list[float]] = field(default_factory=list)  # 33 x [x, y, z, visibility]
+    width: int = 640
+    height: int = 480
+    source: str = "sim"
+
+    def validate(self) -> None:
+        super().validate()
+        _require(len(self.points) == LANDMARK_COUNT, "PoseLandmarks", f"needs {LANDMARK_COUNT} points, got {len(self.points)}")
+        _require(all(len(p) == 4 for p in self.points), "PoseLandmarks", "each point needs 4 values")
+        _require(all(0.0 <= p[3] <= 1.0 for p in self.points), "PoseLandmarks", "visibility not in [0, 1]")
+        _require(all(abs(v) < 100 for p in self.points for v in p[:3]), "PoseLandmarks", "coordinate out of range")
+
+
+COMMANDS = ("none", "go_to", "follow_messenger", "follow_me", "package", "stop")
+
+
+@message
+class HumanCommand(Message):
+    """A debounced command read from a human's body pose."""
+
+    command: str = "none"
+    confidence: float = 0.0
+    human: str = ""
+    human_x: float = math.nan  # [m] map frame, NaN if unknown
+    human_y: float = math.nan
+    target_x: float = math.nan  # [m] map target for go_to
+    target_y: float = math.nan
+    package: int = 0  # 1-3 for "package", else 0
+
+    nan_ok: ClassVar[frozenset[str]] = frozenset({"human_x", "human_y", "target_x", "target_y"})
+
+    def validate(self) -> None:
+        super().validate()
+        _require(self.command in COMMANDS, "HumanCommand", f"command {self.command!r} not one of {COMMANDS}")
+        _require(0.0 <= self.confidence <= 1.0, "HumanCommand", "confidence not in [0, 1]")
+        _require(0 <= self.package <= 3, "HumanCommand", "package must be 0-3")
+
+
+@message
+class BehaviourState(Message):
+    """The explicit behaviour state of one robot."""
+
+    state: str = "idle"
+    detail: str = ""
+
+    STATES: ClassVar[tuple[str, ...]] = (
+        "idle", "watching", "receiving_gesture", "going_to_goal",
+        "following_messenger", "following_human", "stopped",
+        # messenger-side states
+        "approaching", "drawing",
+    )
+
+    def validate(self) -> None:
+        super().validate()
+        _require(self.state in self.STATES, "BehaviourState", f"unknown state {self.state!r}")
+
+
+@message
+class GestureProgress(Message):
+    """The messenger's progress while drawing a shape."""
+
+    shape: str = ""
+    phase: str = ""
+    fraction: float = 0.0
+    done: bool = False
+    aborted: bool = False
+
+
+@message
+class Collision(Message):
+    """A physical contact reported by the simulator."""
+
+    a: str = ""
+    b: str = ""
+    impulse: float = 0.0
+
+
+@message
+class ServiceStatus(Message):
+    """Periodic health of one running service."""
+
+    robot: str = ""
+    service: str = ""
+    worker: str = ""
+    processed: int = 0
+    rejected: dict[str, int] = field(default_factory=dict)
+    uptime_s: float = 0.0
+
+
+# --------------------------------------------------------------------------
+# Codec
+# --------------------------------------------------------------------------
+
+
+def _to_plain(value: Any) -> Any:
+    if isinstance(value, Message):
+        return {f.name: _to_plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (list, tuple)):
+        return [_to_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _to_plain(v) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def encode(msg: Message) -> bytes:
+    """Serialise a message (validating it first, so we never send garbage)."""
+    msg.validate()
+    body = _to_plain(msg)
+    body["_t"] = type(msg).__name__
+    body["_v"] = SCHEMA_VERSION
+    return msgpack.packb(body, use_bin_type=True)
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _coerce(value: Any, hint: Any, where: str, nan_ok: bool) -> Any:
+    origin = typing.get_origin(hint)
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise MessageError(f"{where}: expected a number, got {type(value).__name__}")
+        value = float(value)
+        if not math.isfinite(value) and not (nan_ok and math.isnan(value)):
+            raise MessageError(f"{where}: not finite")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise MessageError(f"{where}: expected an integer, got {type(value).__name__}")
+        if abs(value) > 2**62:
+            raise MessageError(f"{where}: integer out of range")
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise MessageError(f"{where}: expected a bool")
+        return value
+    if hint is str:
+        if not isinstance(value, str) or len(value) > 4096:
+            raise MessageError(f"{where}: expected a string")
+        return value
+    if hint is bytes:
+        if not isinstance(value, bytes):
+            raise MessageError(f"{where}: expected bytes")
+        return value
+    if origin is list:
+        (item_hint,) = typing.get_args(hint)
+        if not isinstance(value, list) or len(value) > MAX_LIST_LEN:
+            raise MessageError(f"{where}: expected a list")
+        return [_coerce(v, item_hint, f"{where}[{i}]", nan_ok) for i, v in enumerate(value)]
+    if origin is dict:
+        key_hint, val_hint = typing.get_args(hint)
+        if not isinstance(value, dict) or len(value) > 1000:
+            raise MessageError(f"{where}: expected a map")
+        return {_coerce(k, key_hint, where, False): _coerce(v, val_hint, f"{where}.{k}", nan_ok) for k, v in value.items()}
+    if isinstance(hint, type) and issubclass(hint, Message):
+        return _from_plain(value, hint, where)
+    if isinstance(hint, types.UnionType):  # pragma: no cover - not used by current types
+        raise MessageError(f"{where}: unsupported union")
+    raise MessageError(f"{where}: unsupported field type {hint}")  # pragma: no cover
+
+
+def _from_plain(body: Any, cls: type[T], where: str) -> T:
+    if not isinstance(body, dict):
+        raise MessageError(f"{where}: expected a map")
+    hints = _hints(cls)
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in body:
+            raise MessageError(f"{where}: missing field {f.name!r}")
+        kwargs[f.name] = _coerce(body[f.name], hints[f.name], f"{where}.{f.name}", f.name in cls.nan_ok)
+    msg = cls(**kwargs)
+    msg.validate()
+    return msg
+
+
+def decode(payload: bytes | bytearray | memoryview, cls: type[T]) -> T:
+    """Parse and validate a payload as ``cls``; raise only MessageError."""
+    name = cls.__name__
+    try:
+        body = msgpack.unpackb(bytes(payload), raw=False, strict_map_key=True)
+    except Exception as exc:  # msgpack raises several unrelated types
+        raise MessageError(f"{name}: payload is not a msgpack map") from exc
+    if not isinstance(body, dict):
+        raise MessageError(f"{name}: payload is not a msgpack map")
+    if body.get("_t") != name:
+        raise MessageError(f"{name}: payload is a {body.get('_t')!r}")
+    if body.get("_v") != SCHEMA_VERSION:
+        raise MessageError(f"{name}: schema version {body.get('_v')!r}, expected {SCHEMA_VERSION}")
+    try:
+        return _from_plain(body, cls, name)
+    except MessageError:
+        raise
+    except Exception as exc:  # a validate() tripping on a value we did not foresee
+        raise MessageError(f"{name}: {exc}") from exc
+
+
+def message_types() -> dict[str, type[Message]]:
+    """All registered message classes by name."""
+    return dict(_REGISTRY)
