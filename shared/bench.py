@@ -1,0 +1,52 @@
+"""``waggle bench [NAME ...]``: run the speed benchmarks and print their figures.
+
+Each benchmark lives beside the code it measures and prints its own
+figures; this command only finds and runs them, so there is one way to
+reproduce every speed figure in the README. Speed is measured here, never in
+unit tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+
+#: name -> (module with main(argv) -> int, what it measures)
+BENCHMARKS: dict[str, tuple[str, str]] = {
+    "render": ("sim_bridge.bench", "simulator RGB-D render ms/frame (640x480)"),
+    "detect": ("services.detect.bench", "builtin detector ms/frame (640x480)"),
+    "track": ("services.track.bench", "frame-in to track-estimate-out latency through zenoh"),
+    "plan": ("services.plan.bench", "A* corner to corner on depot.yaml, one DWA step"),
+    "pose": ("services.pose.bench", "MediaPipe pose frames/s (640x480)"),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="waggle bench", description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*", metavar="NAME",
+                        help=f"benchmarks to run (default all): {', '.join(BENCHMARKS)}")
+    args = parser.parse_args(argv)
+    unknown = [n for n in args.names if n not in BENCHMARKS]
+    if unknown:
+        parser.error(f"unknown benchmark {unknown[0]!r}; choose from {', '.join(BENCHMARKS)}")
+    names = args.names or list(BENCHMARKS)
+    failures = 0
+    for name in names:
+        module_name, what = BENCHMARKS[name]
+        print(f"== {name}: {what}", flush=True)
+        started = time.monotonic()
+        try:
+            module = importlib.import_module(module_name)
+            code = int(module.main([]) or 0)
+        except ModuleNotFoundError as exc:
+            print(f"   skipped: {exc} (optional extra not installed?)")
+            continue
+        failures += code != 0
+        print(f"   ({time.monotonic() - started:.1f} s)", flush=True)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
