@@ -1,0 +1,97 @@
+"""Draw the pose vocabulary as stick figures: ``python -m services.pose.draw_vocabulary [--out docs/poses]``.
+
+Each pose of :data:`services.pose.vocabulary.POSES` (and its variants) is
+built with the body model of :mod:`services.pose.skeleton`, seen by a
+simulated camera 3 m in front of the person, turned into MediaPipe-format
+landmarks and drawn from those landmarks (so the pictures show exactly what
+the classifier reads). One PNG per pose, plus ``vocabulary.png`` with all of
+them; each figure is titled with the command that the classifier actually
+returns for it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from services.pose.skeleton import human_landmarks
+from services.pose.vocabulary import BONES, POSE_VARIANTS, POSES, UPPER_BODY, ClassifierParams, classify_frame
+from shared.camera import intrinsics_from_fov
+from shared.messages import PoseLandmarks
+
+#: The camera used for the pictures: 640x480, 69 deg wide, 1.0 m high, level.
+PICTURE_CAMERA = intrinsics_from_fov(640, 480, hfov_deg=69.0, mount_height_m=1.0, tilt_down_rad=0.0)
+PERSON_DISTANCE_M = 3.0  # [m] camera to person
+
+LEFT_COLOUR = (40, 110, 230)  # BGR orange-ish: the person's left side
+RIGHT_COLOUR = (200, 120, 20)  # BGR blue-ish: the person's right side
+MID_COLOUR = (60, 60, 60)
+
+
+def draw_landmarks(lm: PoseLandmarks, title: str, size: tuple[int, int] = (320, 400)) -> np.ndarray:
+    """Draw one landmark set as a stick figure, cropped around the person; returns a BGR image."""
+    pts = np.array(lm.points, dtype=float)
+    px = pts[:, :2] * (lm.width, lm.height)
+    lo, hi = px.min(axis=0), px.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    out_w, out_h = size
+    scale = 0.78 * min(out_w / max(hi[0] - lo[0], 1.0), (out_h - 50) / max(hi[1] - lo[1], 1.0))
+    img = np.full((out_h, out_w, 3), 255, np.uint8)
+
+    def to_img(i: int) -> tuple[int, int]:
+        x, y = (px[i] - centre) * scale + (out_w / 2, (out_h + 30) / 2)
+        return int(round(x)), int(round(y))
+
+    cv2.line(img, (10, out_h - 12), (out_w - 10, out_h - 12), (200, 200, 200), 1, cv2.LINE_AA)
+    for a, b in BONES:
+        left = a % 2 == 1 and b % 2 == 1 and a > 10
+        right = a % 2 == 0 and b % 2 == 0 and a > 10
+        colour = LEFT_COLOUR if left else RIGHT_COLOUR if right else MID_COLOUR
+        cv2.line(img, to_img(a), to_img(b), colour, 4 if a in UPPER_BODY and b in UPPER_BODY else 2, cv2.LINE_AA)
+    head_r = max(int(0.11 * scale * np.linalg.norm(px[11] - px[12])), 6)
+    cv2.circle(img, to_img(0), head_r, MID_COLOUR, 2, cv2.LINE_AA)
+    for i in range(len(px)):
+        cv2.circle(img, to_img(i), 3, (0, 0, 0), -1, cv2.LINE_AA)
+    cv2.putText(img, title, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, "L", (to_img(11)[0] + 8, to_img(11)[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.5, LEFT_COLOUR, 1, cv2.LINE_AA)
+    cv2.putText(img, "R", (to_img(12)[0] - 20, to_img(12)[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.5, RIGHT_COLOUR, 1, cv2.LINE_AA)
+    return img
+
+
+def render_pose(name: str, heading_offset_rad: float = 0.0) -> tuple[PoseLandmarks, str]:
+    """Landmarks of the named pose seen from the front, and the label the classifier gives them."""
+    pose = {**POSES, **POSE_VARIANTS}[name]
+    lm = human_landmarks(pose, PERSON_DISTANCE_M, 0.0, math.pi + heading_offset_rad, (0.0, 0.0, 0.0), PICTURE_CAMERA)
+    return lm, classify_frame(np.array(lm.points), ClassifierParams()).label
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m services.pose.draw_vocabulary", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="docs/poses", help="output folder (default docs/poses)")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    tiles = []
+    for name in list(POSES) + list(POSE_VARIANTS):
+        lm, label = render_pose(name)
+        img = draw_landmarks(lm, f"{name} -> {label}")
+        cv2.imwrite(str(out / f"{name}.png"), img)
+        tiles.append(img)
+        print(f"{out / (name + '.png')}: classified as {label}")
+    cols = 4
+    while len(tiles) % cols:
+        tiles.append(np.full_like(tiles[0], 255))
+    rows = [np.hstack(tiles[i:i + cols]) for i in range(0, len(tiles), cols)]
+    sheet = np.vstack(rows)
+    cv2.imwrite(str(out / "vocabulary.png"), sheet)
+    print(f"{out / 'vocabulary.png'}: {len(POSES) + len(POSE_VARIANTS)} poses (camera view, person facing the camera)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
