@@ -153,9 +153,14 @@ class CmdVel(Message):
 
     linear: float = 0.0  # [m/s] forward
     angular: float = 0.0  # [rad/s] counter-clockwise
+    #: An emergency stop: the base brakes at its emergency deceleration (>= 3.5 m/s^2, so that
+    #: 0.7 m/s stops within 0.2 s) instead of its normal limits; linear and angular are then 0.
+    emergency: bool = False
 
     def validate(self) -> None:
         super().validate()
+        _require(not self.emergency or (self.linear == 0.0 and self.angular == 0.0), "CmdVel",
+                 "an emergency stop must command zero velocity")
         # Values beyond the robot's limits are clamped by the base; values
         # beyond any plausible robot are garbage and rejected.
         _require(abs(self.linear) <= 10.0, "CmdVel", f"linear {self.linear} m/s is not plausible")
