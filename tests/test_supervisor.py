@@ -1,0 +1,254 @@
+"""`waggle up`: reading compose.yaml, restarting with backoff, signals, bad input."""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from shared.cli import COMMANDS
+from shared.supervisor import (
+    BackoffPolicy,
+    ComposeError,
+    Supervisor,
+    interpolate,
+    load_stack,
+    main,
+    parse_duration_s,
+    read_env_file,
+    should_restart,
+)
+
+REPO = Path(__file__).resolve().parent.parent
+COMPOSE = REPO / "compose.yaml"
+
+
+def write_compose(tmp_path: Path, services: str) -> Path:
+    path = tmp_path / "compose.yaml"
+    path.write_text("services:\n" + textwrap.indent(textwrap.dedent(services), "  "))
+    return path
+
+
+# ---------------------------------------------------------------- pure parts
+
+
+def test_backoff_doubles_up_to_the_cap():
+    policy = BackoffPolicy(initial_s=0.25, factor=2.0, max_s=1.5)
+    assert [policy.delay_s(n) for n in range(1, 6)] == [0.25, 0.5, 1.0, 1.5, 1.5]
+    with pytest.raises(ValueError):
+        BackoffPolicy(initial_s=0.0)
+    with pytest.raises(ValueError):
+        policy.delay_s(0)
+
+
+def test_restart_policies_follow_compose():
+    assert should_restart("unless-stopped", 0) and should_restart("always", 1)
+    assert should_restart("on-failure", 2) and not should_restart("on-failure", 0)
+    assert not should_restart("no", 1)
+
+
+def test_interpolation_like_compose():
+    env = {"SET": "v", "EMPTY": ""}
+    assert interpolate("${SET:-d} ${EMPTY:-d} ${EMPTY-d} ${UNSET-d} $SET $$SET", env) == "v d  d v $SET"
+    assert interpolate("${UNSET:+x}${SET:+x}${EMPTY+y}", env) == "xy"
+    assert interpolate("${UNSET:-${SET}}", env) == "v"
+    for bad in ("${", "${1A}", "$ x", "${SET%x}"):
+        with pytest.raises(ComposeError):
+            interpolate(bad, env)
+    with pytest.raises(ComposeError, match="EMPTY: need it"):
+        interpolate("${EMPTY:?need it}", env)
+
+
+def test_durations_and_env_files(tmp_path):
+    assert parse_duration_s("2m3s", 1.0) == 123.0
+    with pytest.raises(ComposeError):
+        parse_duration_s("ten seconds", 1.0)
+    good = tmp_path / "good.env"
+    good.write_text("# c\nA=1\n\nexport B='two words'\n")
+    assert read_env_file(good) == {"A": "1", "B": "two words"}
+    bad = tmp_path / "bad.env"
+    bad.write_text("A=1\nnot a line\n")
+    with pytest.raises(ComposeError, match="bad.env:2"):
+        read_env_file(bad)
+
+
+# ---------------------------------------------------------------- the real compose.yaml
+
+
+def test_package_stack_from_the_real_compose_file():
+    stack = load_stack(COMPOSE, robot="package", environ={})
+    names = [s.name for s in stack.services]
+    assert names == ["pose", "detect", "track", "classify", "decode", "plan"]
+    for spec in stack.services:
+        assert spec.environment["WAGGLE_ROBOT"] == "package"
+        assert spec.environment["WAGGLE_CONNECT"] == "tcp/127.0.0.1:7451"
+        assert spec.environment["WAGGLE_MULTICAST"] == "0"
+        assert spec.restart == "unless-stopped"
+        assert spec.argv("py") == ["py", "-m", "shared.cli", spec.name]
+
+
+def test_messenger_stack_has_its_own_domain_and_services():
+    stack = load_stack(COMPOSE, robot="messenger", environ={})
+    names = {s.name for s in stack.services}
+    assert "dance" in names and "classify" not in names and "decode" not in names
+    assert {s.environment["WAGGLE_CONNECT"] for s in stack.services} == {"tcp/127.0.0.1:7452"}
+
+
+def test_shell_environment_overrides_the_env_file_and_scale_applies():
+    stack = load_stack(COMPOSE, robot="package", names=["detect"], scale={"detect": 3},
+                       environ={"WAGGLE_CONNECT": "tcp/127.0.0.1:9999"})
+    (detect,) = stack.services
+    assert detect.environment["WAGGLE_CONNECT"] == "tcp/127.0.0.1:9999"
+    assert detect.replicas == 3
+
+
+def test_every_compose_command_is_a_waggle_command():
+    stacks = [load_stack(COMPOSE, robot=r, environ={}) for r in ("package", "messenger")]
+    stacks.append(load_stack(COMPOSE, profile="sim", environ={}))
+    commands = {spec.command[0] for stack in stacks for spec in stack.services}
+    assert commands <= set(COMMANDS), commands - set(COMMANDS)
+    assert "sim" in commands
+
+
+def test_unknown_service_is_a_clear_error_with_exit_2(capsys):
+    assert main(["nosuch", "--robot", "package", "--compose", str(COMPOSE)]) == 2
+    err = capsys.readouterr().err
+    assert "nosuch" in err and "available: pose, detect" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--robot", "Bad Robot"], "robot id"),
+    (["--compose", "/nonexistent/compose.yaml", "--robot", "package"], "cannot read compose file"),
+    ([], "--robot"),
+    (["--robot", "package", "--scale", "detect"], "SERVICE=N"),
+    (["--robot", "package", "--scale", "dance=2"], "--scale dance"),
+])
+def test_bad_command_lines_exit_2(argv, needle, capsys):
+    assert main(argv) == 2
+    assert needle in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- running processes
+
+CRASH = """\
+crash:
+  entrypoint: [python3, -c, "import sys, time; open(sys.argv[1], 'a').write(repr(time.monotonic()) + '\\\\n'); sys.exit(3)", "{marks}"]
+  restart: unless-stopped
+  profiles: [t]
+"""
+
+
+def test_crashing_service_is_restarted_with_exponential_backoff(tmp_path, caplog):
+    marks = tmp_path / "starts.txt"
+    compose = write_compose(tmp_path, CRASH.format(marks=marks))
+    stack = load_stack(compose, profile="t", environ={})
+    policy = BackoffPolicy(initial_s=0.1, factor=2.0, max_s=0.4, reset_after_s=30.0)
+    sup = Supervisor(stack.services, backoff=policy, log_dir=tmp_path / "logs")
+    caplog.set_level(logging.INFO, logger="waggle.up")
+    deadline = time.monotonic() + 20.0
+    sup.start()
+    try:
+        while len(sup.events) < 5 and time.monotonic() < deadline:
+            sup.step()
+            time.sleep(0.02)
+    finally:
+        sup.stop(grace_s=2.0)
+    assert len(sup.events) >= 5, "the crashing service was not restarted five times in 20 s"
+    assert [e.delay_s for e in sup.events[:5]] == [0.1, 0.2, 0.4, 0.4, 0.4]
+    assert [e.attempt for e in sup.events[:5]] == [1, 2, 3, 4, 5]
+    assert all(e.returncode == 3 for e in sup.events)
+    starts = [float(x) for x in marks.read_text().split()]
+    assert len(starts) >= 5
+    # Each restart came no sooner than its backoff after the previous start.
+    for gap, event in zip((b - a for a, b in zip(starts, starts[1:], strict=False)), sup.events, strict=False):
+        assert gap >= event.delay_s
+    assert "restarting crash-1 (restart #1)" in caplog.text
+    assert "exited with code 3" in caplog.text
+
+
+def test_healthy_run_resets_the_backoff(tmp_path):
+    marks = tmp_path / "starts.txt"
+    compose = write_compose(tmp_path, CRASH.format(marks=marks))
+    stack = load_stack(compose, profile="t", environ={})
+    # reset_after_s=0: every run counts as healthy, so the delay never grows.
+    sup = Supervisor(stack.services, backoff=BackoffPolicy(0.05, 2.0, 1.0, reset_after_s=0.0), log_dir=tmp_path)
+    deadline = time.monotonic() + 15.0
+    sup.start()
+    try:
+        while len(sup.events) < 3 and time.monotonic() < deadline:
+            sup.step()
+            time.sleep(0.02)
+    finally:
+        sup.stop(grace_s=2.0)
+    assert [e.delay_s for e in sup.events[:3]] == [0.05, 0.05, 0.05]
+
+
+def test_on_failure_and_no_policies_and_scale(tmp_path):
+    compose = write_compose(tmp_path, f"""\
+    ok:
+      entrypoint: [python3, -c, "import os, sys; open(sys.argv[1] + str(os.getpid()), 'w').close()", "{tmp_path}/ok-"]
+      restart: on-failure
+      profiles: [t]
+    fail:
+      entrypoint: [python3, -c, "raise SystemExit(4)"]
+      restart: "no"
+      profiles: [t]
+    """)
+    stack = load_stack(compose, profile="t", environ={}, scale={"ok": 2})
+    sup = Supervisor(stack.services, backoff=BackoffPolicy(0.05), log_dir=tmp_path / "logs")
+    t0 = time.monotonic()
+    code = sup.run(poll_s=0.02)
+    assert time.monotonic() - t0 < 15.0
+    assert code == 1  # `fail` exited 4 and was (rightly) not restarted
+    assert sup.events == []
+    assert len(list(tmp_path.glob("ok-*"))) == 2  # two replicas, each ran once
+    assert {w.name: w.returncode for w in sup.workers} == {"ok-1": 0, "ok-2": 0, "fail-1": 4}
+
+
+def test_sigterm_is_forwarded_and_shutdown_is_clean(tmp_path):
+    ready, stopped = tmp_path / "ready", tmp_path / "stopped"
+    child = (
+        "import signal, sys, time\n"
+        "def stop(signum, frame):\n"
+        f"    open({str(stopped)!r}, 'w').write(signal.Signals(signum).name)\n"
+        "    sys.exit(0)\n"
+        "signal.signal(signal.SIGTERM, stop)\n"
+        f"open({str(ready)!r}, 'w').close()\n"
+        "time.sleep(60)\n"
+    )
+    compose = write_compose(tmp_path, f"""\
+    sleeper:
+      entrypoint: ["python3", "-c", {_yaml_str(child)}]
+      restart: unless-stopped
+      stop_grace_period: 5s
+      profiles: [t]
+    """)
+    proc = subprocess.Popen([sys.executable, "-m", "shared.cli", "up", "--profile", "t", "--compose", str(compose)],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            env={**os.environ, "PYTHONPATH": str(REPO)})
+    try:
+        deadline = time.monotonic() + 15.0
+        while not ready.exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+        assert ready.exists(), "the supervised service never started"
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=15.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, out.decode(errors="replace")
+    assert stopped.read_text() == "SIGTERM"
+    assert b"restarting" not in out  # a requested stop is not a crash
+
+
+def _yaml_str(text: str) -> str:
+    """A YAML double-quoted scalar for ``text``."""
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
