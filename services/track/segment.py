@@ -1,0 +1,412 @@
+"""Cut the watched robot's filtered track into gestures, and time them for eq. 1.
+
+What the camera can and cannot see
+----------------------------------
+The messenger draws a triangle (paper §3.1): an alignment turn in place at
+15°/s, then three sides of 0.4 m at speed v, each followed by a 120° turn in
+place at 30°/s (4 s). Eq. 1's duration T = 3a/v + 3·(2π/3)/ω_δ counts the
+three sides *and the three corner turns*, but not the alignment turn. A
+turn in place does not move the robot's centre, so the track sees:
+
+    still (approach done, alignment turn) | side 1 | still 4 s | side 2 | still 4 s | side 3 | still ...
+
+The first side's start is visible; the third corner turn, at the end vertex
+after side 3, is not (the robot is still there, whether turning or not).
+
+Convention (coordinated with the messenger, ``services/dance``)
+--------------------------------------------------------------
+* A gesture is a run of motion whose pauses are all shorter than
+  ``end_still_s`` (5 s, longer than any corner turn: 4 s for the triangle's
+  120°, 3 s for a square's 90°). It ends when the robot has been still for
+  ``end_still_s``.
+* The messenger therefore holds still for at least ``end_still_s`` + 1 s
+  before its first side (the alignment turn counts, since it is in place)
+  and after its last side (the final corner turn counts).
+* ``t_start`` is the start of the first motion; ``t_motion_end`` the end of
+  the last motion; the final corner turn is not observable, so
+  ``t_end = t_motion_end + final_turn_s`` with ``final_turn_s`` =
+  (2π/3)/ω_δ = 4 s by default, and T = ``t_end - t_start`` is eq. 1's T.
+  For squares and circles T is not used by the decoder; the same constant is
+  added, and ``t_motion_end`` is kept in :class:`Gesture` for anyone who
+  needs the raw motion span.
+
+Timing precision
+----------------
+Speed hysteresis finds motion robustly but late. The speed is the
+least-squares slope of the filtered positions over the last
+``speed_window_s`` (the filter's own velocity state is too noisy for 0.05 m/s
+thresholds on a stationary target and lags as much). The start and end are then refined to a fraction of a frame by
+fitting a hinge to the raw ground-plane measurements around each coarse time:
+constant position on one side of the hinge, constant velocity on the other
+(:func:`fit_onset`), by exhaustive search of the hinge time.
+
+Examples
+--------
+>>> import numpy as np
+>>> t = np.arange(0, 6, 1 / 30)
+>>> x = np.where(t < 2.0, 0.0, 0.05 * (t - 2.0))
+>>> round(fit_onset(t, x, np.zeros_like(t), 0.0, 6.0), 3)
+2.0
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from shared.geometry import CORNER_RATE_RAD_S
+from shared.messages import GestureTrace
+
+
+@dataclass(frozen=True)
+class SegmentParams:
+    """Parameters of :class:`GestureSegmenter`."""
+
+    speed_window_s: float = 2.0  # speed = least-squares slope of the filtered positions over this window [s]
+    speed_on_m_s: float = 0.03  # speed above this (for min_on_s) starts motion [m/s]
+    speed_off_m_s: float = 0.018  # speed below this (for min_off_s) ends motion [m/s]
+    min_on_s: float = 0.5  # [s]
+    min_off_s: float = 0.5  # [s]
+    end_still_s: float = 5.0  # a gesture ends after this long still; > the longest corner turn [s]
+    final_turn_s: float = (2.0 * math.pi / 3.0) / CORNER_RATE_RAD_S  # unseen last corner turn, added to T [s]
+    max_lost_s: float = 3.0  # a gesture is abandoned when the target is lost this long [s]
+    min_path_m: float = 0.3  # shorter paths are not gestures [m]
+    min_motion_s: float = 1.5  # gestures with less motion than this are dropped [s]
+    max_gesture_s: float = 180.0  # longer runs are not gestures (the robot is just driving) [s]
+    fit_pre_s: float = 5.0  # hinge fit: still samples used before a coarse start / after a coarse end [s]
+    fit_post_s: float = 4.0  # hinge fit: moving samples used after a coarse start / before a coarse end [s]
+    fit_step_s: float = 0.002  # hinge fit: search resolution [s]
+    history_s: float = 10.0  # samples kept before a gesture starts [s]
+
+
+@dataclass(frozen=True)
+class Gesture:
+    """One segmented gesture (observer frame)."""
+
+    t: np.ndarray  # [s] stamps of the points
+    x: np.ndarray  # [m] filtered positions
+    y: np.ndarray  # [m]
+    t_start: float  # [s] first motion starts
+    t_motion_end: float  # [s] last motion ends
+    t_end: float  # [s] t_motion_end + final_turn_s
+    path_m: float  # [m] length of the filtered path between t_start and t_motion_end
+    motions: tuple[tuple[float, float], ...]  # coarse (start, end) of each run of motion [s]
+
+    @property
+    def duration_s(self) -> float:
+        """Eq. 1's T [s]."""
+        return self.t_end - self.t_start
+
+    def to_message(self, observer_x: float = math.nan, observer_y: float = math.nan,
+                   observer_yaw: float = math.nan, stamp: float | None = None) -> GestureTrace:
+        """The :class:`~shared.messages.GestureTrace` for this gesture."""
+        return GestureTrace(t=[float(v) for v in self.t], x=[float(v) for v in self.x], y=[float(v) for v in self.y],
+                            t_start=float(self.t_start), t_end=float(self.t_end), observer_x=float(observer_x),
+                            observer_y=float(observer_y), observer_yaw=float(observer_yaw),
+                            stamp=float(self.t_end if stamp is None else stamp))
+
+
+def fit_onset(t, x, y, t_lo: float, t_hi: float, step_s: float = 0.002, min_side: int = 3) -> float:
+    """Hinge time [s] of a track that is still before it and moves at constant velocity after it.
+
+    Least squares over the samples with ``t_lo <= t <= t_hi``: for each
+    candidate hinge τ the model p(t) = p₀ + w·max(0, t − τ) is linear in
+    (p₀, w) for x and y; the τ with the smallest summed squared residual
+    wins. Returns NaN with too few samples.
+    """
+    t = np.asarray(t, dtype=float)
+    sel = (t >= t_lo) & (t <= t_hi)
+    ts, xs, ys = t[sel], np.asarray(x, float)[sel], np.asarray(y, float)[sel]
+    if ts.size < 2 * min_side:
+        return math.nan
+    lo, hi = ts[min_side - 1], ts[-min_side]
+    if hi <= lo:
+        return math.nan
+    taus = np.arange(lo, hi + step_s, step_s)
+    r = np.maximum(0.0, ts[None, :] - taus[:, None])  # (M, N)
+    r_mean = r.mean(axis=1, keepdims=True)
+    rc = r - r_mean
+    var_r = (rc * rc).sum(axis=1)
+    sse = np.zeros(taus.size)
+    for p in (xs, ys):
+        pc = p - p.mean()
+        cov = rc @ pc
+        with np.errstate(divide="ignore", invalid="ignore"):
+            explained = np.where(var_r > 1e-15, cov * cov / var_r, 0.0)
+        sse += (pc * pc).sum() - explained
+    return float(taus[int(np.argmin(sse))])
+
+
+def fit_stop(t, x, y, t_lo: float, t_hi: float, step_s: float = 0.002, min_side: int = 3) -> float:
+    """Hinge time [s] of a track that moves at constant velocity before it and is still after it."""
+    t = np.asarray(t, dtype=float)
+    rev = slice(None, None, -1)
+    tau = fit_onset(-t[rev], np.asarray(x, float)[rev], np.asarray(y, float)[rev], -t_hi, -t_lo, step_s, min_side)
+    return -tau
+
+
+def fit_ramp(t, x, y, tau1_range: tuple[float, float], tau2_range: tuple[float, float],
+             step_s: float = 0.002, coarse_step_s: float = 0.02) -> tuple[float, float]:
+    """Start and stop [s] of one straight run between two still periods.
+
+    Model: p(t) = p₀ + w·clip(t − τ₁, 0, τ₂ − τ₁) for x and y: still, a constant
+    velocity ramp, still again. Both still levels pin the ramp, so its ends
+    are found more precisely than by a one-sided hinge. Exhaustive search over
+    (τ₁, τ₂) on a coarse grid, then on a fine grid around the best pair. Pass
+    all samples of the window (still, ramp, still); returns (NaN, NaN) when
+    there are too few.
+    """
+    t = np.asarray(t, dtype=float)
+    pts = [np.asarray(x, float), np.asarray(y, float)]
+    if t.size < 10:
+        return math.nan, math.nan
+
+    def best(taus1: np.ndarray, taus2: np.ndarray) -> tuple[float, float, float]:
+        top = (math.inf, math.nan, math.nan)
+        for tau1 in taus1:
+            t2 = taus2[taus2 > tau1 + 1e-6]
+            if t2.size == 0:
+                continue
+            r = np.clip(t[None, :] - tau1, 0.0, (t2 - tau1)[:, None])  # (M, N)
+            rc = r - r.mean(axis=1, keepdims=True)
+            var_r = (rc * rc).sum(axis=1)
+            sse = np.zeros(t2.size)
+            for p in pts:
+                pc = p - p.mean()
+                cov = rc @ pc
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    sse += (pc * pc).sum() - np.where(var_r > 1e-15, cov * cov / var_r, 0.0)
+            k = int(np.argmin(sse))
+            if sse[k] < top[0]:
+                top = (float(sse[k]), float(tau1), float(t2[k]))
+        return top
+
+    g1 = np.arange(tau1_range[0], tau1_range[1] + coarse_step_s, coarse_step_s)
+    g2 = np.arange(tau2_range[0], tau2_range[1] + coarse_step_s, coarse_step_s)
+    _, a, b = best(g1, g2)
+    if not math.isfinite(a):
+        return math.nan, math.nan
+    f1 = np.arange(a - coarse_step_s, a + coarse_step_s + step_s, step_s)
+    f2 = np.arange(b - coarse_step_s, b + coarse_step_s + step_s, step_s)
+    _, a, b = best(f1, f2)
+    return a, b
+
+
+@dataclass
+class _Sample:
+    t: float
+    x: float
+    y: float
+    mx: float
+    my: float
+    valid: bool
+
+
+@dataclass
+class _Hysteresis:
+    moving: bool = False
+    since: float | None = None  # when the pending change's condition first held
+
+
+@dataclass
+class _Active:
+    samples: list[_Sample] = field(default_factory=list)
+    motions: list[list[float]] = field(default_factory=list)  # [start, end (nan while moving)]
+    lost_since: float | None = None
+
+
+class GestureSegmenter:
+    """Online gesture segmentation of one target's filtered track.
+
+    Feed every filter output in stamp order with :meth:`feed`; it returns a
+    :class:`Gesture` when one has just ended, else None. Counters
+    (``dropped``) say why candidate gestures were not emitted.
+    """
+
+    def __init__(self, params: SegmentParams = SegmentParams()) -> None:
+        self.params = params
+        self.history: collections.deque[_Sample] = collections.deque()
+        self.hyst = _Hysteresis()
+        self.window: collections.deque[tuple[float, float, float]] = collections.deque()
+        self.active: _Active | None = None
+        self.dropped: collections.Counter[str] = collections.Counter()
+        self.last_t: float | None = None
+
+    def reset(self) -> None:
+        self.history.clear()
+        self.window.clear()
+        self.hyst = _Hysteresis()
+        self.active = None
+        self.last_t = None
+
+    def _update_motion(self, s: _Sample, speed: float) -> tuple[str, float] | None:
+        """Speed hysteresis; returns ("start"|"stop", time the change began) on a confirmed change."""
+        p, h = self.params, self.hyst
+        if not h.moving:
+            if speed >= p.speed_on_m_s:
+                h.since = s.t if h.since is None else h.since
+                if s.t - h.since >= p.min_on_s:
+                    h.moving, began, h.since = True, h.since, None
+                    return "start", began
+            else:
+                h.since = None
+        else:
+            if speed <= p.speed_off_m_s:
+                h.since = s.t if h.since is None else h.since
+                if s.t - h.since >= p.min_off_s:
+                    h.moving, began, h.since = False, h.since, None
+                    return "stop", began
+            else:
+                h.since = None
+        return None
+
+    def window_speed(self) -> float:
+        """Least-squares speed [m/s] of the filtered positions in the speed window (NaN if too few)."""
+        if len(self.window) < 5:
+            return math.nan
+        arr = np.array(self.window)
+        tc = arr[:, 0] - arr[:, 0].mean()
+        den = float(tc @ tc)
+        if den <= 0 or arr[-1, 0] - arr[0, 0] < 0.5 * self.params.speed_window_s:
+            return math.nan
+        return math.hypot(float(tc @ arr[:, 1]) / den, float(tc @ arr[:, 2]) / den)
+
+    def feed(self, t: float, x: float, y: float, valid: bool = True,
+             measured_xy: tuple[float, float] | None = None) -> Gesture | None:
+        """Add one filtered sample (stamp [s], position [m]).
+
+        ``valid`` False (coasting) samples are kept out of the motion logic
+        and the trace. ``measured_xy`` is the raw measurement of this frame,
+        used for the precise start/end fit (the filtered position if None).
+        """
+        p = self.params
+        if not all(math.isfinite(v) for v in (t, x, y)) or (self.last_t is not None and t < self.last_t):
+            self.dropped["bad sample"] += 1
+            return None
+        self.last_t = t
+        mx, my = (x, y) if measured_xy is None else measured_xy
+        s = _Sample(t, x, y, float(mx), float(my), bool(valid))
+        if self.active is None:
+            self.history.append(s)
+            while self.history and t - self.history[0].t > p.history_s:
+                self.history.popleft()
+        else:
+            self.active.samples.append(s)
+
+        if not valid:
+            if self.active is not None:
+                self.active.lost_since = t if self.active.lost_since is None else self.active.lost_since
+                if t - self.active.lost_since > p.max_lost_s:
+                    self.dropped["target lost"] += 1
+                    self._abandon()
+            return None
+        if self.active is not None:
+            self.active.lost_since = None
+
+        self.window.append((t, x, y))
+        while t - self.window[0][0] > p.speed_window_s:
+            self.window.popleft()
+        speed = self.window_speed()
+        change = None if math.isnan(speed) else self._update_motion(s, speed)
+        if change is not None:
+            kind, began = change
+            if kind == "start":
+                if self.active is None:
+                    self.active = _Active(samples=list(self.history))
+                    self.history.clear()
+                self.active.motions.append([began, math.nan])
+            elif self.active is not None:
+                self.active.motions[-1][1] = began
+        if self.active is None:
+            return None
+        start = self.active.motions[0][0]
+        if t - start > p.max_gesture_s:
+            self.dropped["too long"] += 1
+            self._abandon()
+            return None
+        last_end = self.active.motions[-1][1]
+        if not self.hyst.moving and math.isfinite(last_end) and t - last_end >= p.end_still_s:
+            return self._finish()
+        return None
+
+    def _abandon(self) -> None:
+        self.active = None
+        self.hyst = _Hysteresis()
+        self.history.clear()
+
+    def _ramp(self, t, mx, my, motion, lo: float, hi: float) -> tuple[float, float]:
+        """Fit one run of motion (coarse ``motion`` = (on, off)) with :func:`fit_ramp` on samples in [lo, hi]."""
+        on, off = motion
+        lag = self.params.speed_window_s
+        sel = (t >= lo) & (t <= hi)
+        if sel.sum() < 10:
+            return math.nan, math.nan
+        tau1 = (max(lo, on - lag - 0.5), on + 0.5)
+        tau2 = (max(tau1[0] + 0.1, off - lag - 0.5), min(hi, off + 0.5))
+        return fit_ramp(t[sel], mx[sel], my[sel], tau1, tau2, self.params.fit_step_s)
+
+    def _finish(self) -> Gesture | None:
+        p = self.params
+        act = self.active
+        self.active = None
+        samples = [s for s in act.samples if s.valid]
+        # keep the tail as history: the next gesture's leading stillness
+        self.history = collections.deque(s for s in act.samples if s.t > act.motions[-1][1])
+        if len(samples) < 10:
+            self.dropped["too few points"] += 1
+            return None
+        t = np.array([s.t for s in samples])
+        mx = np.array([s.mx for s in samples])
+        my = np.array([s.my for s in samples])
+        on0, off0 = act.motions[0]
+        on_n, off_n = act.motions[-1]
+        prev_t = t[0]
+        # The coarse times lag the truth by up to about the speed window.
+        lag = p.speed_window_s
+        if len(act.motions) >= 2:
+            # first and last runs are bounded by stills on both sides: fit each as a ramp
+            t_start = self._ramp(t, mx, my, act.motions[0], lo=max(prev_t, on0 - p.fit_pre_s),
+                                 hi=act.motions[1][0] - lag)[0]
+            t_stop = self._ramp(t, mx, my, act.motions[-1], lo=act.motions[-2][1],
+                                hi=off_n + p.fit_pre_s)[1]
+        else:  # one run (e.g. a circle): one-sided hinges near each end
+            t_start = fit_onset(t, mx, my, max(prev_t, on0 - p.fit_pre_s),
+                                max(on0 + 0.2, min(on0 + p.fit_post_s, off0 - lag)), p.fit_step_s)
+            t_stop = fit_stop(t, mx, my, min(off_n - lag - 0.2, max(on_n, off_n - lag - p.fit_post_s)),
+                              off_n + p.fit_pre_s, p.fit_step_s)
+        if not math.isfinite(t_start):
+            t_start = on0
+        if not math.isfinite(t_stop):
+            t_stop = off_n
+        moving = sum(e - b for b, e in act.motions)
+        all_x = np.array([s.x for s in samples])
+        all_y = np.array([s.y for s in samples])
+        keep = (t >= t_start) & (t <= t_stop + p.final_turn_s)
+        inside = (t >= t_start) & (t <= t_stop)
+        path = float(np.hypot(np.diff(all_x[inside]), np.diff(all_y[inside])).sum()) if inside.sum() > 1 else 0.0
+        if path < p.min_path_m:
+            self.dropped["path too short"] += 1
+            return None
+        if moving < p.min_motion_s:
+            self.dropped["too little motion"] += 1
+            return None
+        return Gesture(t=t[keep], x=all_x[keep], y=all_y[keep], t_start=t_start, t_motion_end=t_stop, t_end=t_stop + p.final_turn_s,
+                       path_m=path, motions=tuple((float(b), float(e)) for b, e in act.motions))
+
+
+def segment_track(t, x, y, valid=None, measured_x=None, measured_y=None,
+                  params: SegmentParams = SegmentParams()) -> list[Gesture]:
+    """Offline: every gesture in a whole filtered track (arrays of equal length)."""
+    seg = GestureSegmenter(params)
+    n = len(t)
+    valid = np.ones(n, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
+    out = []
+    for i in range(n):
+        meas = None if measured_x is None else (float(measured_x[i]), float(measured_y[i]))
+        g = seg.feed(float(t[i]), float(x[i]), float(y[i]), bool(valid[i]), meas)
+        if g is not None:
+            out.append(g)
+    return out
