@@ -88,8 +88,12 @@ class PrepParams:
     max_size_m : float
         Largest plausible gesture [m]; bigger is not a gesture.
     max_gap_frac : float
-        Largest distance between the (despiked) start and end, as a fraction
-        of the contour's size: a gesture is a closed loop.
+        Largest distance between the start and the end, as a fraction of the
+        contour's size: a gesture is a closed loop (two sides of a triangle
+        have a gap of 1.0).
+    end_window_s : float
+        The start and end are the medians of the despiked points in the
+        first and last ``end_window_s`` seconds [s].
     median_window_s : float
         Running-median window [s].
     min_step_m : float
@@ -104,7 +108,8 @@ class PrepParams:
     min_duration_s: float = 2.0  # [s]
     min_size_m: float = 0.15  # [m]
     max_size_m: float = 3.0  # [m]
-    max_gap_frac: float = 0.35
+    max_gap_frac: float = 0.5
+    end_window_s: float = 1.0  # [s]
     median_window_s: float = 0.7  # [s]
     min_step_m: float = 0.015  # [m]
     n_points: int = 128
@@ -244,7 +249,9 @@ def prepare_contour(t, x, y, params: PrepParams | None = None) -> np.ndarray:
         raise TraceRejected(f"too small ({size:.3f} m < {p.min_size_m} m)")
     if size > p.max_size_m:
         raise TraceRejected(f"too large for a gesture ({size:.2f} m > {p.max_size_m} m)")
-    gap = float(np.hypot(*(pts[-1] - pts[0])))
+    head = t <= t[0] + p.end_window_s
+    tail = t >= t[-1] - p.end_window_s
+    gap = float(np.hypot(np.median(mx[head]) - np.median(mx[tail]), np.median(my[head]) - np.median(my[tail])))
     if gap > p.max_gap_frac * size:
         raise TraceRejected(f"not closed (ends {gap:.2f} m apart, size {size:.2f} m)")
     contour = resample_closed(pts, p.n_points)
