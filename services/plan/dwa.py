@@ -86,7 +86,7 @@ class DWAParams:
     n_linear: int = 11  # samples of v in the window
     n_angular: int = 21  # samples of w in the window
     min_clearance_m: float = 0.03  # [m] robot edge to obstacle, kept over the whole rollout
-    lookahead_m: float = 0.8  # [m] carrot distance along the global path
+    lookahead_m: float = 1.3  # [m] carrot distance along the global path (beyond v_max * horizon)
     path_window: int = 120  # path points considered around the robot (bounds the path term's cost)
     weight_heading: float = 0.6  # heading error to the carrot at the rollout's end [per pi rad]
     weight_goal: float = 1.0  # distance from the rollout's end to the carrot [per v_max*horizon m]
@@ -183,7 +183,42 @@ def carrot_point(path: np.ndarray, x: float, y: float, lookahead_m: float, windo
     return path[min(k, len(path) - 1)], nearest
 
 
-def dwa_step(state: DWAState, goal_xy: tuple[float, float], path: np.ndarray | None, costmap: Costmap,
+def _horizon_s(limits: RobotLimits, params: DWAParams) -> float:
+    """Rollout length [s]: the configured horizon, but never shorter than braking from full speed."""
+    return max(params.horizon_s, limits.max_linear_m_s / limits.linear_accel_m_s2)
+
+
+def _rollouts_checked(state: DWAState, vs: np.ndarray, ws: np.ndarray, costmap: Costmap | None,
+                      obstacles: np.ndarray, limits: RobotLimits, params: DWAParams):
+    """Roll out (vs, ws) and check them: returns xs, ys, yaws (S, K), min clearance (S,) [m], admissible (S,)."""
+    horizon = _horizon_s(limits, params)
+    n_steps = max(int(math.ceil(horizon / params.rollout_step_s)), 1)
+    times = np.arange(1, n_steps + 1) * (horizon / n_steps)
+    xs, ys, yaws = rollout(state.x, state.y, state.yaw, vs, ws, times)
+    # Robot-edge clearance along every rollout [m], map obstacles then dynamic ones.
+    if costmap is not None:
+        clear = costmap.clearance_at(xs, ys) - limits.radius_m
+        clear_now = float(costmap.clearance_at(state.x, state.y)) - limits.radius_m
+    else:
+        clear = np.full(xs.shape, np.inf)
+        clear_now = math.inf
+    if len(obstacles):
+        ox = obstacles[:, 0, None, None] + obstacles[:, 3, None, None] * times[None, None, :]
+        oy = obstacles[:, 1, None, None] + obstacles[:, 4, None, None] * times[None, None, :]
+        d = np.hypot(xs[None] - ox, ys[None] - oy) - obstacles[:, 2, None, None] - limits.radius_m
+        clear = np.minimum(clear, d.min(axis=0))
+        d_now = np.hypot(state.x - obstacles[:, 0], state.y - obstacles[:, 1]) - obstacles[:, 2] - limits.radius_m
+        clear_now = min(clear_now, float(d_now.min()))
+    min_clear = clear.min(axis=1)
+    # Inside the margin already (e.g. a person stepped close): only rollouts that do not get closer.
+    floor = min(params.min_clearance_m, clear_now - 1e-3)
+    admissible = min_clear > floor
+    if floor < params.min_clearance_m:
+        admissible &= clear[:, -1] >= clear_now - 1e-3
+    return xs, ys, yaws, min_clear, admissible
+
+
+def dwa_step(state: DWAState, goal_xy: tuple[float, float], path: np.ndarray | None, costmap: Costmap | None,
              dynamic=None, limits: RobotLimits | None = None, params: DWAParams | None = None) -> DWAResult:
     """Choose the next (v, w) command.
 
@@ -212,27 +247,7 @@ def dwa_step(state: DWAState, goal_xy: tuple[float, float], path: np.ndarray | N
     params = params or DWAParams()
     obstacles = _as_obstacles(dynamic)
     vs, ws = dynamic_window(state.v, state.w, limits, params)
-    horizon = max(params.horizon_s, limits.max_linear_m_s / limits.linear_accel_m_s2)
-    n_steps = max(int(math.ceil(horizon / params.rollout_step_s)), 1)
-    times = np.arange(1, n_steps + 1) * (horizon / n_steps)
-    xs, ys, yaws = rollout(state.x, state.y, state.yaw, vs, ws, times)
-
-    # Robot-edge clearance along every rollout [m], map obstacles then dynamic ones.
-    clear = costmap.clearance_at(xs, ys) - limits.radius_m
-    clear_now = float(costmap.clearance_at(state.x, state.y)) - limits.radius_m
-    if len(obstacles):
-        ox = obstacles[:, 0, None, None] + obstacles[:, 3, None, None] * times[None, None, :]
-        oy = obstacles[:, 1, None, None] + obstacles[:, 4, None, None] * times[None, None, :]
-        d = np.hypot(xs[None] - ox, ys[None] - oy) - obstacles[:, 2, None, None] - limits.radius_m
-        clear = np.minimum(clear, d.min(axis=0))
-        d_now = np.hypot(state.x - obstacles[:, 0], state.y - obstacles[:, 1]) - obstacles[:, 2] - limits.radius_m
-        clear_now = min(clear_now, float(d_now.min()))
-    min_clear = clear.min(axis=1)
-    # Inside the margin already (e.g. a person stepped close): only rollouts that do not get closer.
-    floor = min(params.min_clearance_m, clear_now - 1e-3)
-    admissible = min_clear > floor
-    if floor < params.min_clearance_m:
-        admissible &= clear[:, -1] >= clear_now - 1e-3
+    xs, ys, yaws, min_clear, admissible = _rollouts_checked(state, vs, ws, costmap, obstacles, limits, params)
     n = len(vs)
     if not admissible.any():
         v = max(0.0, state.v - limits.estop_decel_m_s2 * params.period_s) if state.v >= 0 else \
@@ -247,6 +262,7 @@ def dwa_step(state: DWAState, goal_xy: tuple[float, float], path: np.ndarray | N
         carrot = np.asarray(goal_xy, dtype=float)
         local = carrot[None, :]
     ex, ey, eyaw = xs[:, -1], ys[:, -1], yaws[:, -1]
+    horizon = _horizon_s(limits, params)
     scale = max(limits.max_linear_m_s * horizon, 1e-6)
     heading = np.abs(np.angle(np.exp(1j * (np.arctan2(carrot[1] - ey, carrot[0] - ex) - eyaw)))) / math.pi
     to_carrot = np.hypot(carrot[0] - ex, carrot[1] - ey) / scale
@@ -281,3 +297,23 @@ def unicycle_step(state: DWAState, v_cmd: float, w_cmd: float, dt: float, limits
     xs, ys, yaws = rollout(state.x, state.y, state.yaw, np.array([(state.v + v) / 2]), np.array([(state.w + w) / 2]),
                            np.array([dt]))
     return DWAState(x=float(xs[0, 0]), y=float(ys[0, 0]), yaw=float(math.remainder(yaws[0, 0], 2 * math.pi)), v=v, w=w)
+
+
+def safe_command(state: DWAState, v: float, w: float, costmap: Costmap | None, dynamic=None,
+                 limits: RobotLimits | None = None, params: DWAParams | None = None) -> tuple[float, float, bool]:
+    """Check one command (e.g. from a P-controller) the way DWA checks its samples.
+
+    Returns (v, w, ok): the command unchanged if its rollout keeps the
+    clearance; otherwise turning on the spot if that is admissible, else
+    (0, 0); ``ok`` is False when it was changed. Without a costmap only the
+    dynamic obstacles are checked.
+    """
+    limits = limits or RobotLimits()
+    params = params or DWAParams()
+    obstacles = _as_obstacles(dynamic)
+    *_, ok = _rollouts_checked(state, np.array([v, 0.0]), np.array([w, w]), costmap, obstacles, limits, params)
+    if ok[0]:
+        return float(v), float(w), True
+    if ok[1]:
+        return 0.0, float(w), False
+    return 0.0, 0.0, False

@@ -1,0 +1,360 @@
+"""The package robot's behaviour: an explicit state machine, one per robot.
+
+States (:attr:`shared.messages.BehaviourState.STATES`):
+
+==================== ============================================ =========================
+state                entered when                                 motion
+==================== ============================================ =========================
+idle                 start; goal reached; gave up                 none
+watching             a messenger is tracked                       none
+receiving_gesture    the tracked messenger moves (drawing), or a  none
+                     triangle was read and its goal is awaited
+going_to_goal        a goal (decoded triangle, or a human's       A* + DWA, P final approach
+                     ``go_to``) was planned successfully
+following_messenger  a circle was read, or ``follow_messenger``   P follow at a set distance
+following_human      a square was read, or ``follow_me``          P follow at a set distance
+stopped              a human's ``stop``: from any state, at once  emergency stop
+==================== ============================================ =========================
+
+Rules:
+
+* **Emergency stop.** A ``stop`` command wins over everything: the very next
+  :meth:`Behaviour.tick` (and every one after) outputs a zero
+  :class:`~shared.messages.CmdVel` with ``emergency=True``, which the base
+  brakes at its emergency deceleration (:class:`RobotLimits`
+  ``estop_decel_m_s2`` = 4 m/s^2: 0.7 m/s to rest in 0.175 s). Only a new
+  explicit human command (``go_to``, ``follow_me``, ``follow_messenger``)
+  leaves ``stopped``; gestures and decoded goals are ignored while stopped.
+* **Gestures.** circle -> follow the messenger; square -> follow the human;
+  triangle -> expect a goal (from the decode service); unknown or
+  low-confidence shapes cause no motion and no state change beyond a status.
+* **Goals.** Planned at once with A*; an invalid or unreachable goal causes
+  no motion and a status naming the reason.
+* **Never act on stale or bad data.** No fresh odometry: no motion. A follow
+  target not seen for ``track_timeout_s``: no motion (``target lost``), and
+  after ``follow_lost_s`` back to watching. Every command is checked against
+  the map and the tracked obstacles before it is sent (DWA's check).
+
+The machine is pure logic over messages and the caller's clock (sim or
+sensor time); :mod:`services.plan.service` wires it to zenoh.
+
+Examples
+--------
+>>> from shared.messages import Classification, HumanCommand
+>>> b = Behaviour()
+>>> b.tick(0.0).state.state
+'idle'
+>>> b.on_classification(Classification(shape="circle", confidence=0.9), now=0.1)
+True
+>>> b.state
+'following_messenger'
+>>> b.on_command(HumanCommand(command="stop", confidence=0.9), now=0.2)
+True
+>>> out = b.tick(0.2); out.state.state, out.cmd.emergency, out.cmd.linear
+('stopped', True, 0.0)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from shared.maps import OccupancyMap
+from shared.messages import BehaviourState, Classification, CmdVel, Goal, HumanCommand, Odometry, TrackEstimate
+
+from .costmap import Disc
+from .dwa import DWAState, safe_command
+from .follow import FollowParams, follow_command
+from .navigate import Navigator, NavParams
+
+IDLE, WATCHING, RECEIVING, GOING, FOLLOW_MESSENGER, FOLLOW_HUMAN, STOPPED = (
+    "idle", "watching", "receiving_gesture", "going_to_goal", "following_messenger", "following_human", "stopped")
+
+
+def _default_radii() -> dict[str, float]:
+    # Footprint radius [m] of tracked things, for obstacle avoidance.
+    return {"messenger": 0.12, "package_robot": 0.18, "person": 0.25}
+
+
+@dataclass(frozen=True)
+class BehaviourParams:
+    """Everything the state machine needs to decide."""
+
+    nav: NavParams = field(default_factory=NavParams)
+    follow_messenger: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=1.0))
+    follow_human: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=1.2))
+    messenger_labels: tuple[str, ...] = ("messenger",)
+    human_labels: tuple[str, ...] = ("person",)
+    obstacle_radius_m: dict[str, float] = field(default_factory=_default_radii)  # per label [m]
+    default_obstacle_radius_m: float = 0.25  # [m] for other labels
+    start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)  # map pose [m, m, rad] of the odometry origin
+    min_shape_confidence: float = 0.5  # classifications below this are ignored
+    min_command_confidence: float = 0.5  # human commands below this are ignored...
+    min_stop_confidence: float = 0.2  # ...except stop, which errs on the safe side
+    watch_timeout_s: float = 5.0  # [s] watching without seeing the messenger: back to idle
+    gesture_speed_m_s: float = 0.03  # [m/s] a tracked messenger this fast is drawing
+    gesture_timeout_s: float = 90.0  # [s] receiving without a classification: back to watching
+    goal_wait_s: float = 15.0  # [s] after a triangle, wait this long for its goal
+    track_timeout_s: float = 0.5  # [s] a track older than this is not used
+    follow_lost_s: float = 10.0  # [s] follow target lost this long: back to watching
+    odom_timeout_s: float = 0.5  # [s] odometry older than this: no motion
+    velocity_smoothing: float = 0.5  # weight of the newest finite-difference target velocity (0..1]
+
+
+@dataclass
+class Decision:
+    """What one tick produces."""
+
+    cmd: CmdVel
+    state: BehaviourState
+
+
+@dataclass
+class _Track:
+    msg: TrackEstimate
+    received: float  # [s] caller time when it arrived
+    vx_map: float = 0.0  # [m/s] map-frame velocity by finite differences of map_x/map_y
+    vy_map: float = 0.0
+
+
+class Behaviour:
+    """One robot's state machine; see the module docstring."""
+
+    def __init__(self, occupancy: OccupancyMap | None = None, params: BehaviourParams | None = None) -> None:
+        self.params = params or BehaviourParams()
+        self.navigator = Navigator(occupancy, self.params.nav) if occupancy is not None else None
+        self.state = IDLE
+        self.detail = "waiting for a messenger"
+        self.entered_at = 0.0
+        self._odom: Odometry | None = None
+        self._odom_received = -math.inf
+        self._tracks: dict[str, _Track] = {}
+        self._expect_goal_until = -math.inf
+        self._last_target_seen = -math.inf
+
+    # ------------------------------------------------------------------ state
+    def _enter(self, state: str, detail: str, now: float) -> None:
+        if state != self.state:
+            self.entered_at = now
+            if self.navigator is not None and state != GOING:
+                self.navigator.clear()
+            if state in (FOLLOW_MESSENGER, FOLLOW_HUMAN):
+                self._last_target_seen = now
+        self.state = state
+        self.detail = detail
+
+    # ------------------------------------------------------------------ pose
+    def pose(self, now: float) -> DWAState | None:
+        """The robot's map pose and velocities from odometry and the start pose; None if stale or absent."""
+        odom = self._odom
+        if odom is None or now - self._odom_received > self.params.odom_timeout_s:
+            return None
+        sx, sy, syaw = self.params.start_pose
+        c, s = math.cos(syaw), math.sin(syaw)
+        return DWAState(x=sx + c * odom.x - s * odom.y, y=sy + s * odom.x + c * odom.y,
+                        yaw=math.remainder(syaw + odom.yaw, 2 * math.pi), v=odom.linear, w=odom.angular)
+
+    # ------------------------------------------------------------------ inputs
+    def on_odometry(self, odom: Odometry, now: float) -> bool:
+        """Latest odometry (odom frame; composed with ``start_pose``)."""
+        values = (odom.x, odom.y, odom.yaw, odom.linear, odom.angular)
+        if not all(math.isfinite(v) for v in values):
+            return False
+        self._odom = odom
+        self._odom_received = now
+        return True
+
+    def on_track(self, track: TrackEstimate, now: float) -> bool:
+        """A tracked robot or person (observer frame, and map frame when known)."""
+        if not all(math.isfinite(v) for v in (track.x, track.y, track.vx, track.vy)):
+            return False
+        label = track.label
+        old = self._tracks.get(label)
+        entry = _Track(msg=track, received=now)
+        if old is not None and math.isfinite(track.map_x) and math.isfinite(old.msg.map_x):
+            dt = track.stamp - old.msg.stamp
+            if dt > 1e-3:
+                a = self.params.velocity_smoothing
+                entry.vx_map = (1 - a) * old.vx_map + a * (track.map_x - old.msg.map_x) / dt
+                entry.vy_map = (1 - a) * old.vy_map + a * (track.map_y - old.msg.map_y) / dt
+            else:
+                entry.vx_map, entry.vy_map = old.vx_map, old.vy_map
+        self._tracks[label] = entry
+        if label in self.params.messenger_labels and track.valid:
+            if self.state == IDLE:
+                self._enter(WATCHING, f"watching {label}", now)
+            elif self.state == WATCHING and math.hypot(track.vx, track.vy) >= self.params.gesture_speed_m_s:
+                self._enter(RECEIVING, f"{label} is moving: reading its gesture", now)
+        return True
+
+    def on_classification(self, result: Classification, now: float) -> bool:
+        """A classified gesture. Returns True if it changed what the robot does."""
+        if self.state == STOPPED:
+            self.detail = f"stopped: ignored a {result.shape} gesture (only a human command resumes)"
+            return False
+        if result.shape == "unknown" or result.confidence < self.params.min_shape_confidence:
+            self.detail = f"ignored gesture {result.shape!r} (confidence {result.confidence:.2f}): no motion"
+            return False
+        if result.shape == "circle":
+            self._enter(FOLLOW_MESSENGER, "circle: following the messenger", now)
+        elif result.shape == "square":
+            self._enter(FOLLOW_HUMAN, "square: following the human", now)
+        elif result.shape == "triangle":
+            self._expect_goal_until = now + self.params.goal_wait_s
+            if self.state != GOING:
+                self._enter(RECEIVING, "triangle: waiting for its goal", now)
+        else:  # a shape added to the vocabulary but not to the behaviour
+            self.detail = f"no behaviour for shape {result.shape!r}: no motion"
+            return False
+        return True
+
+    def on_goal(self, goal: Goal, now: float) -> bool:
+        """A map goal (decoded from a triangle). Plans at once; False if refused."""
+        if self.state == STOPPED:
+            self.detail = "stopped: ignored a decoded goal (only a human command resumes)"
+            return False
+        return self._go_to(goal.x, goal.y, now, "goal")
+
+    def on_command(self, command: HumanCommand, now: float) -> bool:
+        """A debounced human command. ``stop`` acts immediately from any state."""
+        p = self.params
+        if command.command == "stop":
+            if command.confidence < p.min_stop_confidence:
+                return False
+            self._enter(STOPPED, f"emergency stop by {command.human or 'a human'}", now)
+            return True
+        if command.confidence < p.min_command_confidence or command.command in ("none", "package"):
+            return False
+        if command.command == "follow_me":
+            self._enter(FOLLOW_HUMAN, f"following {command.human or 'the human'} (follow me)", now)
+            return True
+        if command.command == "follow_messenger":
+            self._enter(FOLLOW_MESSENGER, "following the messenger (human command)", now)
+            return True
+        if command.command == "go_to":
+            return self._go_to(command.target_x, command.target_y, now, "go_to target")
+        return False
+
+    def _go_to(self, x: float, y: float, now: float, what: str) -> bool:
+        after = IDLE if self.state in (GOING, FOLLOW_HUMAN, FOLLOW_MESSENGER, STOPPED) else self.state
+        if self.navigator is None:
+            self._enter(after, f"{what} refused: no map loaded; no motion", now)
+            return False
+        if not (math.isfinite(x) and math.isfinite(y)):
+            self._enter(after, f"{what} invalid: ({x}, {y}) is not finite; no motion", now)
+            return False
+        pose = self.pose(now)
+        if pose is None:
+            self._enter(after, f"{what} ({x:.2f}, {y:.2f}) refused: no fresh odometry; no motion", now)
+            return False
+        result = self.navigator.set_goal((x, y), pose, now, self._discs(now))
+        if not result.ok:
+            self._enter(after, f"{what} ({x:.2f}, {y:.2f}) {result.status}: {result.reason}; no motion", now)
+            return False
+        self._expect_goal_until = -math.inf
+        self._enter(GOING, f"going to ({x:.2f}, {y:.2f}): {result.length_m:.1f} m route", now)
+        return True
+
+    # ------------------------------------------------------------------ obstacles
+    def _fresh_tracks(self, now: float) -> list[_Track]:
+        return [t for t in self._tracks.values()
+                if t.msg.valid and now - t.received <= self.params.track_timeout_s]
+
+    def _obstacles(self, now: float, exclude: tuple[str, ...] = ()) -> tuple[np.ndarray, list[Disc]]:
+        rows, discs = [], []
+        for t in self._fresh_tracks(now):
+            if t.msg.label in exclude or not (math.isfinite(t.msg.map_x) and math.isfinite(t.msg.map_y)):
+                continue
+            r = self.params.obstacle_radius_m.get(t.msg.label, self.params.default_obstacle_radius_m)
+            rows.append((t.msg.map_x, t.msg.map_y, r, t.vx_map, t.vy_map))
+            discs.append(Disc(t.msg.map_x, t.msg.map_y, r))
+        return (np.array(rows) if rows else np.zeros((0, 5))), discs
+
+    def _discs(self, now: float) -> list[Disc]:
+        return self._obstacles(now)[1]
+
+    # ------------------------------------------------------------------ output
+    def tick(self, now: float) -> Decision:
+        """Decide this period's command; call at the control rate (e.g. 10 Hz)."""
+        v, w, emergency = self._decide(now)
+        if not (math.isfinite(v) and math.isfinite(w)):  # never publish garbage
+            v, w = 0.0, 0.0
+        cmd = CmdVel(linear=float(v), angular=float(w), emergency=emergency, stamp=max(now, 0.0))
+        return Decision(cmd=cmd, state=BehaviourState(state=self.state, detail=self.detail[:200], stamp=max(now, 0.0)))
+
+    def _decide(self, now: float) -> tuple[float, float, bool]:
+        p = self.params
+        if self.state == STOPPED:
+            return 0.0, 0.0, True
+        if self.state == WATCHING:
+            last = max((t.received for t in self._tracks.values() if t.msg.label in p.messenger_labels and t.msg.valid),
+                       default=self.entered_at)
+            if now - last > p.watch_timeout_s:
+                self._enter(IDLE, f"no messenger seen for {now - last:.0f} s", now)
+            return 0.0, 0.0, False
+        if self.state == RECEIVING:
+            if self._expect_goal_until > -math.inf and now > self._expect_goal_until:
+                self._expect_goal_until = -math.inf
+                self._enter(WATCHING, "triangle read but no goal arrived: no motion", now)
+            elif self._expect_goal_until == -math.inf and now - self.entered_at > p.gesture_timeout_s:
+                self._enter(WATCHING, "no gesture classified: back to watching", now)
+            return 0.0, 0.0, False
+        if self.state == GOING:
+            return self._drive(now)
+        if self.state in (FOLLOW_MESSENGER, FOLLOW_HUMAN):
+            return self._follow(now)
+        return 0.0, 0.0, False
+
+    def _drive(self, now: float) -> tuple[float, float, bool]:
+        pose = self.pose(now)
+        if pose is None or self.navigator is None:
+            self.detail = "going to goal: no fresh odometry, holding still"
+            return 0.0, 0.0, False
+        dynamic, discs = self._obstacles(now)
+        out = self.navigator.step(pose, now, dynamic, discs)
+        if out.status == "arrived":
+            self._enter(IDLE, out.detail, now)
+            return 0.0, 0.0, False
+        if out.status in ("unreachable", "idle"):
+            self._enter(IDLE, f"{out.detail}; no motion", now)
+            return 0.0, 0.0, False
+        self.detail = f"{out.status}: {out.detail}"
+        return out.v, out.w, False
+
+    def _follow(self, now: float) -> tuple[float, float, bool]:
+        p = self.params
+        messenger = self.state == FOLLOW_MESSENGER
+        labels = p.messenger_labels if messenger else p.human_labels
+        fparams = p.follow_messenger if messenger else p.follow_human
+        who = "messenger" if messenger else "human"
+        targets = [t for t in self._fresh_tracks(now) if t.msg.label in labels]
+        if not targets:
+            lost_for = now - self._last_target_seen
+            if lost_for > p.follow_lost_s:
+                self._enter(WATCHING, f"lost the {who} for {lost_for:.0f} s: stopped following", now)
+            else:
+                self.detail = f"following the {who}: target lost {lost_for:.1f} s, holding still"
+            return 0.0, 0.0, False
+        target = min(targets, key=lambda t: math.hypot(t.msg.x, t.msg.y))
+        self._last_target_seen = now
+        rng = math.hypot(target.msg.x, target.msg.y)
+        bearing = math.atan2(target.msg.y, target.msg.x)
+        pose = self.pose(now)
+        speed_ff = 0.0
+        if pose is not None and math.isfinite(target.msg.map_x) and rng > 1e-6:
+            ux, uy = target.msg.map_x - pose.x, target.msg.map_y - pose.y
+            norm = math.hypot(ux, uy)
+            if norm > 1e-6:
+                speed_ff = (target.vx_map * ux + target.vy_map * uy) / norm
+        v, w = follow_command(rng, bearing, fparams, p.nav.limits, target_speed_m_s=speed_ff)
+        if pose is None:
+            self.detail = f"following the {who}: no fresh odometry, holding still"
+            return 0.0, 0.0, False
+        dynamic, _ = self._obstacles(now, exclude=labels)
+        costmap = self.navigator.static if self.navigator is not None else None
+        v, w, ok = safe_command(pose, v, w, costmap, dynamic, p.nav.limits, p.nav.dwa)
+        self.detail = f"following the {who} at {rng:.2f} m (set {fparams.set_distance_m:.2f} m)" + \
+            ("" if ok else "; obstacle ahead, slowed")
+        return v, w, False

@@ -1,0 +1,269 @@
+"""The behaviour state machine: transitions, bad input, emergency stop, following and goals in closed loop.
+
+The closed loops here use the unicycle base of services.plan.dwa (with the
+robot's acceleration limits and its emergency deceleration) and a perfect
+tracker; tests against the simulator's World are in test_plan_sim.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from services.plan.behaviour import Behaviour, BehaviourParams
+from services.plan.dwa import DWAState, RobotLimits, unicycle_step
+from shared.camera import map_to_robot
+from shared.maps import OccupancyMap
+from shared.messages import BehaviourState, Classification, Goal, HumanCommand, Odometry, TrackEstimate, decode, encode
+
+RES = 0.05
+
+
+def open_hall(width_m: float = 20.0, height_m: float = 10.0) -> OccupancyMap:
+    grid = np.zeros((int(height_m / RES), int(width_m / RES)), dtype=np.int8)
+    grid[:2, :] = grid[-2:, :] = 100
+    grid[:, :2] = grid[:, -2:] = 100
+    return OccupancyMap(grid=grid, resolution=RES)
+
+
+class Loop:
+    """A robot in a world: behaviour -> base (unicycle) -> odometry, plus perfectly tracked targets."""
+
+    def __init__(self, behaviour: Behaviour, start: DWAState, limits: RobotLimits | None = None, dt: float = 0.05):
+        self.b = behaviour
+        self.robot = start
+        self.start = start
+        self.limits = limits or RobotLimits()
+        self.dt = dt
+        self.t = 0.0
+        self.last = None
+
+    def odometry(self) -> Odometry:
+        sx, sy, syaw = self.start.x, self.start.y, self.start.yaw
+        ox, oy = map_to_robot(np.array([self.robot.x]), np.array([self.robot.y]), sx, sy, syaw)
+        return Odometry(x=float(ox[0]), y=float(oy[0]), yaw=math.remainder(self.robot.yaw - syaw, 2 * math.pi),
+                        linear=self.robot.v, angular=self.robot.w, stamp=self.t)
+
+    def track(self, label: str, x: float, y: float, vx: float = 0.0, vy: float = 0.0) -> TrackEstimate:
+        rx, ry = map_to_robot(np.array([x]), np.array([y]), self.robot.x, self.robot.y, self.robot.yaw)
+        c, s = math.cos(-self.robot.yaw), math.sin(-self.robot.yaw)
+        return TrackEstimate(label=label, x=float(rx[0]), y=float(ry[0]), vx=c * vx - s * vy, vy=s * vx + c * vy,
+                             map_x=x, map_y=y, range_m=math.hypot(rx[0], ry[0]), stamp=self.t)
+
+    def step(self, targets=()):
+        self.b.on_odometry(self.odometry(), self.t)
+        for label, x, y, vx, vy in targets:
+            self.b.on_track(self.track(label, x, y, vx, vy), self.t)
+        out = self.b.tick(self.t)
+        # Everything published must survive the wire.
+        assert decode(encode(out.cmd), type(out.cmd)) == out.cmd
+        assert decode(encode(out.state), BehaviourState) == out.state
+        self.robot = unicycle_step(self.robot, out.cmd.linear, out.cmd.angular, self.dt, self.limits,
+                                   emergency=out.cmd.emergency)
+        self.t += self.dt
+        self.last = out
+        return out
+
+
+def behaviour_at(start: DWAState, occupancy: OccupancyMap | None = None, **kw) -> Behaviour:
+    return Behaviour(occupancy if occupancy is not None else open_hall(),
+                     BehaviourParams(start_pose=(start.x, start.y, start.yaw), **kw))
+
+
+def test_gesture_sequence_to_goal():
+    start = DWAState(2.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start)
+    assert loop.step().state.state == "idle"
+    loop.step([("messenger", 4.0, 5.0, 0.0, 0.0)])
+    assert loop.b.state == "watching"
+    loop.step([("messenger", 4.0, 5.0, 0.1, 0.0)])  # it starts drawing
+    assert loop.b.state == "receiving_gesture"
+    assert loop.b.on_classification(Classification(shape="triangle", confidence=0.9), loop.t)
+    out = loop.step()
+    assert out.state.state == "receiving_gesture" and "waiting for its goal" in out.state.detail
+    assert out.cmd.linear == 0.0 and out.cmd.angular == 0.0
+    assert loop.b.on_goal(Goal(x=8.0, y=5.0), loop.t)
+    assert loop.b.state == "going_to_goal"
+    for _ in range(400):
+        if loop.step().state.state != "going_to_goal":
+            break
+    assert loop.b.state == "idle" and "reached" in loop.b.detail
+    assert math.hypot(loop.robot.x - 8.0, loop.robot.y - 5.0) < 0.15
+
+
+def test_circle_and_square_select_the_follow_target():
+    b = behaviour_at(DWAState(2.0, 5.0, 0.0))
+    b.on_classification(Classification(shape="circle", confidence=0.8), 0.0)
+    assert b.state == "following_messenger"
+    b.on_classification(Classification(shape="square", confidence=0.8), 1.0)
+    assert b.state == "following_human"
+
+
+@pytest.mark.parametrize("shape, confidence", [("unknown", 0.9), ("circle", 0.1), ("triangle", 0.2)])
+def test_unknown_or_unsure_shapes_cause_no_motion(shape, confidence):
+    start = DWAState(2.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start)
+    loop.step([("messenger", 4.0, 5.0, 0.0, 0.0)])
+    before = loop.b.state
+    assert not loop.b.on_classification(Classification(shape=shape, confidence=confidence), loop.t)
+    for _ in range(10):
+        out = loop.step([("messenger", 4.0, 5.0, 0.0, 0.0)])
+        assert (out.cmd.linear, out.cmd.angular) == (0.0, 0.0)
+    assert loop.b.state == before
+    assert "ignored" in loop.b.detail
+
+
+def walled_box() -> OccupancyMap:
+    m = open_hall()
+    m.grid[:, 200] = 100  # a full-height wall at x = 10 m: the east half is unreachable
+    return m
+
+
+@pytest.mark.parametrize("goal, words", [
+    ((15.0, 5.0), "unreachable"),
+    ((50.0, 5.0), "off the map"),
+    ((10.02, 5.0), "inside an obstacle"),
+])
+def test_bad_goals_give_no_motion_and_a_clear_status(goal, words):
+    start = DWAState(2.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start, walled_box()), start)
+    loop.step()
+    assert not loop.b.on_goal(Goal(x=goal[0], y=goal[1]), loop.t)
+    for _ in range(5):
+        out = loop.step()
+        assert (out.cmd.linear, out.cmd.angular) == (0.0, 0.0)
+    assert out.state.state == "idle"
+    assert words in out.state.detail and "no motion" in out.state.detail
+
+
+def test_nan_go_to_target_is_refused():
+    start = DWAState(2.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start)
+    loop.step()
+    cmd = HumanCommand(command="go_to", confidence=0.9, target_x=math.nan, target_y=3.0)
+    assert not loop.b.on_command(cmd, loop.t)
+    out = loop.step()
+    assert out.cmd.linear == 0.0 and "not finite" in out.state.detail
+
+
+def test_no_odometry_means_no_motion():
+    b = behaviour_at(DWAState(2.0, 5.0, 0.0))
+    assert not b.on_goal(Goal(x=5.0, y=5.0), 0.0)
+    assert "no fresh odometry" in b.detail
+    assert not b.on_odometry(Odometry(x=math.nan), 0.0)
+
+
+def drive_to_full_speed(loop: Loop, goal=(18.0, 5.0)) -> None:
+    loop.step()
+    assert loop.b.on_goal(Goal(x=goal[0], y=goal[1]), loop.t)
+    for _ in range(200):
+        loop.step()
+        if loop.robot.v >= loop.limits.max_linear_m_s - 1e-6:
+            return
+    raise AssertionError(f"never reached full speed (v = {loop.robot.v})")
+
+
+@pytest.mark.parametrize("state", ["going_to_goal", "following_human", "following_messenger", "watching",
+                                   "receiving_gesture", "idle"])
+def test_stop_from_any_state(state):
+    start = DWAState(1.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start)
+    loop.step()
+    b = loop.b
+    if state == "going_to_goal":
+        b.on_goal(Goal(x=15.0, y=5.0), loop.t)
+    elif state == "following_human":
+        b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
+    elif state == "following_messenger":
+        b.on_classification(Classification(shape="circle", confidence=0.9), loop.t)
+    elif state == "watching":
+        b.on_track(loop.track("messenger", 3.0, 5.0), loop.t)
+    elif state == "receiving_gesture":
+        b.on_track(loop.track("messenger", 3.0, 5.0), loop.t)
+        b.on_track(loop.track("messenger", 3.0, 5.0, 0.2, 0.0), loop.t)
+    assert b.state == state
+    assert b.on_command(HumanCommand(command="stop", confidence=0.6, human="alice"), loop.t)
+    out = loop.step()
+    assert out.state.state == "stopped" and out.cmd.emergency
+    assert (out.cmd.linear, out.cmd.angular) == (0.0, 0.0)
+    # Gestures and goals do not resume; an explicit human command does.
+    assert not b.on_classification(Classification(shape="circle", confidence=0.9), loop.t)
+    assert not b.on_goal(Goal(x=5.0, y=5.0), loop.t)
+    assert loop.step().state.state == "stopped"
+    assert b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
+    assert loop.step().state.state == "following_human"
+
+
+def test_stop_halts_from_full_speed_within_0_2_s_of_sim_time():
+    start = DWAState(1.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start, dt=0.01)
+    drive_to_full_speed(loop)
+    t_stop = loop.t
+    loop.b.on_command(HumanCommand(command="stop", confidence=0.9), loop.t)
+    while loop.robot.v > 1e-9:
+        loop.step()
+        assert loop.t - t_stop < 1.0
+    assert loop.t - t_stop <= 0.2 + 1e-9
+    assert loop.last.state.state == "stopped"
+
+
+def target_path(t: float, speed: float = 0.3) -> tuple[float, float, float, float]:
+    """A target walking east, then curving north: position [m] and velocity [m/s] at time t [s]."""
+    if t < 15.0:
+        return 3.0 + speed * t, 3.0, speed, 0.0
+    # quarter circle of radius 3 m around (7.5, 6.0)
+    phi = (t - 15.0) * speed / 3.0 - math.pi / 2
+    phi = min(phi, 0.0)
+    moving = phi < 0.0
+    return (7.5 + 3.0 * math.cos(phi), 6.0 + 3.0 * math.sin(phi),
+            -speed * math.sin(phi) if moving else 0.0, speed * math.cos(phi) if moving else 0.0)
+
+
+@pytest.mark.parametrize("label, command", [("person", "follow_me"), ("messenger", "follow_messenger")])
+def test_following_holds_the_set_distance(label, command):
+    start = DWAState(1.5, 3.0, 0.0)
+    loop = Loop(behaviour_at(start), start, dt=0.05)
+    loop.step()
+    assert loop.b.on_command(HumanCommand(command=command, confidence=0.9), loop.t)
+    fparams = loop.b.params.follow_human if label == "person" else loop.b.params.follow_messenger
+    errors = []
+    while loop.t < 40.0:
+        x, y, vx, vy = target_path(loop.t)
+        loop.step([(label, x, y, vx, vy)])
+        if loop.t > 5.0:  # after closing the initial gap
+            errors.append(math.hypot(x - loop.robot.x, y - loop.robot.y) - fparams.set_distance_m)
+    errors = np.abs(errors)
+    assert errors.max() <= 0.2, f"max distance error {errors.max():.3f} m"
+    assert loop.b.state == ("following_human" if label == "person" else "following_messenger")
+
+
+def test_following_holds_still_when_the_target_is_lost():
+    start = DWAState(1.5, 3.0, 0.0)
+    loop = Loop(behaviour_at(start, follow_lost_s=2.0), start)
+    loop.step()
+    loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
+    for _ in range(20):
+        loop.step([("person", 5.0, 3.0, 0.0, 0.0)])
+    assert loop.robot.v > 0.1
+    for _ in range(20):
+        out = loop.step()
+    assert out.cmd.linear == 0.0 and "target lost" in out.state.detail
+    for _ in range(40):
+        out = loop.step()
+    assert out.state.state == "watching"
+
+
+def test_following_does_not_drive_into_a_wall():
+    # The person stands behind a wall segment; the robot must stop short of it.
+    occupancy = open_hall()
+    occupancy.grid[40:80, 100] = 100  # wall at x = 5 m, y = 2..4 m
+    start = DWAState(2.0, 3.0, 0.0)
+    loop = Loop(behaviour_at(start, occupancy), start)
+    loop.step()
+    loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
+    for _ in range(200):
+        out = loop.step([("person", 7.0, 3.0, 0.0, 0.0)])
+    assert loop.robot.x < 5.0 - loop.limits.radius_m
+    assert "obstacle" in out.state.detail or out.cmd.linear == 0.0
