@@ -116,6 +116,9 @@ def d435_depth_rms_m(z_m, focal_px: float, noise: D435Noise = D435Noise()):
 def clip_box(box, width: int, height: int) -> tuple[int, int, int, int]:
     """Integer pixel bounds ``(c0, r0, c1, r1)`` (end exclusive) of a box clipped to the image.
 
+    Boxes follow the simulator's convention: ``x1`` is the first column,
+    ``x2`` one past the last (pixel column i is centred on u = i).
+
     Raises :class:`DepthUnavailable` (``empty box``) when nothing is left.
 
     >>> clip_box((-5.0, 10.2, 20.0, 30.0), 16, 40)
@@ -218,15 +221,15 @@ def box_depth(depth_mm: np.ndarray, box, params: DepthParams = DepthParams()) ->
     if params.method == "mean":
         keep = np.ones(values.size, dtype=bool)
         zhat = float(values.mean())
-        u, v = 0.5 * (c0 + c1), 0.5 * (r0 + r1)
+        u, v = 0.5 * (c0 + c1 - 1), 0.5 * (r0 + r1 - 1)
     else:
         mode = nearest_mode_m(values, params)
         width = params.bin_m + params.bin_per_m * mode
         keep = (values >= mode - 1.5 * width) & (values <= mode + params.thickness_m)
         zhat = float(np.median(values[keep]))
-        # pixel centres: +0.5 so that a region's mean is its geometric centre
-        u = float(c0 + cols[keep].mean() + 0.5)
-        v = float(r0 + rows[keep].mean() + 0.5)
+        # pixel column i has its centre at u = i (OpenCV's, and shared.camera's)
+        u = float(c0 + cols[keep].mean())
+        v = float(r0 + rows[keep].mean())
     used = values[keep]
     spread = float(1.4826 * np.median(np.abs(used - np.median(used))))
     return DepthEstimate(z_m=zhat, u_px=float(u), v_px=float(v), n_pixels=int(used.size), spread_m=spread,

@@ -46,8 +46,9 @@ from services.track.depth import D435Noise, d435_depth_rms_m
 
 def _default_radii() -> dict[str, float]:
     # Distance from the visible near surface to the target's centre [m].
-    # messenger: TurtleBot3 Burger-sized (~0.14 m wide); package_robot: TurtleBot2 (r = 0.177 m).
-    return {"messenger": 0.07, "package_robot": 0.177, "person": 0.12}
+    # messenger: TurtleBot3 Burger-sized box 0.138 m long x 0.178 m wide (0.069 head-on, 0.089 side-on);
+    # package_robot: TurtleBot2 (r = 0.177 m); person: a torso's half depth.
+    return {"messenger": 0.075, "package_robot": 0.177, "person": 0.12}
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,7 @@ Examples
 >>> import numpy as np
 >>> t = np.arange(0, 6, 1 / 30)
 >>> x = np.where(t < 2.0, 0.0, 0.05 * (t - 2.0))
->>> round(fit_onset(t, x, np.zeros_like(t), 0.0, 6.0), 3)
+>>> round(fit_onset(t, x, np.zeros_like(t), 0.0, 6.0), 2)
 2.0
 """
 

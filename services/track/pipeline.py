@@ -1,0 +1,219 @@
+"""Track's message-level core: detections + depth + camera info + odometry in, estimates and gestures out.
+
+:class:`TrackPipeline` holds no transport; :mod:`services.track.service`
+feeds it messages and publishes what it returns, and tests drive it
+directly. Per camera frame it
+
+1. pairs a :class:`~shared.messages.Detections` with the depth
+   :class:`~shared.messages.Image` of the same ``frame_seq`` (a bounded
+   buffer of recent depth frames);
+2. puts detections back in frame order: several detect workers share the
+   stream, so their results arrive out of order. A detection waits in a
+   short reorder buffer until it is the next frame and its depth frame is
+   there, or ``reorder_lag_frames`` newer results have come (the missing
+   frame was dropped upstream), or ``reorder_wait_s`` passed; a result for
+   a frame older than one already handled is stale and dropped (counted);
+3. picks the target's box (label, score), estimates its depth
+   (:mod:`~services.track.depth`), puts it on the ground plane
+   (:mod:`~services.track.ground`), and steps the Kalman filter
+   (:mod:`~services.track.kalman`) -- predict-only when the frame gave no
+   usable measurement;
+4. feeds the gesture segmenter (:mod:`~services.track.segment`).
+
+Every input is checked; bad input never raises, it calls ``reject(reason,
+detail)`` and the frame yields no measurement.
+"""
+
+from __future__ import annotations
+
+import collections
+import heapq
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from shared.camera import robot_to_map
+from shared.messages import CameraInfo, Detections, GestureTrace, Image, Odometry, TrackEstimate
+from services.track.depth import DepthParams, DepthUnavailable, box_depth
+from services.track.ground import GroundParams, ground_measurement, to_map
+from services.track.kalman import KalmanParams, TargetTracker
+from services.track.segment import GestureSegmenter, SegmentParams
+
+Reject = Callable[[str, str], None]
+
+
+@dataclass(frozen=True)
+class TrackParams:
+    """Parameters of :class:`TrackPipeline` (and, nested, of each algorithm)."""
+
+    label: str = "messenger"  # the class to track
+    min_score: float = 0.3  # boxes below this score are ignored
+    depth_buffer: int = 30  # depth frames kept for pairing (~1 s at 30 Hz)
+    reorder_wait_s: float = 0.15  # longest a detection waits for earlier frames [s, wall clock]
+    reorder_lag_frames: int = 3  # a missing frame is given up once a detection this many frames newer is queued
+    reorder_max: int = 16  # detections held at most; beyond, the oldest is processed
+    odom_to_map: tuple[float, float, float] = (0.0, 0.0, 0.0)  # pose of the odom frame in the map (x, y, yaw)
+    depth: DepthParams = field(default_factory=DepthParams)
+    ground: GroundParams = field(default_factory=GroundParams)
+    kalman: KalmanParams = field(default_factory=KalmanParams)
+    segment: SegmentParams = field(default_factory=SegmentParams)
+
+
+@dataclass
+class FrameResult:
+    """What one processed frame produced."""
+
+    frame_seq: int
+    estimate: TrackEstimate | None = None
+    gesture: GestureTrace | None = None
+    measured: bool = False
+
+
+def _ignore(reason: str, detail: str) -> None:
+    pass
+
+
+class TrackPipeline:
+    """Stateful per-target tracking pipeline; see the module docstring."""
+
+    def __init__(self, params: TrackParams = TrackParams(), reject: Reject = _ignore) -> None:
+        self.params = params
+        self.reject = reject
+        self.tracker = TargetTracker(params.kalman)
+        self.segmenter = GestureSegmenter(params.segment)
+        self.info: CameraInfo | None = None
+        self.odom: Odometry | None = None
+        self.depth: collections.OrderedDict[int, Image] = collections.OrderedDict()
+        self._pending: list[tuple[int, float, Detections]] = []  # heap of (frame_seq, arrival wall time, msg)
+        self._pending_seqs: set[int] = set()
+        self.last_seq: int | None = None  # last frame handled
+        self.last_stamp: float | None = None
+
+    # ---- inputs ------------------------------------------------------------
+    def on_camera_info(self, info: CameraInfo) -> None:
+        self.info = info
+
+    def on_odom(self, odom: Odometry) -> None:
+        self.odom = odom
+
+    def on_depth(self, image: Image) -> None:
+        if image.encoding != "depth_mm":
+            self.reject("bad depth image", f"encoding {image.encoding!r}, expected depth_mm")
+            return
+        self.depth[image.frame_seq] = image
+        self.depth.move_to_end(image.frame_seq)
+        while len(self.depth) > self.params.depth_buffer:
+            self.depth.popitem(last=False)
+
+    def on_detections(self, det: Detections, now_wall: float) -> list[FrameResult]:
+        """Queue one detector result; returns the frames that became ready."""
+        if self.last_seq is not None and det.frame_seq <= self.last_seq:
+            self.reject("stale detections", f"frame {det.frame_seq} arrived after frame {self.last_seq}")
+            return self.poll(now_wall)
+        if det.frame_seq in self._pending_seqs:
+            self.reject("duplicate detections", f"frame {det.frame_seq} already queued")
+            return self.poll(now_wall)
+        heapq.heappush(self._pending, (det.frame_seq, now_wall, det))
+        self._pending_seqs.add(det.frame_seq)
+        return self.poll(now_wall)
+
+    def poll(self, now_wall: float) -> list[FrameResult]:
+        """Process every queued detection that is ready, in frame order."""
+        out = []
+        while self._pending:
+            seq, arrived, det = self._pending[0]
+            in_order = self.last_seq is None or seq == self.last_seq + 1
+            have_depth = seq in self.depth
+            waited = now_wall - arrived >= self.params.reorder_wait_s
+            full = len(self._pending) > self.params.reorder_max
+            newest = max(q for q, _, _ in self._pending)
+            overtaken = newest - seq >= self.params.reorder_lag_frames and have_depth
+            # in order with its depth: go. Out of order (an earlier frame may still come) or
+            # without depth: wait, up to reorder_wait_s or while the buffer has room.
+            if not ((in_order and have_depth) or overtaken or waited or full):
+                break
+            heapq.heappop(self._pending)
+            self._pending_seqs.discard(seq)
+            out.append(self._process(det))
+        return out
+
+    # ---- one frame ---------------------------------------------------------
+    def _measure(self, det: Detections, depth_img: Image, info: CameraInfo):
+        p = self.params
+        boxes = [b for b in det.boxes if b.label == p.label and b.score >= p.min_score]
+        if not boxes:
+            return None
+        box = max(boxes, key=lambda b: b.score)
+        arr = depth_img.to_array()
+        try:
+            est = box_depth(arr, (box.x1, box.y1, box.x2, box.y2), p.depth)
+        except DepthUnavailable as exc:
+            self.reject(exc.reason, f"frame {det.frame_seq}: {exc}")
+            return None
+        try:
+            m = ground_measurement(est.u_px, est.v_px, est.z_m, info, p.ground.radius_for(p.label), p.ground)
+        except ValueError as exc:
+            self.reject("no valid depth", f"frame {det.frame_seq}: {exc}")
+            return None
+        if not (math.isfinite(m.x_m) and math.isfinite(m.y_m) and np.all(np.isfinite(m.covariance))):
+            self.reject("no valid depth", f"frame {det.frame_seq}: non-finite ground point")
+            return None
+        return m
+
+    def _frame_ok(self, det: Detections, depth_img: Image | None, info: CameraInfo) -> bool:
+        if depth_img is None:
+            self.reject("no depth frame", f"frame {det.frame_seq} has no depth image (buffer holds {len(self.depth)})")
+            return False
+        h, w = depth_img.shape
+        if (det.width, det.height) != (w, h):
+            self.reject("size mismatch", f"frame {det.frame_seq}: RGB {det.width}x{det.height} vs depth {w}x{h}")
+            return False
+        if (info.width, info.height) != (w, h):
+            self.reject("size mismatch", f"frame {det.frame_seq}: camera info {info.width}x{info.height} vs depth {w}x{h}")
+            return False
+        return True
+
+    def _observer_map_pose(self) -> tuple[float, float, float] | None:
+        if self.odom is None:
+            return None
+        ox, oy, oyaw = self.params.odom_to_map
+        mx, my = robot_to_map(self.odom.x, self.odom.y, ox, oy, oyaw)
+        return float(mx), float(my), float(oyaw + self.odom.yaw)
+
+    def _process(self, det: Detections) -> FrameResult:
+        result = FrameResult(det.frame_seq)
+        self.last_seq = det.frame_seq if self.last_seq is None else max(self.last_seq, det.frame_seq)
+        info = self.info
+        if info is None:
+            self.reject("no camera info", f"frame {det.frame_seq}: no camera/info received yet")
+            return result
+        stamp = det.frame_stamp
+        if self.last_stamp is not None and stamp < self.last_stamp:
+            self.reject("stale detections", f"frame {det.frame_seq} stamp {stamp} older than {self.last_stamp}")
+            return result
+        depth_img = self.depth.get(det.frame_seq)
+        m = self._measure(det, depth_img, info) if self._frame_ok(det, depth_img, info) else None
+        z = None if m is None else np.array([m.x_m, m.y_m])
+        state = self.tracker.step(stamp, z, None if m is None else m.covariance)
+        if state is None:
+            return result
+        self.last_stamp = stamp
+        result.measured = state.updated
+        if state.gated:
+            self.reject("gated measurement", f"frame {det.frame_seq}: measurement far from the prediction")
+        pose = self._observer_map_pose()
+        map_x = map_y = math.nan
+        if pose is not None:
+            map_x, map_y = (float(v) for v in to_map(state.x, state.y, *pose))
+        result.estimate = TrackEstimate(
+            label=self.params.label, x=state.x, y=state.y, vx=state.vx, vy=state.vy,
+            covariance=[float(v) for v in state.covariance.ravel()], map_x=map_x, map_y=map_y,
+            range_m=0.0 if m is None else m.range_m, valid=state.valid, stamp=stamp)
+        gesture = self.segmenter.feed(stamp, state.x, state.y, state.valid and state.updated,
+                                      None if z is None else (float(z[0]), float(z[1])))
+        if gesture is not None:
+            ox, oy, oyaw = pose if pose is not None else (math.nan, math.nan, math.nan)
+            result.gesture = gesture.to_message(ox, oy, oyaw)
+        return result
