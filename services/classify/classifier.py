@@ -113,7 +113,7 @@ class RobustParams:
     classes: dict[str, ClassModel] = field(default_factory=_perfect_models)
     threshold: float = 0.6
     gate: float = 4.5
-    min_solidity: float = 0.55
+    min_solidity: float = 0.4
     cov_floor: float = 0.01
 
 
