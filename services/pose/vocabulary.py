@@ -45,6 +45,7 @@ target comes from the ray shoulder -> wrist (:func:`pointing_target`).
 
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass, field
 
@@ -125,10 +126,10 @@ ARM_SIDE = ArmAngles(90.0, 90.0, 90.0, 90.0)
 ARM_UP = ArmAngles(165.0, 90.0, 170.0, 90.0)
 #: Hand laid on the top of the head, elbow raised out to the side (wrist ~3 cm above the head top).
 ARM_HAND_ON_HEAD = ArmAngles(145.0, 80.0, 100.0, -90.0)
-#: Hand on the hip, elbow out to the side (akimbo).
-ARM_HAND_ON_HIP = ArmAngles(40.0, 105.0, 45.0, -100.0)
-#: Elbow raised forward, forearm horizontal across the chest past the midline (arms crossed).
-ARM_CROSSED = ArmAngles(55.0, 0.0, 93.0, -96.0)
+#: Hand on the waist above the hip, elbow out to the side and a little back (akimbo).
+ARM_HAND_ON_HIP = ArmAngles(50.0, 125.0, 45.0, -65.0)
+#: Elbow raised forward, forearm horizontal across the chest, wrist in front of the other shoulder (arms crossed).
+ARM_CROSSED = ArmAngles(70.0, -15.0, 81.0, -102.0)
 
 POSES: dict[str, PoseDef] = {
     "neutral": PoseDef(ARM_DOWN, ARM_DOWN, "none", 0, "standing, both arms hanging"),
@@ -211,9 +212,12 @@ class ClassifierParams:
     head_top_above_ears_sw: float = 0.4  # [sw] the head top is this far above the ears' mid-point
     head_max_dist_sw: float = 0.6  # [sw] hand on head: wrist this close to the head top
     head_min_elbow_elev_deg: float = 60.0  # ... with the elbow raised at least this much
-    hip_max_dist_sw: float = 0.75  # [sw] hand on hip: wrist this close to its own hip ...
-    hip_min_elbow_out_sw: float = 0.28  # [sw] ... and the elbow this far out beyond the shoulder
-    cross_min_across_sw: float = 0.08  # [sw] crossed: wrist this far past the body midline
+    hip_max_dist_sw: float = 0.9  # [sw] hand on hip: wrist this close to its own hip ...
+    hip_min_elbow_out_sw: float = 0.18  # [sw] ... and the elbow this far out beyond the shoulder
+    cross_max_wrist_out_sw: float = 0.1  # [sw] crossed: wrist at most this far out on its own side of the midline ...
+    cross_max_fore_az_deg: float = -45.0  # ... the forearm pointing across the body ...
+    cross_min_fore_elev_deg: float = 55.0  # ... roughly horizontal ...
+    cross_max_fore_elev_deg: float = 130.0
     cross_max_below_shoulder_sw: float = 1.2  # [sw] ... no lower than this below the shoulders
     cross_max_above_shoulder_sw: float = 0.5  # [sw] ... no higher than this above them
 
@@ -326,6 +330,7 @@ def read_arm(frame: BodyFrame, lm: np.ndarray, side: str, params: ClassifierPara
     straightness = float(np.linalg.norm(whole)) / length if length > 1e-9 else 0.0
     elev, az = _angles(whole, s)
     elbow_elev, _ = _angles(upper, s)
+    fore_elev, fore_az = _angles(W - E, s)
     reading = ArmReading(straightness=straightness, elevation_deg=elev, azimuth_deg=az, visibility=visibility)
     straight = straightness >= params.straight_ratio
     bent = straightness <= params.bent_ratio
@@ -334,14 +339,15 @@ def read_arm(frame: BodyFrame, lm: np.ndarray, side: str, params: ClassifierPara
     head = 0.5 * (frame.to_body(LEFT_EAR) + frame.to_body(RIGHT_EAR)) if ears_ok else frame.to_body(NOSE)
     head_top = head + np.array([0.0, 0.0, params.head_top_above_ears_sw])
     own_hip = frame.to_body(hip) if lm[hip, 3] >= params.min_visibility else None
-    across = s * W[1]  # wrist position along the own side, from the midline [sw]; negative = past the midline
+    across = s * W[1]  # [sw] wrist position towards the own side, from the midline; negative = past the midline
     elbow_out = s * E[1] - s * S[1]  # [sw] elbow beyond the shoulder, outwards
 
     if straight and elev >= params.up_min_elev_deg:
         reading.state = "up"
     elif bent and np.linalg.norm(W - head_top) <= params.head_max_dist_sw and elbow_elev >= params.head_min_elbow_elev_deg:
         reading.state = "head"
-    elif (bent and across <= -params.cross_min_across_sw
+    elif (across <= params.cross_max_wrist_out_sw and fore_az <= params.cross_max_fore_az_deg
+          and params.cross_min_fore_elev_deg <= fore_elev <= params.cross_max_fore_elev_deg
           and -params.cross_max_below_shoulder_sw <= W[2] - S[2] <= params.cross_max_above_shoulder_sw):
         reading.state = "cross"
     elif (not straight and own_hip is not None and np.linalg.norm(W - own_hip) <= params.hip_max_dist_sw
@@ -353,7 +359,7 @@ def read_arm(frame: BodyFrame, lm: np.ndarray, side: str, params: ClassifierPara
     elif straight and (params.point_min_elev_deg <= elev <= params.point_max_elev_deg
                        and params.point_min_az_deg <= az <= params.point_max_az_deg):
         reading.state = "point"
-    elif elev <= params.down_max_elev_deg:
+    elif not bent and elev <= params.down_max_elev_deg:
         reading.state = "down"
     else:
         reading.state = "other"
@@ -440,3 +446,200 @@ def classify_frame(points: np.ndarray, params: ClassifierParams = ClassifierPara
     if label == "unknown":
         result.reason = f"arms {left.state}/{right.state} are no pose of the vocabulary"
     return result
+
+
+# --------------------------------------------------------------------------
+# Pointing: ray -> map target
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Station:
+    """A named place on the map that a human can point at."""
+
+    name: str
+    x: float  # [m] map frame
+    y: float  # [m]
+
+
+@dataclass(frozen=True)
+class PointingParams:
+    """Settings of :func:`pointing_target`."""
+
+    max_station_angle_deg: float = 15.0  # a station within this (horizontal) angle of the ray is the target
+    max_range_m: float = 20.0  # targets farther than this from the human are not believed
+    min_down_deg: float = 3.0  # the ray must dip at least this below the horizon to meet the floor
+    prefer_station: bool = True  # snap to a station when one is near the ray, else the floor point wins
+
+
+@dataclass
+class PointingTarget:
+    """Where a pointing ray leads: ``kind`` is "station", "floor" or "none"."""
+
+    kind: str = "none"
+    x: float = math.nan  # [m] map frame
+    y: float = math.nan  # [m]
+    station: str = ""
+    angle_off_deg: float = math.nan  # [deg] station's horizontal angle from the ray
+
+
+def pointing_target(origin, direction, stations: list[Station] | tuple[Station, ...] = (),
+                    params: PointingParams = PointingParams()) -> PointingTarget:
+    """Turn a pointing ray into a map target: the nearest named station to the ray, or its floor point.
+
+    Parameters
+    ----------
+    origin : array-like, (2,) or (3,)
+        Ray start in the map frame [m] (the shoulder; z = height above the floor).
+        A 2D ray has no height and can only select a station.
+    direction : array-like, same length as origin
+        Ray direction (shoulder -> wrist); need not be unit length.
+    stations : list of Station
+        Candidate named places.
+    params : PointingParams
+
+    Returns
+    -------
+    PointingTarget
+        ``kind="none"`` when the ray meets neither a station nor the floor within range.
+
+    Examples
+    --------
+    >>> st = [Station("dock", 5.0, 0.2), Station("shelf", 0.0, 5.0)]
+    >>> pointing_target((0.0, 0.0, 1.4), (1.0, 0.0, -0.28), st).station
+    'dock'
+    >>> t = pointing_target((0.0, 0.0, 1.4), (1.0, 0.0, -0.28))
+    >>> t.kind, round(t.x, 2), round(t.y, 2)
+    ('floor', 5.0, 0.0)
+    >>> pointing_target((0.0, 0.0, 1.4), (1.0, 0.0, 0.5)).kind  # pointing at the sky
+    'none'
+    """
+    o = np.asarray(origin, dtype=float).ravel()
+    d = np.asarray(direction, dtype=float).ravel()
+    if o.shape != d.shape or o.size not in (2, 3) or not (np.all(np.isfinite(o)) and np.all(np.isfinite(d))):
+        return PointingTarget()
+    horizontal = float(np.hypot(d[0], d[1]))
+    if horizontal < 1e-9:
+        return PointingTarget()  # pointing straight up or down: no direction on the map
+    heading = math.atan2(d[1], d[0])
+    floor = PointingTarget()
+    if o.size == 3:
+        norm = float(np.linalg.norm(d))
+        if -d[2] / norm >= math.sin(math.radians(params.min_down_deg)) and o[2] > 0:
+            s = -o[2] / d[2]
+            fx, fy = o[0] + s * d[0], o[1] + s * d[1]
+            if math.hypot(fx - o[0], fy - o[1]) <= params.max_range_m:
+                floor = PointingTarget(kind="floor", x=float(fx), y=float(fy))
+    best: PointingTarget | None = None
+    for st in stations:
+        dx, dy = st.x - o[0], st.y - o[1]
+        dist = math.hypot(dx, dy)
+        if dist < 1e-6 or dist > params.max_range_m:
+            continue
+        off = abs(math.degrees(math.atan2(math.sin(math.atan2(dy, dx) - heading), math.cos(math.atan2(dy, dx) - heading))))
+        if off <= params.max_station_angle_deg and (best is None or off < best.angle_off_deg):
+            best = PointingTarget(kind="station", x=st.x, y=st.y, station=st.name, angle_off_deg=off)
+    if best is not None and (params.prefer_station or floor.kind == "none"):
+        return best
+    return floor
+
+
+# --------------------------------------------------------------------------
+# Debounce (on message stamps, never the wall clock)
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DebounceParams:
+    """Settings of :class:`Debouncer`."""
+
+    hold_s: float = 0.5  # [s] of stamps a label must hold before it counts
+    max_gap_s: float = 0.5  # [s] a longer silence between frames restarts the hold (the stream stalled)
+    repeat_s: float = 1.0  # [s] while the pose is held, repeat the command this often (lost-message safety)
+    max_dropout_s: float = 0.2  # [s] "unknown" frames (noise, brief occlusion) this short do not break a hold
+    window: int = 64  # frames kept for the confidence mean and the payloads (bounded memory)
+
+
+@dataclass
+class Held:
+    """A label that has held long enough: emitted by :meth:`Debouncer.update`."""
+
+    label: str
+    since: float  # [s] stamp of its first frame
+    held_s: float  # [s]
+    frames: int
+    confidence: float  # mean per-frame confidence over the hold
+    payloads: list = field(default_factory=list)  # per-frame extras (targets, positions) of the last frames, oldest first
+    first: bool = True  # True on the first emission of this hold
+
+
+class Debouncer:
+    """Turns per-frame labels into commands that held for ``hold_s`` of message stamps.
+
+    Any frame with a different label restarts the hold; so does a gap longer
+    than ``max_gap_s`` between stamps. Frames labelled ``dropout`` ("unknown":
+    the arms could not be read) for at most ``max_dropout_s`` since the last
+    agreeing frame are skipped instead (they neither count nor break the hold). Labels in ``quiet`` ("neutral",
+    "unknown") are tracked but never emitted. A stamp older than the last one
+    is refused (returns None and counts in :attr:`out_of_order`).
+
+    Examples
+    --------
+    >>> deb = Debouncer(DebounceParams(hold_s=0.5))
+    >>> [deb.update(t, "stop") is not None for t in (0.0, 0.2, 0.4, 0.5, 0.6)]
+    [False, False, False, True, False]
+    >>> deb.update(0.7, "neutral") is None, deb.update(0.8, "stop") is None
+    (True, True)
+    >>> deb.update(0.9, "unknown") is None, deb.update(1.3, "stop").held_s  # a 0.1 s dropout does not reset
+    (True, 0.5)
+    """
+
+    def __init__(self, params: DebounceParams = DebounceParams(), quiet: tuple[str, ...] = ("neutral", "unknown"),
+                 dropout: str = "unknown") -> None:
+        self.params = params
+        self.quiet = quiet
+        self.dropout = dropout
+        self.last_agree = 0.0
+        self.label: str | None = None
+        self.since = 0.0
+        self.last_stamp: float | None = None
+        self.last_emit: float | None = None
+        self.frames = 0
+        self.confidences: collections.deque[float] = collections.deque(maxlen=params.window)
+        self.payloads: collections.deque = collections.deque(maxlen=params.window)
+        self.out_of_order = 0
+
+    def reset(self) -> None:
+        self.label = None
+        self.last_emit = None
+        self.frames = 0
+        self.confidences.clear()
+        self.payloads.clear()
+
+    def update(self, stamp: float, label: str, confidence: float = 1.0, payload=None) -> Held | None:
+        """Feed one frame; return a :class:`Held` when ``label`` has held ``hold_s`` (and on each repeat)."""
+        if not math.isfinite(stamp) or (self.last_stamp is not None and stamp < self.last_stamp):
+            self.out_of_order += 1
+            return None
+        if self.last_stamp is not None and stamp - self.last_stamp > self.params.max_gap_s:
+            self.reset()
+        self.last_stamp = stamp
+        if (label == self.dropout and self.label is not None and self.label != label
+                and stamp - self.last_agree <= self.params.max_dropout_s):
+            return None
+        if label != self.label:
+            self.reset()
+            self.label, self.since = label, stamp
+        self.last_agree = stamp
+        self.frames += 1
+        self.confidences.append(float(confidence))
+        self.payloads.append(payload)
+        held = stamp - self.since
+        if label in self.quiet or held < self.params.hold_s - 1e-9:
+            return None
+        first = self.last_emit is None
+        if not first and stamp - self.last_emit < self.params.repeat_s - 1e-9:
+            return None
+        self.last_emit = stamp
+        return Held(label=label, since=self.since, held_s=held, frames=self.frames,
+                    confidence=float(np.mean(self.confidences)), payloads=list(self.payloads), first=first)

@@ -1,0 +1,217 @@
+"""``waggle pose --robot ID [--backend sim|mediapipe]``: a human's body pose -> debounced commands.
+
+Inputs (robot ``ID``'s domain):
+
+* ``--backend sim`` (default): landmarks rendered by the simulator on
+  ``keys.sim_landmarks(ID)``; ``--backend mediapipe``: RGB frames on
+  ``keys.rgb(ID)``, run through MediaPipe (needs the ``human`` extra);
+* ``keys.camera_info(ID)``: the camera geometry (to place the person and the
+  pointing ray on the map);
+* ``keys.odom(ID)``: the robot's odometry; its map pose is the start pose
+  (``--pose X,Y,YAW``) composed with the odometry.
+
+Outputs: ``keys.landmarks(ID)`` (every landmark set it reads) and
+``keys.human_command(ID)`` (a :class:`~shared.messages.HumanCommand` when a
+pose has held 0.5 s of message stamps, repeated every second while it is held).
+
+Every input is validated: a landmark message with the wrong number of points,
+an image that is not rgb8, camera info or odometry that does not decode are
+counted in the status (``rejected``) and logged (rate-limited), and never give
+a command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import yaml
+
+from services.pose.backends import INSTALL_HINT, MediaPipeBackend, SimBackend, mediapipe_available
+from services.pose.reader import CommandReader, ReaderParams
+from services.pose.vocabulary import Station
+from shared import keys
+from shared.camera import robot_to_map
+from shared.messages import CameraInfo, Image, MessageError, Odometry, PoseLandmarks
+from shared.service import Service, Transport, run_service, service_parser
+
+NAME = "pose"
+BACKENDS = ("sim", "mediapipe")
+
+
+def parse_pose(text: str) -> tuple[float, float, float]:
+    """``"X,Y,YAW"`` [m, m, rad] -> a tuple; ValueError with a clear message otherwise.
+
+    >>> parse_pose("1.5,-2,0.25")
+    (1.5, -2.0, 0.25)
+    """
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise ValueError(f"--pose {text!r}: expected X,Y,YAW numbers") from None
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise ValueError(f"--pose {text!r}: expected three finite numbers X,Y,YAW")
+    return values  # type: ignore[return-value]
+
+
+def parse_station(text: str) -> Station:
+    """``"NAME=X,Y"`` -> a :class:`Station`.
+
+    >>> parse_station("dock=4,1.5")
+    Station(name='dock', x=4.0, y=1.5)
+    """
+    name, sep, xy = text.partition("=")
+    parts = xy.split(",")
+    try:
+        x, y = (float(p) for p in parts)
+    except ValueError:
+        raise ValueError(f"--station {text!r}: expected NAME=X,Y") from None
+    if not sep or not name.strip() or not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(f"--station {text!r}: expected NAME=X,Y")
+    return Station(name.strip(), x, y)
+
+
+def load_stations(path: str | Path) -> list[Station]:
+    """Stations from a YAML file with a ``stations:`` mapping ``name: [x, y]`` (a robot config works).
+
+    Raises ValueError (naming the file and the entry) on anything malformed; OSError if unreadable.
+    """
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not valid YAML ({exc.__class__.__name__})") from None
+    if data is None:
+        return []
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping with a 'stations' key")
+    raw = data.get("stations", {}) or {}
+    if not isinstance(raw, dict):
+        raise ValueError(f"{path}: 'stations' must map names to [x, y]")
+    out = []
+    for name, xy in raw.items():
+        ok = isinstance(xy, (list, tuple)) and len(xy) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xy)
+        if not ok or not all(math.isfinite(float(v)) for v in xy):
+            raise ValueError(f"{path}: stations.{name}: expected [x, y] in metres, got {xy!r}")
+        out.append(Station(str(name), float(xy[0]), float(xy[1])))
+    return out
+
+
+class PoseService(Service):
+    """Reads one human's pose from the robot's camera and publishes debounced commands."""
+
+    def __init__(self, transport: Transport, robot: str, backend: str = "sim", *, start_pose=(0.0, 0.0, 0.0),
+                 stations=(), params: ReaderParams | None = None, worker: str | None = None,
+                 mediapipe_backend: MediaPipeBackend | None = None) -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown backend {backend!r}; one of {BACKENDS}")
+        super().__init__(transport, robot, NAME, worker)
+        self.backend_name = backend
+        self.start_pose = tuple(float(v) for v in start_pose)
+        self.reader = CommandReader(params or ReaderParams(), stations)
+        self.info: CameraInfo | None = None
+        self.odom: Odometry | None = None
+        self.commands = 0
+        self._info_inbox = self.latest(keys.camera_info(robot), CameraInfo)
+        self._odom_inbox = self.latest(keys.odom(robot), Odometry)
+        if backend == "sim":
+            self.backend = SimBackend()
+            self._input = self.latest(keys.sim_landmarks(robot), PoseLandmarks, drives_clock=True)
+        else:
+            self.backend = mediapipe_backend or MediaPipeBackend(static_image_mode=False)
+            self._input = self.latest(keys.rgb(robot), Image, drives_clock=True)
+        self._seen_counts: dict[str, int] = {}
+
+    def robot_pose(self) -> tuple[float, float, float]:
+        """The robot's map pose: the start pose composed with the newest odometry."""
+        sx, sy, syaw = self.start_pose
+        if self.odom is None:
+            return sx, sy, syaw
+        mx, my = robot_to_map(self.odom.x, self.odom.y, sx, sy, syaw)
+        return float(mx), float(my), syaw + self.odom.yaw
+
+    def _landmarks(self) -> PoseLandmarks | None:
+        msg = self._input.take()
+        if msg is None:
+            return None
+        if isinstance(msg, PoseLandmarks):
+            return self.backend.process(msg)
+        try:
+            return self.backend.process_image(msg)
+        except MessageError as exc:
+            self.reject("image not rgb8", str(exc))
+            return None
+
+    def step(self) -> None:
+        if (info := self._info_inbox.take()) is not None:
+            self.info = info
+        if (odom := self._odom_inbox.take()) is not None:
+            self.odom = odom
+        lm = self._landmarks()
+        if lm is None:
+            return
+        self.processed += 1
+        self.publish(keys.landmarks(self.robot), lm)
+        frame, cmd = self.reader.update(lm, self.info, self.robot_pose())
+        for reason, count in self.reader.counts.items():
+            new = count - self._seen_counts.get(reason, 0)
+            if new > 0:
+                self._seen_counts[reason] = count
+                for _ in range(new):
+                    self.reject(reason, f"{lm.human or 'human'} at stamp {lm.stamp:.3f}")
+        if cmd is None:
+            return
+        self.commands += 1
+        self.publish(keys.human_command(self.robot), cmd)
+        log = self.log.warning if cmd.command == "stop" else self.log.info
+        log("command %s%s from %s (confidence %.2f, human at %.2f, %.2f)", cmd.command,
+            f" {cmd.package}" if cmd.command == "package" else "", cmd.human, cmd.confidence, cmd.human_x, cmd.human_y)
+
+    def close(self) -> None:
+        super().close()
+        self.backend.close()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = service_parser(NAME, "read a human's body pose and publish debounced commands (go_to, follow, package, stop)")
+    parser.add_argument("--backend", choices=BACKENDS, default="sim", help="landmarks from the simulator (default) or MediaPipe on RGB")
+    parser.add_argument("--pose", default="0,0,0", help="the robot's start pose on the map, X,Y,YAW [m, m, rad] (default 0,0,0)")
+    parser.add_argument("--station", action="append", default=[], metavar="NAME=X,Y", help="a named place to point at (repeatable)")
+    parser.add_argument("--stations", default=None, metavar="FILE", help="YAML with 'stations: {name: [x, y]}' (default: --config's)")
+    parser.add_argument("--hold", type=float, default=0.5, help="seconds of stamps a pose must hold (default 0.5)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args, _ = parser.parse_known_args(argv)
+    # Check what run_service cannot: our own flags, before any zenoh session opens.
+    try:
+        start = parse_pose(args.pose)
+        stations = [parse_station(s) for s in args.station]
+        stations_file = args.stations or args.config
+        if stations_file:
+            stations += load_stations(stations_file)
+        if not (math.isfinite(args.hold) and 0.0 < args.hold <= 10.0):
+            raise ValueError(f"--hold {args.hold}: expected seconds in (0, 10]")
+    except (ValueError, OSError) as exc:
+        print(f"waggle pose: {exc}", file=sys.stderr)
+        return 2
+    if args.backend == "mediapipe" and not mediapipe_available():
+        print(f"waggle pose: --backend mediapipe needs the 'human' extra: {INSTALL_HINT}", file=sys.stderr)
+        return 2
+    params = ReaderParams()
+    params = ReaderParams(classifier=params.classifier, pointing=params.pointing, body=params.body,
+                          debounce=type(params.debounce)(hold_s=args.hold))
+
+    def factory(transport: Transport, ns: argparse.Namespace) -> PoseService:
+        return PoseService(transport, ns.robot, ns.backend, start_pose=start, stations=stations, params=params, worker=ns.worker)
+
+    return run_service(argv, parser, factory)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
