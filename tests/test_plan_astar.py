@@ -71,6 +71,17 @@ def test_path_validator_rejects_bad_paths():
     assert not path_is_valid(blocked, [])[0]
 
 
+def test_unreachable_through_a_diagonal_gap_is_found_by_search():
+    # Two rooms that touch only at a corner: one 8-connected region, but no path without corner cutting.
+    grid = np.zeros((20, 20), dtype=np.int8)
+    grid[:10, 10:] = 100
+    grid[10:, :10] = 100
+    cm = build_costmap(make_map(grid), CostmapParams(robot_radius_m=0.0, safety_margin_m=0.0))
+    result = plan_path(cm, (-0.5, 2.5), (0.5, 3.5))
+    assert result.status == "unreachable" and "no collision-free path" in result.reason
+    assert result.cells_expanded == 100  # the whole first room
+
+
 def test_no_corner_cutting_through_diagonal_gap():
     # Two obstacles touching only at a corner: the diagonal between them is closed.
     blocked = np.zeros((4, 4), dtype=bool)
@@ -129,9 +140,8 @@ def test_unreachable_goal_has_status_and_no_path():
     cm = build_costmap(two_rooms(), CostmapParams(robot_radius_m=0.1))
     result = plan_path(cm, (0.0, 3.5), (3.0, 3.5))
     assert result.status == "unreachable"
-    assert "no collision-free path" in result.reason
+    assert "separate free regions" in result.reason  # found without searching
     assert len(result.path_xy) == 0 and math.isnan(result.length_m)
-    assert result.cells_expanded > 0
     # Same side: fine.
     assert plan_path(cm, (0.0, 3.5), (1.0, 4.0)).ok
 

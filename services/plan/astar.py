@@ -299,6 +299,9 @@ def plan_path(costmap: Costmap, start_xy: tuple[float, float], goal_xy: tuple[fl
                                      f"obstacle and no free cell is within {params.start_snap_m:.2f} m")
         note = f"start moved {math.dist(snap, start_cell) * costmap.resolution:.2f} m out of the inflation zone"
         start_cell = snap
+    labels = costmap.components()
+    if labels[start_cell] != labels[goal_cell]:  # different free regions: no search needed
+        return PlanResult(status="unreachable", reason="start and goal lie in separate free regions of the map")
     found = astar_grid(costmap.blocked, start_cell, goal_cell, max_expansions=params.max_expansions)
     if not found.cells:
         why = "search limit reached" if found.limit_hit else "no collision-free path joins start and goal"

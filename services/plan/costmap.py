@@ -79,6 +79,18 @@ class Costmap:
     origin_x: float = 0.0  # [m]
     origin_y: float = 0.0  # [m]
     params: CostmapParams = field(default_factory=CostmapParams)
+    _components: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    def components(self) -> np.ndarray:
+        """Labels (int32, rows x cols) of the 8-connected free regions; 0 on blocked cells. Cached.
+
+        8-connectivity here lets diagonals cut corners, so two cells with
+        different labels are certainly not joined by any planner path.
+        """
+        if self._components is None:
+            _, labels = cv2.connectedComponents((~self.blocked).astype(np.uint8), connectivity=8)
+            self._components = labels.astype(np.int32)
+        return self._components
 
     @property
     def rows(self) -> int:
@@ -190,3 +202,45 @@ def build_costmap(occupancy: OccupancyMap, params: CostmapParams | None = None,
     blocked = lethal | (clearance < params.inflation_m)
     return Costmap(lethal=lethal, blocked=blocked, clearance_m=clearance, resolution=float(occupancy.resolution),
                    origin_x=float(occupancy.origin_x), origin_y=float(occupancy.origin_y), params=params)
+
+
+def occupancy_from_polygons(polygons, x_min: float, y_min: float, x_max: float, y_max: float,
+                            resolution: float = 0.05, source: str = "") -> OccupancyMap:
+    """Rasterise obstacle footprints (each an (N, 2) polygon [m], map frame) into an OccupancyMap.
+
+    A cell is occupied when its centre lies inside a polygon (matplotlib's
+    point-in-polygon, vectorised over the polygon's bounding box of cells);
+    a polygon too thin to contain any centre still occupies the cell of its
+    centroid. The rest is free.
+
+    >>> m = occupancy_from_polygons([np.array([[1.0, 1.0], [2.0, 1.0], [2.0, 1.5], [1.0, 1.5]])], 0, 0, 3, 2, 0.5)
+    >>> m.grid.tolist()
+    [[0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0], [0, 0, 100, 100, 0, 0], [0, 0, 0, 0, 0, 0]]
+    """
+    from matplotlib.path import Path as PolygonPath
+
+    if not (resolution > 0 and x_max > x_min and y_max > y_min):
+        raise ValueError("occupancy_from_polygons: need resolution > 0 and a non-empty extent")
+    cols = int(math.ceil((x_max - x_min) / resolution - 1e-9))
+    rows = int(math.ceil((y_max - y_min) / resolution - 1e-9))
+    mask = np.zeros((rows, cols), dtype=bool)
+    for poly in polygons:
+        pts = np.asarray(poly, dtype=float)
+        c0 = max(int(math.floor((pts[:, 0].min() - x_min) / resolution)), 0)
+        c1 = min(int(math.ceil((pts[:, 0].max() - x_min) / resolution)), cols)
+        r0 = max(int(math.floor((pts[:, 1].min() - y_min) / resolution)), 0)
+        r1 = min(int(math.ceil((pts[:, 1].max() - y_min) / resolution)), rows)
+        if c0 >= c1 or r0 >= r1:
+            continue
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        centres = np.stack([x_min + (cc.ravel() + 0.5) * resolution, y_min + (rr.ravel() + 0.5) * resolution], axis=1)
+        inside = PolygonPath(pts).contains_points(centres).reshape(rr.shape)
+        if not inside.any():
+            cx, cy = pts.mean(axis=0)
+            r, c = int((cy - y_min) // resolution), int((cx - x_min) // resolution)
+            if 0 <= r < rows and 0 <= c < cols:
+                mask[r, c] = True
+        mask[r0:r1, c0:c1] |= inside
+    grid = np.where(mask, 100, 0).astype(np.int8)
+    return OccupancyMap(grid=grid, resolution=float(resolution), origin_x=float(x_min), origin_y=float(y_min),
+                        source=source)

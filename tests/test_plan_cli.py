@@ -1,0 +1,227 @@
+"""`waggle plan`: the one-shot planner CLI, and the plan service over the in-process bus and over zenoh."""
+
+from __future__ import annotations
+
+import doctest
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+
+import cv2
+import pytest
+
+from services.plan import astar, behaviour, costmap, dwa, follow, navigate
+from services.plan import service as plan_service
+from services.plan.bench import default_map_path
+from services.plan.service import PlanService, main
+from shared import cli, keys
+from shared.messages import (
+    BehaviourState,
+    Classification,
+    Clock,
+    CmdVel,
+    Goal,
+    HumanCommand,
+    Odometry,
+    TrackEstimate,
+    decode,
+    encode,
+)
+from shared.service import InProcessBus
+
+
+@pytest.mark.parametrize("module", [costmap, astar, dwa, follow, navigate, behaviour, plan_service])
+def test_doctests(module):
+    # pytest's testpaths do not collect services/, so the examples in the docstrings are run here.
+    failures, tried = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert failures == 0
+    assert tried > 0
+
+
+@pytest.fixture
+def depot_path():
+    path = default_map_path()
+    if path is None:
+        pytest.skip("team map depot.yaml not found (set WAGGLE_TEAM_SHARED or put the team folder at ../shared)")
+    return path
+
+
+def run_cli(capsys, argv):
+    rc = cli.main(["plan", *argv])  # through the real `waggle` dispatcher
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_cli_plans_on_depot_and_draws(capsys, tmp_path, depot_path):
+    png, js = tmp_path / "p.png", tmp_path / "p.json"
+    rc, out, err = run_cli(capsys, ["--map", str(depot_path), "--from", "0.7,0.6", "--to", "29.8,14.7",
+                                    "--png", str(png), "--json", str(js)])
+    assert rc == 0, err
+    lines = out.strip().splitlines()
+    assert len(lines) == 1
+    summary = json.loads(lines[0])
+    assert summary["status"] == "ok"
+    assert {"status", "length_m", "cells_expanded", "plan_ms"} <= set(summary)
+    assert summary["length_m"] > math.dist((0.7, 0.6), (29.8, 14.7))
+    img = cv2.imread(str(png))
+    assert img is not None and img.shape[0] > 300 and img.shape[1] > 600
+    full = json.loads(js.read_text())
+    assert full["path"][0] == pytest.approx([0.7, 0.6], abs=0.026)  # the start cell's centre
+    assert full["path"][-1] == pytest.approx([29.8, 14.7], abs=0.026)
+
+
+def test_cli_on_the_builtin_testbed(capsys):
+    rc, out, _ = run_cli(capsys, ["--map", "testbed", "--from", "1,3", "--to", "13,4"])
+    assert rc == 0 and json.loads(out)["status"] == "ok"
+    # The conveyor along the north wall is an obstacle.
+    rc, out, err = run_cli(capsys, ["--map", "testbed", "--from", "1,3", "--to", "7.5,5.3"])
+    assert rc == 2 and json.loads(out)["status"] == "invalid"
+    assert len(err.strip().splitlines()) == 1 and "inside an obstacle" in err
+
+
+@pytest.mark.parametrize("to, words", [("nan,3", "not finite"), ("500,3", "off the map")])
+def test_cli_invalid_goal_is_one_line_and_exit_2(capsys, to, words):
+    rc, out, err = run_cli(capsys, ["--map", "testbed", "--from", "1,3", "--to", to])
+    assert rc == 2
+    assert json.loads(out)["status"] == "invalid"
+    assert len(err.strip().splitlines()) == 1 and words in err
+
+
+def test_cli_unreachable_exit_1(capsys, tmp_path):
+    # A map file made here: a wall splits it.
+    import numpy as np
+
+    img = np.full((40, 60), 254, dtype=np.uint8)
+    img[:, 30] = 0
+    cv2.imwrite(str(tmp_path / "split.pgm"), img)
+    (tmp_path / "split.yaml").write_text("image: split.pgm\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: 0\n"
+                                         "occupied_thresh: 0.65\nfree_thresh: 0.25\n")
+    rc, out, _ = run_cli(capsys, ["--map", str(tmp_path / "split.yaml"), "--from", "1,2", "--to", "5,2"])
+    assert rc == 1 and json.loads(out)["status"] == "unreachable"
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--map", "/no/such/map.yaml", "--from", "1,1", "--to", "2,2"], "/no/such/map.yaml"),
+    (["--map", "testbed", "--from", "1", "--to", "2,2"], "--from"),
+    (["--map", "testbed", "--from", "1,1", "--to", "a,b"], "--to"),
+    (["--map", "testbed", "--from", "1,1", "--to", "2,2", "--radius", "-1"], "--radius"),
+    (["--from", "1,1", "--to", "2,2"], "--map"),
+])
+def test_cli_bad_input_is_one_line_and_exit_2(capsys, argv, words):
+    rc, out, err = run_cli(capsys, argv)
+    assert rc == 2
+    assert out == ""
+    assert len(err.strip().splitlines()) == 1 and words in err
+
+
+def test_cli_malformed_map_names_file_and_field(capsys, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("image: x.pgm\nresolution: -0.05\norigin: [0, 0, 0]\noccupied_thresh: 0.65\nfree_thresh: 0.25\n")
+    rc, _, err = run_cli(capsys, ["--map", str(bad), "--from", "1,1", "--to", "2,2"])
+    assert rc == 2 and "bad.yaml" in err and "resolution" in err and len(err.strip().splitlines()) == 1
+    (tmp_path / "img.yaml").write_text("image: missing.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n"
+                                       "occupied_thresh: 0.65\nfree_thresh: 0.25\n")
+    rc, _, err = run_cli(capsys, ["--map", str(tmp_path / "img.yaml"), "--from", "1,1", "--to", "2,2"])
+    assert rc == 2 and "missing.pgm" in err
+
+
+# ------------------------------------------------------------------ service, in process
+
+
+class Harness:
+    def __init__(self):
+        self.bus = InProcessBus()
+        self.svc = PlanService(self.bus.transport(), "pkg", plan_service.builtin_testbed_map(),
+                               plan_service.BehaviourParams(start_pose=(2.0, 3.0, 0.0)), worker="w0")
+        self.io = self.bus.transport()
+        self.cmds: list[CmdVel] = []
+        self.states: list[BehaviourState] = []
+        self.io.subscribe(keys.cmd_vel("pkg"), lambda k, p: self.cmds.append(decode(p, CmdVel)))
+        self.io.subscribe(keys.behaviour_state("pkg"), lambda k, p: self.states.append(decode(p, BehaviourState)))
+
+    def send(self, key, msg):
+        self.io.publish(key, encode(msg))
+
+    def at(self, t, odom_v=0.0):
+        self.send(keys.clock("pkg"), Clock(stamp=t))
+        self.send(keys.odom("pkg"), Odometry(x=0.0, linear=odom_v, stamp=t))
+        self.svc.step()
+
+
+def test_service_goal_to_cmd_vel_and_emergency_stop():
+    h = Harness()
+    h.at(0.0)
+    assert h.states[-1].state == "idle" and h.cmds[-1].linear == 0.0
+    h.send(keys.goal("pkg"), Goal(x=10.0, y=3.0, stamp=0.05))
+    h.at(0.1)
+    assert h.states[-1].state == "going_to_goal" and h.cmds[-1].linear > 0.0
+    n = len(h.cmds)
+    h.at(0.12)  # less than a control period later: no new command
+    assert len(h.cmds) == n
+    h.send(keys.human_command("pkg"), HumanCommand(command="stop", confidence=0.9, stamp=0.13))
+    h.at(0.13)  # a stop is acted on at once, not at the next tick
+    assert len(h.cmds) == n + 1
+    assert h.cmds[-1].emergency and h.cmds[-1].linear == 0.0 and h.states[-1].state == "stopped"
+    h.send(keys.goal("pkg"), Goal(x=12.0, y=3.0, stamp=0.2))
+    h.at(0.3)
+    assert h.states[-1].state == "stopped" and h.cmds[-1].emergency
+
+
+def test_service_survives_bad_input():
+    h = Harness()
+    h.at(0.0)
+    for key in (keys.goal("pkg"), keys.shape("pkg"), keys.human_command("pkg"), keys.track_estimate("pkg")):
+        h.io.publish(key, b"\x93garbage")
+    h.io.publish(keys.goal("pkg"), encode(Classification(shape="circle", confidence=0.9)))  # wrong type
+    h.send(keys.track_estimate("pkg"), TrackEstimate(label="person", x=1.0, map_x=math.nan, stamp=0.05))
+    h.at(0.1)
+    assert sum(h.svc.rejects.values()) == 5
+    h.io.publish(keys.odom("pkg"), b"\x93garbage")  # odometry is a latest-value slot: bad newest sample
+    h.svc.step()
+    assert h.svc.rejects["bad Odometry"] == 1
+    assert h.states[-1].state == "idle" and h.cmds[-1].linear == 0.0
+    # An unreachable/invalid goal: no motion, clear status.
+    h.send(keys.goal("pkg"), Goal(x=7.5, y=5.3, stamp=0.15))  # on the conveyor
+    h.at(0.2)
+    assert h.cmds[-1].linear == 0.0 and "inside an obstacle" in h.states[-1].detail
+    h.svc.close()
+
+
+def test_service_cli_rejects_bad_flags(capsys):
+    assert main(["--robot", "pkg", "--pose", "1,2"]) == 2
+    assert "--pose" in capsys.readouterr().err
+    assert main(["--robot", "pkg", "--map", "/no/map.yaml"]) == 2
+    assert "/no/map.yaml" in capsys.readouterr().err
+    assert main([]) == 2
+
+
+# ------------------------------------------------------------------ service, as a process over zenoh
+
+
+def test_service_process_starts_and_stops_on_sigterm(free_port):
+    proc = subprocess.Popen([sys.executable, "-m", "shared.cli", "plan", "--robot", "pkg", "--map", "testbed",
+                             "--listen", f"tcp/127.0.0.1:{free_port}", "--no-multicast"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 20.0
+        lines = []
+        while time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+            # The service logs "plan up for robot pkg" once it runs; poll stderr without blocking forever.
+            import select
+
+            ready, _, _ = select.select([proc.stderr], [], [], 0.1)
+            if ready:
+                lines.append(proc.stderr.readline())
+                if any("plan up for robot pkg" in line for line in lines):
+                    break
+        assert any("plan up for robot pkg" in line for line in lines), lines
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=10) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=5)
