@@ -62,7 +62,7 @@ def drive(nav: Navigator, start: DWAState, goal, people_fn, limits: RobotLimits,
         t += dt
         traj.append((state.x, state.y, state.v, state.w))
         worst_map = min(worst_map, exact_clearance(nav.occupancy, state.x, state.y) - limits.radius_m)
-        for px, py, pr, pvx, pvy in people_fn(t):
+        for px, py, pr, _vx, _vy in people_fn(t):
             worst_people = min(worst_people, math.hypot(state.x - px, state.y - py) - pr - limits.radius_m)
     return np.array(traj), statuses, worst_map, worst_people, t
 
@@ -112,7 +112,7 @@ def test_dwa_stays_in_the_dynamic_window():
     assert vs.min() >= 0.3 - limits.linear_accel_m_s2 * params.period_s - 1e-12
     assert vs.max() <= 0.3 + limits.linear_accel_m_s2 * params.period_s + 1e-12
     assert ws.min() >= 0.5 - limits.angular_accel_rad_s2 * params.period_s - 1e-12
-    assert (0.3, 0.5) in set(zip(vs.round(12), ws.round(12)))
+    assert (0.3, 0.5) in set(zip(vs.round(12), ws.round(12), strict=True))
     vs, _ = dynamic_window(0.69, 0.0, limits, params)
     assert vs.max() <= limits.max_linear_m_s
 

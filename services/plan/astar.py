@@ -327,7 +327,7 @@ def path_is_valid(blocked: np.ndarray, cells) -> tuple[bool, str]:
             return False, f"cell {(r, c)} off the grid"
         if blocked[r, c]:
             return False, f"cell {(r, c)} is blocked"
-    for (r0, c0), (r1, c1) in zip(cells, cells[1:]):
+    for (r0, c0), (r1, c1) in zip(cells, cells[1:], strict=False):
         dr, dc = r1 - r0, c1 - c0
         if max(abs(dr), abs(dc)) != 1:
             return False, f"step {(r0, c0)} -> {(r1, c1)} is not 8-connected"
