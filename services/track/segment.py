@@ -15,6 +15,9 @@ after side 3, is not (the robot is still there, whether turning or not).
 
 Convention (coordinated with the messenger, ``services/dance``)
 --------------------------------------------------------------
+* A gesture starts with motion after the robot was seen still for at least
+  ``min_lead_still_s`` (4.5 s: longer than a corner pause, so a track
+  picked up mid-gesture does not yield a partial gesture).
 * A gesture is a run of motion whose pauses are all shorter than
   ``end_still_s`` (5 s, longer than any corner turn: 4 s for the triangle's
   120°, 3 s for a square's 90°). It ends when the robot has been still for
@@ -73,7 +76,9 @@ class SegmentParams:
     end_still_s: float = 5.0  # a gesture ends after this long still; > the longest corner turn [s]
     final_turn_s: float = (2.0 * math.pi / 3.0) / CORNER_RATE_RAD_S  # unseen last corner turn, added to T [s]
     max_lost_s: float = 3.0  # a gesture is abandoned when the target is lost this long [s]
+    min_lead_still_s: float = 4.5  # a gesture must start after this long seen still (a corner pause is shorter) [s]
     min_path_m: float = 0.3  # shorter paths are not gestures [m]
+    path_sample_s: float = 0.5  # path length is measured on points this far apart, so jitter does not add up [s]
     min_motion_s: float = 1.5  # gestures with less motion than this are dropped [s]
     max_gesture_s: float = 180.0  # longer runs are not gestures (the robot is just driving) [s]
     fit_pre_s: float = 5.0  # hinge fit: still samples used before a coarse start / after a coarse end [s]
@@ -92,7 +97,7 @@ class Gesture:
     t_start: float  # [s] first motion starts
     t_motion_end: float  # [s] last motion ends
     t_end: float  # [s] t_motion_end + final_turn_s
-    path_m: float  # [m] length of the filtered path between t_start and t_motion_end
+    path_m: float  # [m] length of the filtered path between t_start and t_motion_end (see path_length_m)
     motions: tuple[tuple[float, float], ...]  # coarse (start, end) of each run of motion [s]
 
     @property
@@ -107,6 +112,29 @@ class Gesture:
                             t_start=float(self.t_start), t_end=float(self.t_end), observer_x=float(observer_x),
                             observer_y=float(observer_y), observer_yaw=float(observer_yaw),
                             stamp=float(self.t_end if stamp is None else stamp))
+
+
+def path_length_m(t, x, y, sample_s: float = 0.5) -> float:
+    """Length [m] of the polyline through the points taken every ``sample_s`` [s] (and the last one).
+
+    Summing every 30 Hz step would add up the measurement jitter of a
+    still target; sampling coarsely keeps the length of the actual motion.
+
+    >>> t = np.arange(0, 10.01, 0.1)
+    >>> round(path_length_m(t, 0.1 * t, np.zeros_like(t)), 6)
+    1.0
+    """
+    t = np.asarray(t, dtype=float)
+    if t.size < 2:
+        return 0.0
+    idx = [0]
+    for i in range(1, t.size):
+        if t[i] - t[idx[-1]] >= sample_s - 1e-9:
+            idx.append(i)
+    if idx[-1] != t.size - 1:
+        idx.append(t.size - 1)
+    px, py = np.asarray(x, float)[idx], np.asarray(y, float)[idx]
+    return float(np.hypot(np.diff(px), np.diff(py)).sum())
 
 
 def fit_onset(t, x, y, t_lo: float, t_hi: float, step_s: float = 0.002, min_side: int = 3) -> float:
@@ -234,8 +262,10 @@ class GestureSegmenter:
         self.active: _Active | None = None
         self.dropped: collections.Counter[str] = collections.Counter()
         self.last_t: float | None = None
+        self.last_stop_t: float | None = None  # coarse time the last motion ended [s]
 
     def reset(self) -> None:
+        self.last_stop_t = None
         self.history.clear()
         self.window.clear()
         self.hyst = _Hysteresis()
@@ -314,12 +344,15 @@ class GestureSegmenter:
         if change is not None:
             kind, began = change
             if kind == "start":
-                if self.active is None:
+                if self.active is None and self._still_lead_in(began):
                     self.active = _Active(samples=list(self.history))
                     self.history.clear()
-                self.active.motions.append([began, math.nan])
-            elif self.active is not None:
-                self.active.motions[-1][1] = began
+                if self.active is not None:
+                    self.active.motions.append([began, math.nan])
+            else:
+                self.last_stop_t = began
+                if self.active is not None:
+                    self.active.motions[-1][1] = began
         if self.active is None:
             return None
         start = self.active.motions[0][0]
@@ -331,6 +364,15 @@ class GestureSegmenter:
         if not self.hyst.moving and math.isfinite(last_end) and t - last_end >= p.end_still_s:
             return self._finish()
         return None
+
+    def _still_lead_in(self, began: float) -> bool:
+        """True if the target was seen still for ``min_lead_still_s`` before motion that began at ``began``."""
+        seen_from = self.history[0].t if self.history else began
+        still_from = max(seen_from, self.last_stop_t if self.last_stop_t is not None else -math.inf)
+        if began - still_from >= self.params.min_lead_still_s:
+            return True
+        self.dropped["no still lead-in"] += 1
+        return False
 
     def _abandon(self) -> None:
         self.active = None
@@ -386,7 +428,7 @@ class GestureSegmenter:
         all_y = np.array([s.y for s in samples])
         keep = (t >= t_start) & (t <= t_stop + p.final_turn_s)
         inside = (t >= t_start) & (t <= t_stop)
-        path = float(np.hypot(np.diff(all_x[inside]), np.diff(all_y[inside])).sum()) if inside.sum() > 1 else 0.0
+        path = path_length_m(t[inside], all_x[inside], all_y[inside], p.path_sample_s)
         if path < p.min_path_m:
             self.dropped["path too short"] += 1
             return None

@@ -1,0 +1,135 @@
+"""Gesture segmentation: eq. 1's T within 0.1 s at the paper's four speeds, corners kept inside the gesture."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from shared.geometry import triangle_duration_s
+from services.track.depth import d435_depth_rms_m
+from services.track.kalman import TargetTracker
+from services.track.segment import GestureSegmenter, SegmentParams, fit_onset, fit_ramp, fit_stop, segment_track
+from services.track.simulate import Phase, sample_motion, triangle_phases
+
+FOCAL_PX = 466.0
+RATE_HZ = 30.0
+
+
+def _track(phases, distance_m: float, rng, lateral_m: float = 0.0):
+    """Sample the messenger at 30 Hz, add the D435 noise at this range, Kalman-filter it."""
+    total = sum(p.duration_s for p in phases)
+    t = np.arange(rng.uniform(0, 1 / RATE_HZ), total, 1 / RATE_HZ)
+    truth = sample_motion(phases, t, x0=distance_m, y0=lateral_m, yaw0=math.pi)[:, :2]
+    sz, sl = float(d435_depth_rms_m(distance_m, FOCAL_PX)), 2.0 * distance_m / FOCAL_PX
+    r = np.diag([sz**2, sl**2])
+    meas = truth + rng.normal(size=truth.shape) * [sz, sl]
+    trk = TargetTracker()
+    states = [trk.step(ti, zi, r) for ti, zi in zip(t, meas)]
+    est = np.array([[s.x, s.y] for s in states])
+    return t, truth, meas, est
+
+
+@pytest.mark.parametrize("v_m_s", [0.05, 0.08, 0.1, 0.2])
+def test_duration_within_a_tenth_of_a_second(v_m_s):
+    rng = np.random.default_rng(int(v_m_s * 1000))
+    for _ in range(3):
+        align = math.radians(rng.uniform(-150, 150))
+        # the messenger's convention: still >= 7 s before the first side (the alignment turn
+        # in place counts) and >= 8 s after the last side (the final corner turn counts)
+        lead_s = max(1.0, 7.0 - abs(align) / math.radians(15.0))
+        phases, (t0, t1) = triangle_phases(v_m_s, align_rad=align, lead_still_s=lead_s, tail_still_s=4.0)
+        t, truth, meas, est = _track(phases, 2.0, rng)
+        gestures = segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1])
+        assert len(gestures) == 1, [(g.t_start, g.t_end) for g in gestures]
+        g = gestures[0]
+        assert t1 - t0 == pytest.approx(float(triangle_duration_s(v_m_s)))
+        assert abs(g.duration_s - (t1 - t0)) < 0.1, (v_m_s, g.duration_s, t1 - t0)
+        assert abs(g.t_start - t0) < 0.1
+        assert len(g.motions) == 3  # the two visible corners are pauses inside the gesture
+        # the trace covers the triangle and is in time order
+        assert np.all(np.diff(g.t) > 0) and g.t[0] >= g.t_start
+        assert g.path_m == pytest.approx(1.2, rel=0.25)
+
+
+def test_gesture_message_carries_T_and_points():
+    rng = np.random.default_rng(5)
+    phases, (t0, t1) = triangle_phases(0.1, lead_still_s=7.0, tail_still_s=4.0)
+    t, truth, meas, est = _track(phases, 2.0, rng)
+    (g,) = segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1])
+    msg = g.to_message(1.0, 2.0, 0.5)
+    assert msg.duration_s == pytest.approx(g.duration_s)
+    assert msg.t_end - g.t_motion_end == pytest.approx(SegmentParams().final_turn_s)
+    assert len(msg.t) == len(msg.x) == len(msg.y) > 500
+    assert (msg.observer_x, msg.observer_y, msg.observer_yaw) == (1.0, 2.0, 0.5)
+    msg.validate()
+
+
+def test_two_gestures_in_a_row_are_separated():
+    rng = np.random.default_rng(2)
+    first, (a0, a1) = triangle_phases(0.2, lead_still_s=7.0, tail_still_s=4.0)
+    second, (b0, b1) = triangle_phases(0.1, lead_still_s=3.0, tail_still_s=6.0)
+    offset = sum(p.duration_s for p in first)
+    t, truth, meas, est = _track(first + second, 2.0, rng)
+    gestures = segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1])
+    assert len(gestures) == 2
+    assert abs(gestures[0].duration_s - (a1 - a0)) < 0.1
+    assert abs(gestures[1].duration_s - (b1 - b0)) < 0.1
+    assert abs(gestures[1].t_start - (offset + b0)) < 0.1
+
+
+def test_a_still_target_makes_no_gesture():
+    rng = np.random.default_rng(3)
+    t, truth, meas, est = _track([Phase(60.0, 0.0, 0.0)], 3.0, rng)
+    assert segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1]) == []
+
+
+def test_a_short_nudge_is_not_a_gesture():
+    rng = np.random.default_rng(4)
+    phases = [Phase(6.0, 0.0, 0.0), Phase(1.0, 0.1, 0.0), Phase(8.0, 0.0, 0.0)]
+    t, truth, meas, est = _track(phases, 2.0, rng)
+    seg = GestureSegmenter()
+    out = [seg.feed(ti, x, y, True, (mx, my)) for ti, (x, y), (mx, my) in zip(t, est, meas)]
+    assert not any(out)
+    assert seg.dropped["path too short"] == 1
+
+
+def test_losing_the_target_abandons_the_gesture():
+    rng = np.random.default_rng(6)
+    phases, _ = triangle_phases(0.1, lead_still_s=7.0, tail_still_s=8.0)
+    t, truth, meas, est = _track(phases, 2.0, rng)
+    valid = ~((t > 15.0) & (t < 20.0))  # 5 s without the target, mid-gesture
+    seg = GestureSegmenter()
+    out = [seg.feed(ti, x, y, bool(ok), (mx, my)) for ti, (x, y), (mx, my), ok in zip(t, est, meas, valid)]
+    assert not any(out)  # neither the gesture nor its remainder after the loss
+    assert seg.dropped["target lost"] == 1
+    assert seg.dropped["no still lead-in"] >= 1
+
+
+def test_bad_samples_are_counted_not_fatal():
+    seg = GestureSegmenter()
+    assert seg.feed(1.0, float("nan"), 0.0) is None
+    seg.feed(2.0, 1.0, 0.0)
+    assert seg.feed(1.5, 1.0, 0.0) is None
+    assert seg.dropped["bad sample"] == 2
+
+
+def test_hinge_and_ramp_fits_are_exact_on_clean_data():
+    t = np.arange(0.0, 12.0, 1 / 30)
+    x = np.clip(t - 3.0, 0.0, 5.0) * 0.08
+    y = -0.5 * x
+    assert fit_onset(t, x, y, 0.0, 6.0) == pytest.approx(3.0, abs=0.003)
+    assert fit_stop(t, x, y, 5.0, 12.0) == pytest.approx(8.0, abs=0.003)
+    a, b = fit_ramp(t, x, y, (2.0, 4.0), (7.0, 9.0))
+    assert (a, b) == pytest.approx((3.0, 8.0), abs=0.003)
+    assert math.isnan(fit_onset(t[:4], x[:4], y[:4], 0.0, 1.0))
+
+
+def test_picking_up_the_track_mid_gesture_gives_no_partial_gesture():
+    rng = np.random.default_rng(8)
+    phases, (t0, t1) = triangle_phases(0.1, lead_still_s=7.0, tail_still_s=8.0)
+    t, truth, meas, est = _track(phases, 2.0, rng)
+    late = t > t0 + 6.0  # first seen during the second side
+    gestures = segment_track(t[late], est[late, 0], est[late, 1], measured_x=meas[late, 0], measured_y=meas[late, 1])
+    assert gestures == []
