@@ -1,5 +1,7 @@
 #!/bin/sh
-# Entrypoint of the waggle image: `waggle "$@"`, with a unique worker id.
+# Entrypoint of the waggle image: `waggle "$@"` with a unique worker id.
+#   waggle-entrypoint detect --robot package    -> waggle detect --robot package
+#   waggle-entrypoint --exec PROGRAM ARGS...     -> PROGRAM ARGS... (same environment)
 #
 # With network_mode: host every container has the host's hostname, and each
 # container's main process is PID 1, so the services' default worker id
@@ -11,5 +13,9 @@ if [ -z "${WAGGLE_WORKER:-}" ]; then
     rand="$(od -An -N4 -tx1 /dev/urandom | tr -d ' \n')"
     WAGGLE_WORKER="${host:-c}-${rand}"
     export WAGGLE_WORKER
+fi
+if [ "${1:-}" = "--exec" ]; then
+    shift
+    exec "$@"
 fi
 exec waggle "$@"

@@ -1,0 +1,198 @@
+"""compose.yaml for real: `docker compose up` on the built image.
+
+Needs a Docker engine, the compose v2 plugin and the image (``waggle:latest``,
+or ``$WAGGLE_IMAGE``); ``tools/airgap/prepare.sh && tools/airgap/build.sh``
+make all three offline. Without an engine the tests are skipped with the
+reason; in CI (``CI`` set) a reachable engine without the image is a failure.
+
+The stack test brings up the world's project and both robots' projects from
+the real compose.yaml and env files, on free loopback ports, with ``--scale
+detect=2``. Each service's program is swapped (by a compose override file)
+for a minimal waggle :class:`~shared.service.Service` that only announces
+itself, so the test checks the compose wiring itself: containers start,
+scaling gives two detect workers, zenoh endpoints from the environment connect
+the containers over loopback, each robot's domain sees only its own services,
+and a crashed container is restarted. Projects are always taken down.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+IMAGE = os.environ.get("WAGGLE_IMAGE", "waggle:latest")
+PACKAGE = {"pose", "detect", "track", "classify", "decode", "plan"}
+MESSENGER = {"pose", "detect", "track", "dance", "plan"}
+
+
+def _run(cmd: list[str], timeout: float = 120.0, env: dict | None = None, check: bool = True):
+    proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=timeout)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"{' '.join(cmd)} exited {proc.returncode}:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+    return proc
+
+
+def _docker_problem() -> str | None:
+    """Why docker compose cannot be used here, or None."""
+    if shutil.which("docker") is None:
+        return "no docker CLI on PATH"
+    try:
+        info = subprocess.run(["docker", "info", "--format", "{{.ServerVersion}}"], capture_output=True, text=True,
+                              timeout=20)
+    except subprocess.TimeoutExpired:
+        return "docker info timed out (engine not answering)"
+    if info.returncode != 0:
+        return "no Docker engine reachable (run tools/airgap/prepare.sh): " + (info.stderr.strip().splitlines() or ["?"])[-1]
+    if subprocess.run(["docker", "compose", "version"], capture_output=True, timeout=20).returncode != 0:
+        return "docker compose v2 plugin missing (run tools/airgap/prepare.sh)"
+    if subprocess.run(["docker", "image", "inspect", IMAGE], capture_output=True, timeout=20).returncode != 0:
+        message = f"image {IMAGE} not built (run tools/airgap/build.sh)"
+        if os.environ.get("CI"):
+            pytest.fail(message + " although a Docker engine is running in CI")
+        return message
+    return None
+
+
+@pytest.fixture(scope="module")
+def docker():
+    problem = _docker_problem()
+    if problem:
+        pytest.skip(problem)
+
+
+def _free_ports(n: int) -> list[int]:
+    socks = [socket.socket() for _ in range(n)]
+    try:
+        for s in socks:
+            s.bind(("127.0.0.1", 0))
+        return [s.getsockname()[1] for s in socks]
+    finally:
+        for s in socks:
+            s.close()
+
+
+# A minimal service: joins the robot's domain exactly as the real services do
+# (settings from the compose environment), announces liveliness and status.
+HEARTBEAT = """
+import os, sys
+from shared.service import Service, ZenohTransport, install_stop_handlers, open_session
+from shared.zenoh_config import ZenohSettings
+with open_session(ZenohSettings.from_env()) as session:
+    service = Service(ZenohTransport(session), robot=os.environ["WAGGLE_ROBOT"], name=sys.argv[1],
+                      worker=os.environ.get("WAGGLE_WORKER"))
+    install_stop_handlers(service.stop)
+    service.run()
+"""
+
+# The world: listens on every robot's domain endpoint, one zenoh session per domain.
+HUB = """
+import os, signal, threading
+from shared.service import open_session
+from shared.zenoh_config import ZenohSettings
+stop = threading.Event()
+signal.signal(signal.SIGTERM, lambda *_: stop.set())
+sessions = []
+for pair in os.environ["WAGGLE_DOMAINS"].split(","):
+    robot, endpoint = pair.split("=", 1)
+    sessions.append(open_session(ZenohSettings(listen=[endpoint], multicast=False)))
+print("hub listening:", os.environ["WAGGLE_DOMAINS"], flush=True)
+stop.wait()
+for s in sessions:
+    s.close()
+"""
+
+
+def _override(path: Path) -> Path:
+    services = {"sim": HUB, **{name: HEARTBEAT for name in PACKAGE | MESSENGER}}
+    lines = ["services:"]
+    for name, program in services.items():
+        lines.append(f"  {name}:")
+        # Through the image's entrypoint, which gives each replica its worker id.
+        lines.append(f"    entrypoint: [/usr/local/bin/waggle-entrypoint, --exec, python, -c, {json.dumps(program)}]")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _compose(project: str, env_file: str, override: Path, env: dict, *args: str, timeout: float = 120.0):
+    cmd = ["docker", "compose", "-p", project, "--env-file", env_file, "-f", "compose.yaml", "-f", str(override), *args]
+    return _run(cmd, timeout=timeout, env=env)
+
+
+def _running(project: str, service: str) -> list[str]:
+    out = _run(["docker", "ps", "-q", "--filter", f"label=com.docker.compose.project={project}",
+                "--filter", f"label=com.docker.compose.service={service}", "--filter", "status=running"]).stdout
+    return out.split()
+
+
+def _status(endpoint: str, wait_s: float = 3.0) -> list[dict]:
+    out = _run(["docker", "run", "--rm", "--network", "host", IMAGE, "status", "--connect", endpoint,
+                "--no-multicast", "--json", "--wait", str(wait_s)], timeout=60).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def _wait_for(predicate, timeout_s: float, what: str):
+    deadline = time.monotonic() + timeout_s
+    seen = []
+    while time.monotonic() < deadline:
+        if predicate(seen):
+            return seen[-1]
+        time.sleep(1.0)
+    raise AssertionError(f"timed out after {timeout_s:.0f} s waiting for {what}; last seen: {seen[-1:]!r}")
+
+
+def test_compose_stacks_scale_and_talk_over_loopback(docker, tmp_path):
+    pkg_port, msg_port = _free_ports(2)
+    pkg, msg = f"tcp/127.0.0.1:{pkg_port}", f"tcp/127.0.0.1:{msg_port}"
+    tag = f"waggletest{os.getpid()}"
+    override = _override(tmp_path / "override.yaml")
+    base = {**os.environ, "WAGGLE_IMAGE": IMAGE}
+    projects = [
+        (f"{tag}-sim", "deploy/sim.env", {**base, "WAGGLE_DOMAINS": f"package={pkg},messenger={msg}"}, []),
+        (f"{tag}-package", "deploy/package.env", {**base, "WAGGLE_CONNECT": pkg}, ["--scale", "detect=2"]),
+        (f"{tag}-messenger", "deploy/messenger.env", {**base, "WAGGLE_CONNECT": msg}, []),
+    ]
+    try:
+        for project, env_file, env, extra in projects:
+            _compose(project, env_file, override, env, "up", "-d", *extra)
+
+        # --scale detect=2: two detect containers run.
+        assert len(_running(f"{tag}-package", "detect")) == 2
+        assert len(_running(f"{tag}-messenger", "detect")) == 1
+
+        # Each domain sees its robot's services (detect twice, distinct workers), and only those.
+        def domain_shows(endpoint, expected, detects):
+            def check(seen):
+                live = _status(endpoint)
+                seen.append(live)
+                names = [e["service"] for e in live]
+                return set(names) == expected and names.count("detect") == detects
+            return check
+
+        live = _wait_for(domain_shows(pkg, PACKAGE, 2), 90, "the package robot's services in its domain")
+        assert {e["robot"] for e in live} == {"package"}
+        assert len({e["worker"] for e in live if e["service"] == "detect"}) == 2
+        live = _wait_for(domain_shows(msg, MESSENGER, 1), 60, "the messenger's services in its domain")
+        assert {e["robot"] for e in live} == {"messenger"}
+
+        # restart: unless-stopped: a crashed service container comes back.
+        (cid,) = _running(f"{tag}-package", "plan")
+        pid = int(_run(["docker", "inspect", "-f", "{{.State.Pid}}", cid]).stdout)
+        os.kill(pid, 9)
+
+        def restarted(seen):
+            seen.append(int(_run(["docker", "inspect", "-f", "{{.RestartCount}}", cid]).stdout))
+            return seen[-1] >= 1 and bool(_running(f"{tag}-package", "plan"))
+
+        _wait_for(restarted, 60, "the killed plan container to restart (RestartCount)")
+    finally:
+        for project, env_file, env, _ in reversed(projects):
+            _compose(project, env_file, override, env, "down", "-t", "5", "--remove-orphans", timeout=120)
+    assert _run(["docker", "ps", "-aq", "--filter", f"label=com.docker.compose.project={tag}-package"]).stdout == ""
