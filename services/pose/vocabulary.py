@@ -26,7 +26,9 @@ pose                    what the person does                                   c
 ``point_right``         points with the straight RIGHT arm, other arm down     go_to (ray target)
 ``follow_messenger``    both straight arms out sideways, horizontal ("T")      follow_messenger
 ``follow_me``           one straight arm raised above the head, other down     follow_me
+``follow_me_left``      (variant of follow_me) with the left arm raised        follow_me
 ``package_1``           one hand on top of the head, other arm down            package 1
+``package_1_left``      (variant of package_1) with the left hand              package 1
 ``package_2``           both hands on top of the head                          package 2
 ``package_3``           both hands on the hips, elbows out (akimbo)            package 3
 ``stop``                both straight arms raised above the head ("V")         stop (emergency)
