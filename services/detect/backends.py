@@ -276,6 +276,80 @@ def darknet_classes(cfg_path: str | os.PathLike) -> int | None:
     return None
 
 
+def _cfg_sections(text: str) -> list[tuple[str, dict[str, str]]]:
+    sections: list[tuple[str, dict[str, str]]] = []
+    for raw in text.splitlines():
+        line = raw.split("#", 1)[0].split(";", 1)[0].strip()
+        if not line:
+            continue
+        if line.startswith("[") and line.endswith("]"):
+            sections.append((line[1:-1].strip().lower(), {}))
+        elif "=" in line and sections:
+            key, value = (part.strip() for part in line.split("=", 1))
+            sections[-1][1][key] = value
+    return sections
+
+
+#: Darknet layers that pass their input's channel count through unchanged.
+_SAME_CHANNELS = {"maxpool", "upsample", "yolo", "region", "dropout", "softmax", "shortcut", "sam",
+                  "scale_channels", "local_avgpool", "avgpool", "gaussian_yolo", "cost"}
+
+
+def darknet_weight_count(cfg_path: str | os.PathLike) -> int | None:
+    """Number of float32 values a ``.weights`` file must hold for this cfg (None: a layer type we do not size).
+
+    Convolutions store biases, then (with ``batch_normalize``) scales, rolling
+    means and variances, then ``filters * channels / groups * size^2`` weights.
+    """
+    sections = _cfg_sections(Path(cfg_path).read_text(encoding="utf-8", errors="replace"))
+    if not sections or sections[0][0] not in ("net", "network"):
+        return None
+    channels = int(sections[0][1].get("channels", 3))
+    out_channels: list[int] = []
+    total = 0
+    try:
+        for kind, opts in sections[1:]:
+            if kind in ("convolutional", "conv"):
+                filters, size = int(opts.get("filters", 1)), int(opts.get("size", 1))
+                groups = int(opts.get("groups", 1))
+                bn = int(opts.get("batch_normalize", 0))
+                total += filters * (4 if bn else 1) + filters * (channels // groups) * size * size
+                channels = filters
+            elif kind == "route":
+                layers = [int(v) for v in opts["layers"].split(",")]
+                idx = [i if i >= 0 else len(out_channels) + i for i in layers]
+                channels = sum(out_channels[i] for i in idx) // int(opts.get("groups", 1))
+            elif kind == "reorg":
+                channels *= int(opts.get("stride", 2)) ** 2
+            elif kind not in _SAME_CHANNELS:
+                return None
+            out_channels.append(channels)
+    except (KeyError, ValueError, IndexError, ZeroDivisionError):
+        return None
+    return total
+
+
+def check_darknet_weights(cfg_path: Path, weights_path: Path) -> None:
+    """Raise ModelLoadError when the weights file cannot belong to the cfg (bad header or too short).
+
+    OpenCV itself reads a truncated file without complaint and runs with garbage.
+    """
+    data = weights_path.read_bytes()[:20]
+    if len(data) < 16:
+        raise ModelLoadError(f"{weights_path}: too short for a Darknet weights header")
+    major, minor, _ = np.frombuffer(data[:12], np.int32)
+    if not (0 <= major < 1000 and 0 <= minor < 1000):
+        raise ModelLoadError(f"{weights_path}: not a Darknet weights file (header version {major}.{minor})")
+    header = 20 if major * 10 + minor >= 2 else 16
+    count = darknet_weight_count(cfg_path)
+    if count is None:
+        return
+    size = weights_path.stat().st_size
+    if size < header + 4 * count:
+        raise ModelLoadError(f"{weights_path}: {size} bytes, but {cfg_path.name} needs {header + 4 * count} "
+                             f"({count} weights); truncated or for another cfg")
+
+
 class DarknetDetector(Detector):
     """A Darknet YOLOv4 / YOLOv4-tiny model (``.cfg`` + ``.weights``) on OpenCV DNN.
 
@@ -291,6 +365,7 @@ class DarknetDetector(Detector):
         self.weights = _check_file(weights or self.cfg.with_suffix(".weights"), "Darknet weights")
         self.params = params or PostParams()
         self.net_w, self.net_h = darknet_input_size(self.cfg)
+        check_darknet_weights(self.cfg, self.weights)
         try:
             self.net = cv2.dnn.readNetFromDarknet(str(self.cfg), str(self.weights))
         except cv2.error as exc:

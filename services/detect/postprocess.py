@@ -86,10 +86,14 @@ class Letterbox:
         return out
 
 
+def _fit(size: int, scale: float, limit: int) -> int:
+    return int(min(limit, max(1, round(size * scale))))
+
+
 def letterbox_geometry(src_w: int, src_h: int, net_w: int, net_h: int) -> Letterbox:
     """Scale to fit ``net_w x net_h`` keeping the aspect ratio, centred, padded."""
     scale = min(net_w / src_w, net_h / src_h)
-    new_w, new_h = int(round(src_w * scale)), int(round(src_h * scale))
+    new_w, new_h = _fit(src_w, scale, net_w), _fit(src_h, scale, net_h)
     return Letterbox(src_w, src_h, net_w, net_h, scale, (net_w - new_w) // 2, (net_h - new_h) // 2)
 
 
@@ -100,7 +104,7 @@ def letterbox(rgb: np.ndarray, net_w: int, net_h: int) -> tuple[np.ndarray, Lett
     """
     h, w = rgb.shape[:2]
     geo = letterbox_geometry(w, h, net_w, net_h)
-    new_w, new_h = int(round(w * geo.scale)), int(round(h * geo.scale))
+    new_w, new_h = _fit(w, geo.scale, net_w), _fit(h, geo.scale, net_h)
     interp = cv2.INTER_AREA if geo.scale < 1 else cv2.INTER_LINEAR
     resized = rgb if (new_w, new_h) == (w, h) else cv2.resize(rgb, (new_w, new_h), interpolation=interp)
     if (new_w, new_h) == (net_w, net_h):
