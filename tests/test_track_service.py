@@ -1,0 +1,266 @@
+"""The track pipeline and service: pairing by frame_seq, out-of-order detections, bad inputs, zenoh end to end."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from shared import keys
+from shared.camera import intrinsics_from_fov
+from shared.messages import Box, CameraInfo, Detections, GestureTrace, Image, Odometry, TrackEstimate, encode
+from shared.service import InProcessBus, Service
+from services.track.pipeline import TrackParams, TrackPipeline
+from services.track.service import TrackService
+from services.track.simulate import Scene, render_cylinder_depth
+
+W, H = 160, 120
+INFO = intrinsics_from_fov(W, H, 69.0, mount_height_m=0.9, tilt_down_rad=math.radians(15.0), has_depth=True)
+ROBOT = "pkg"
+
+
+class Recorder:
+    def __init__(self) -> None:
+        self.rejects: list[str] = []
+
+    def __call__(self, reason: str, detail: str) -> None:
+        self.rejects.append(reason)
+
+
+def _frame(seq: int, x: float = 2.0, y: float = 0.0, rng=None, info: CameraInfo = INFO):
+    mm, _, box = render_cylinder_depth(info, (x, y), 0.075, 0.2, Scene(), rng or np.random.default_rng(seq))
+    depth = Image.from_array(mm, "depth_mm", frame_seq=seq, stamp=seq / 30)
+    det = Detections(frame_seq=seq, frame_stamp=seq / 30, width=info.width, height=info.height,
+                     boxes=[Box(label="messenger", score=0.9, x1=box[0], y1=box[1], x2=box[2], y2=box[3])])
+    return depth, det
+
+
+def _pipeline() -> tuple[TrackPipeline, Recorder]:
+    rec = Recorder()
+    pipe = TrackPipeline(TrackParams(), reject=rec)
+    pipe.on_camera_info(INFO)
+    return pipe, rec
+
+
+def test_in_order_frames_give_estimates_at_the_target():
+    pipe, rec = _pipeline()
+    pipe.on_odom(Odometry(x=1.0, y=2.0, yaw=math.pi / 2))
+    out = []
+    for k in range(10):
+        depth, det = _frame(k, 2.0, 0.3)
+        pipe.on_depth(depth)
+        out += pipe.on_detections(det, now_wall=100.0)
+    ests = [r.estimate for r in out]
+    assert [r.frame_seq for r in out] == list(range(10)) and all(e is not None for e in ests)
+    assert (ests[-1].x, ests[-1].y) == pytest.approx((2.0, 0.3), abs=0.05)
+    assert ests[-1].valid and ests[-1].stamp == pytest.approx(9 / 30)
+    # map frame from odometry: observer at (1, 2) facing +y, target 2 m ahead and 0.3 m left
+    assert (ests[-1].map_x, ests[-1].map_y) == pytest.approx((0.7, 4.0), abs=0.05)
+    assert len(ests[-1].covariance) == 16
+    assert rec.rejects == []
+
+
+def test_out_of_order_detections_are_reordered():
+    pipe, rec = _pipeline()
+    frames = [_frame(k, 2.0 + 0.01 * k) for k in range(8)]
+    for depth, _ in frames:
+        pipe.on_depth(depth)
+    handled = []
+    for k in (0, 2, 1, 3, 5, 4, 7, 6):  # two workers finishing in turn
+        handled += [r.frame_seq for r in pipe.on_detections(frames[k][1], now_wall=10.0)]
+    assert handled == list(range(8))
+    assert rec.rejects == []
+
+
+def test_a_result_later_than_the_reorder_window_is_stale():
+    pipe, rec = _pipeline()
+    frames = [_frame(k) for k in range(6)]
+    for depth, _ in frames:
+        pipe.on_depth(depth)
+    handled = []
+    for k in (0, 2, 3, 4, 5):  # frame 1 is late: its result is given up after 3 newer ones
+        handled += [r.frame_seq for r in pipe.on_detections(frames[k][1], now_wall=10.0)]
+    assert handled == [0, 2, 3, 4, 5]
+    assert pipe.on_detections(frames[1][1], now_wall=10.0) == []
+    assert rec.rejects == ["stale detections"]
+
+
+def test_a_gap_is_waited_for_at_most_the_reorder_wait():
+    pipe, rec = _pipeline()
+    frames = [_frame(k) for k in range(3)]
+    for depth, _ in frames:
+        pipe.on_depth(depth)
+    assert [r.frame_seq for r in pipe.on_detections(frames[0][1], now_wall=0.0)] == [0]
+    assert pipe.on_detections(frames[2][1], now_wall=0.0) == []  # waits: frame 1 may come
+    assert pipe.poll(now_wall=0.05) == []
+    assert [r.frame_seq for r in pipe.poll(now_wall=1.0)] == [2]
+
+
+def test_detection_waits_for_its_depth_frame():
+    pipe, rec = _pipeline()
+    depth, det = _frame(0)
+    assert pipe.on_detections(det, now_wall=0.0) == []
+    pipe.on_depth(depth)
+    out = pipe.poll(now_wall=0.01)
+    assert [r.frame_seq for r in out] == [0] and out[0].estimate is not None
+
+
+def _bad_cases():
+    depth, det = _frame(0)
+    arr = depth.to_array()
+    good_box = det.boxes[0]
+    cases = {}
+    cases["empty box"] = (depth, Detections(frame_seq=0, width=W, height=H, boxes=[
+        Box(label="messenger", x1=50, y1=50, x2=50, y2=80)]))
+    cases["out-of-image box"] = (depth, Detections(frame_seq=0, width=W, height=H, boxes=[
+        Box(label="messenger", x1=500, y1=300, x2=600, y2=400)]))
+    cases["all-zero depth"] = (Image.from_array(np.zeros_like(arr), "depth_mm", frame_seq=0), det)
+    small = Image.from_array(arr[: H // 2, : W // 2], "depth_mm", frame_seq=0)
+    cases["rgb and depth sizes differ"] = (small, det)
+    cases["no depth frame"] = (None, det)
+    cases["rgb encoding on the depth key"] = (Image.from_array(np.zeros((H, W, 3), np.uint8), "rgb8", frame_seq=0), det)
+    return cases, good_box
+
+
+@pytest.mark.parametrize("case,reason", [("empty box", "empty box"), ("out-of-image box", "empty box"),
+                                         ("all-zero depth", "no valid depth"),
+                                         ("rgb and depth sizes differ", "size mismatch"),
+                                         ("no depth frame", "no depth frame"),
+                                         ("rgb encoding on the depth key", "bad depth image")])
+def test_bad_inputs_give_no_estimate_and_count(case, reason):
+    cases, _ = _bad_cases()
+    depth, det = cases[case]
+    pipe, rec = _pipeline()
+    if depth is not None:
+        pipe.on_depth(depth)
+    out = pipe.on_detections(det, now_wall=0.0) + pipe.poll(now_wall=10.0)
+    assert all(r.estimate is None for r in out)
+    assert reason in rec.rejects, (case, rec.rejects)
+
+
+def test_missing_camera_info_gives_no_estimate():
+    rec = Recorder()
+    pipe = TrackPipeline(TrackParams(), reject=rec)
+    depth, det = _frame(0)
+    pipe.on_depth(depth)
+    out = pipe.on_detections(det, now_wall=0.0)
+    assert [r.estimate for r in out] == [None]
+    assert rec.rejects == ["no camera info"]
+
+
+def test_camera_info_of_another_size_is_a_mismatch():
+    pipe, rec = _pipeline()
+    pipe.on_camera_info(intrinsics_from_fov(640, 480, 69.0, mount_height_m=0.9))
+    depth, det = _frame(0)
+    pipe.on_depth(depth)
+    assert [r.estimate for r in pipe.on_detections(det, now_wall=0.0)] == [None]
+    assert rec.rejects == ["size mismatch"]
+
+
+def test_bad_frames_inside_a_track_only_coast():
+    pipe, rec = _pipeline()
+    for k in range(5):
+        depth, det = _frame(k)
+        pipe.on_depth(depth)
+        pipe.on_detections(det, now_wall=0.0)
+    depth, det = _frame(5)
+    pipe.on_depth(Image.from_array(np.zeros(depth.shape, np.uint16), "depth_mm", frame_seq=5, stamp=5 / 30))
+    (res,) = pipe.on_detections(det, now_wall=0.0)
+    assert res.estimate is not None and not res.measured  # predicted, not measured
+    assert res.estimate.valid  # one miss: still valid
+    assert rec.rejects == ["no valid depth"]
+
+
+def test_other_labels_and_low_scores_are_ignored():
+    pipe, rec = _pipeline()
+    depth, det = _frame(0)
+    b = det.boxes[0]
+    det.boxes = [Box(label="person", score=0.9, x1=b.x1, y1=b.y1, x2=b.x2, y2=b.y2),
+                 Box(label="messenger", score=0.1, x1=b.x1, y1=b.y1, x2=b.x2, y2=b.y2)]
+    pipe.on_depth(depth)
+    assert [r.estimate for r in pipe.on_detections(det, now_wall=0.0)] == [None]
+
+
+def test_service_in_process_rejects_garbage_and_publishes():
+    bus = InProcessBus()
+    svc = TrackService(bus.transport(), ROBOT, worker="w0")
+    probe = Service(bus.transport(), ROBOT, "probe", worker="p0")
+    est = probe.queue(keys.track_estimate(ROBOT), TrackEstimate, maxlen=100)
+    raw = bus.transport()
+    raw.publish(keys.detections(ROBOT), b"\x00garbage")
+    raw.publish(keys.depth(ROBOT), b"")
+    raw.publish(keys.camera_info(ROBOT), encode(Odometry()))  # wrong type on the key
+    svc.step()
+    assert svc.rejects["bad Detections"] == 1 and svc.rejects["bad Image"] == 1 and svc.rejects["bad CameraInfo"] == 1
+    depth, det = _frame(0)
+    probe.publish(keys.depth(ROBOT), depth)
+    probe.publish(keys.detections(ROBOT), det)
+    svc.step()
+    assert est.drain() == [] and svc.rejects["no camera info"] == 1
+    probe.publish(keys.camera_info(ROBOT), INFO)
+    for k in range(1, 4):
+        depth, det = _frame(k)
+        probe.publish(keys.depth(ROBOT), depth)
+        probe.publish(keys.detections(ROBOT), det)
+        svc.step()
+    got = est.drain()
+    assert [round(e.stamp * 30) for e in got] == [1, 2, 3]
+    assert got[-1].x == pytest.approx(2.0, abs=0.05)
+    svc.close()
+    probe.close()
+
+
+def test_cli_rejects_bad_arguments():
+    from services.track.service import main
+
+    with pytest.raises(SystemExit) as exc:
+        main([])  # no --robot
+    assert exc.value.code == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["--robot", "r1", "--depth-method", "median"])
+    assert exc.value.code == 2
+
+
+def test_zenoh_process_end_to_end(free_port):
+    """`waggle track` as a process: synthetic frames in over zenoh on loopback, estimates out."""
+    import zenoh
+
+    from shared.messages import decode
+
+    endpoint = f"tcp/127.0.0.1:{free_port}"
+    env = dict(os.environ, WAGGLE_LOG_LEVEL="WARNING")
+    proc = subprocess.Popen([sys.executable, "-m", "shared.cli", "track", "--robot", ROBOT, "--listen", endpoint,
+                             "--no-multicast"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("connect/endpoints", f'["{endpoint}"]')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    got: list[TrackEstimate] = []
+    try:
+        with zenoh.open(conf) as session:
+            session.declare_subscriber(keys.track_estimate(ROBOT),
+                                       lambda s: got.append(decode(s.payload.to_bytes(), TrackEstimate)))
+            deadline = time.monotonic() + 20.0
+            k = 0
+            while not got and time.monotonic() < deadline:
+                session.put(keys.camera_info(ROBOT), encode(INFO))
+                depth, det = _frame(k)
+                session.put(keys.depth(ROBOT), encode(depth))
+                session.put(keys.detections(ROBOT), encode(det))
+                k += 1
+                time.sleep(0.05)
+            assert got, "no TrackEstimate within 20 s"
+            assert got[0].x == pytest.approx(2.0, abs=0.05)
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5)
+    assert proc.returncode == 0, proc.stderr.read().decode()[-2000:]
