@@ -19,6 +19,7 @@ visibility in [0, 1], and "left" is the person's own left.
 from __future__ import annotations
 
 import importlib.util
+import warnings
 from typing import Protocol
 
 import numpy as np
@@ -44,6 +45,8 @@ def _import_mediapipe():
         import mediapipe  # noqa: PLC0415 - lazy on purpose: heavy, and optional
     except ImportError as exc:
         raise HumanExtraMissing(f"the MediaPipe pose backend needs the 'human' extra: {INSTALL_HINT} ({exc})") from exc
+    # mediapipe 0.10.14 calls a protobuf API that protobuf 4.25 deprecates, once per graph run.
+    warnings.filterwarnings("ignore", message=r"SymbolDatabase\.GetPrototype\(\) is deprecated", category=UserWarning)
     return mediapipe
 
 

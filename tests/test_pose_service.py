@@ -1,0 +1,163 @@
+"""The pose service over the in-process bus: sim landmarks in, landmarks and commands out, bad input rejected."""
+
+from __future__ import annotations
+
+import math
+
+import msgpack
+import numpy as np
+import pytest
+
+from services.pose import service as pose_service
+from services.pose.service import PoseService, load_stations, parse_pose, parse_station
+from services.pose.skeleton import human_landmarks
+from shared import keys
+from shared.camera import intrinsics_from_fov
+from shared.messages import HumanCommand, Image, Odometry, PoseLandmarks, decode, encode
+from shared.service import InProcessBus
+
+ROBOT = "messenger"
+CAMERA = intrinsics_from_fov(640, 480, hfov_deg=69.0, mount_height_m=1.0, tilt_down_rad=0.05)
+
+
+class Sink:
+    """Collects decoded messages published on one key."""
+
+    def __init__(self, bus: InProcessBus, key: str, cls) -> None:
+        self.items = []
+        bus.transport().subscribe(key, lambda _k, payload: self.items.append(decode(payload, cls)))
+
+
+@pytest.fixture
+def rig():
+    bus = InProcessBus()
+    svc = PoseService(bus.transport(), ROBOT, "sim", start_pose=(2.0, 1.0, 0.0), worker="test")
+    pub = bus.transport()
+    commands = Sink(bus, keys.human_command(ROBOT), HumanCommand)
+    landmarks = Sink(bus, keys.landmarks(ROBOT), PoseLandmarks)
+    pub.publish(keys.camera_info(ROBOT), encode(CAMERA))
+    yield svc, pub, commands, landmarks
+    svc.close()
+
+
+def _feed(svc, pub, pose: str, seconds: float, t0: float = 0.0, fps: float = 30.0, human_xy=(6.0, 1.5)):
+    for i in range(int(seconds * fps) + 1):
+        # the person faces the robot (at 2, 1)
+        heading = math.atan2(1.0 - human_xy[1], 2.0 - human_xy[0])
+        lm = human_landmarks(pose, *human_xy, heading, svc.robot_pose(), CAMERA, human="bob", stamp=t0 + i / fps)
+        pub.publish(keys.sim_landmarks(ROBOT), encode(lm))
+        svc.step()
+
+
+def test_stop_pose_publishes_stop_with_position(rig):
+    svc, pub, commands, landmarks = rig
+    _feed(svc, pub, "stop", 0.8)
+    assert [c.command for c in commands.items] == ["stop"]
+    cmd = commands.items[0]
+    assert cmd.stamp == pytest.approx(0.5, abs=0.04) and cmd.human == "bob"
+    assert (cmd.human_x, cmd.human_y) == pytest.approx((6.0, 1.5), abs=0.05)  # map frame, via the start pose
+    assert len(landmarks.items) == svc.processed == 25
+    assert svc.rejects == {}
+
+
+def test_odometry_moves_the_robot_pose(rig):
+    svc, pub, commands, _ = rig
+    pub.publish(keys.odom(ROBOT), encode(Odometry(x=1.0, y=0.0, yaw=0.2, stamp=0.0)))
+    _feed(svc, pub, "package_2", 0.6)
+    assert svc.robot_pose() == pytest.approx((3.0, 1.0, 0.2))
+    assert [(c.command, c.package) for c in commands.items] == [("package", 2)]
+    assert (commands.items[0].human_x, commands.items[0].human_y) == pytest.approx((6.0, 1.5), abs=0.05)
+
+
+def test_neutral_gives_no_command(rig):
+    svc, pub, commands, landmarks = rig
+    _feed(svc, pub, "neutral", 2.0)
+    assert commands.items == [] and len(landmarks.items) == 61
+
+
+def test_pointing_at_a_station(rig):
+    svc, pub, commands, _ = rig
+    svc.reader.stations = ()
+    _feed(svc, pub, "point_right", 0.6)
+    assert commands.items and commands.items[0].command == "go_to"
+    floor = (commands.items[0].target_x, commands.items[0].target_y)
+    # a station 1 m beyond the floor point on the same bearing is chosen instead
+    hx, hy = commands.items[0].human_x, commands.items[0].human_y
+    bearing = math.atan2(floor[1] - hy, floor[0] - hx)
+    dist = math.hypot(floor[0] - hx, floor[1] - hy) + 1.0
+    station = pose_service.Station("bay", hx + dist * math.cos(bearing), hy + dist * math.sin(bearing))
+    svc.reader.stations = (station,)
+    _feed(svc, pub, "neutral", 0.2, t0=1.0)
+    _feed(svc, pub, "point_right", 0.6, t0=1.3)
+    assert (commands.items[-1].target_x, commands.items[-1].target_y) == (station.x, station.y)
+
+
+def test_wrong_landmark_count_is_rejected_and_counted(rig):
+    svc, pub, commands, landmarks = rig
+    good = human_landmarks("stop", 6.0, 1.5, math.pi, svc.robot_pose(), CAMERA)
+    body = msgpack.unpackb(encode(good))
+    for i in range(30):  # one second of bad frames holding a stop pose
+        body["points"] = good.points[:25]
+        body["stamp"] = i / 30
+        pub.publish(keys.sim_landmarks(ROBOT), msgpack.packb(body))
+        svc.step()
+    assert commands.items == [] and landmarks.items == []
+    assert svc.rejects["bad PoseLandmarks"] == 30
+    status = svc.status()
+    assert status.rejected["bad PoseLandmarks"] == 30 and status.processed == 0
+    pub.publish(keys.sim_landmarks(ROBOT), b"\x00garbage")
+    svc.step()
+    assert svc.rejects["bad PoseLandmarks"] == 31
+
+
+def test_landmark_stamps_going_backwards_are_counted(rig):
+    svc, pub, commands, _ = rig
+    _feed(svc, pub, "stop", 0.2, t0=5.0)
+    _feed(svc, pub, "stop", 0.2, t0=1.0)
+    assert svc.rejects["stamp went backwards"] == 7
+    assert commands.items == []
+
+
+def test_mediapipe_service_rejects_non_rgb_images():
+    pytest.importorskip("mediapipe", reason="the MediaPipe backend needs the 'human' extra")
+    bus = InProcessBus()
+    svc = PoseService(bus.transport(), ROBOT, "mediapipe", worker="test")
+    try:
+        depth = Image.from_array(np.zeros((48, 64), np.uint16), "depth_mm")
+        bus.transport().publish(keys.rgb(ROBOT), encode(depth))
+        svc.step()
+        assert svc.rejects["image not rgb8"] == 1 and svc.processed == 0
+    finally:
+        svc.close()
+
+
+def test_cli_errors_are_one_line_and_exit_2(capsys, tmp_path):
+    assert pose_service.main(["--robot", "r1", "--pose", "1,2"]) == 2
+    assert "--pose" in capsys.readouterr().err
+    assert pose_service.main(["--robot", "r1", "--station", "dock"]) == 2
+    assert "NAME=X,Y" in capsys.readouterr().err
+    bad = tmp_path / "stations.yaml"
+    bad.write_text("stations:\n  dock: [1, nan]\n")
+    assert pose_service.main(["--robot", "r1", "--stations", str(bad)]) == 2
+    assert "stations.dock" in capsys.readouterr().err
+    assert pose_service.main(["--robot", "r1", "--stations", str(tmp_path / "missing.yaml")]) == 2
+    assert pose_service.main(["--robot", "r1", "--hold", "0"]) == 2
+
+
+def test_cli_parsers():
+    assert parse_pose("1,2,3") == (1.0, 2.0, 3.0)
+    with pytest.raises(ValueError):
+        parse_pose("1,2,inf")
+    assert parse_station("a=1,2") == pose_service.Station("a", 1.0, 2.0)
+    with pytest.raises(ValueError):
+        parse_station("=1,2")
+
+
+def test_load_stations(tmp_path):
+    good = tmp_path / "robot.yaml"
+    good.write_text("stations:\n  dock: [1.0, 2]\n  shelf: [-3, 4.5]\nother: 1\n")
+    assert [(s.name, s.x, s.y) for s in load_stations(good)] == [("dock", 1.0, 2.0), ("shelf", -3.0, 4.5)]
+    for text in ("stations: [1, 2]\n", "- 1\n", "stations:\n  a: [1]\n", "stations:\n  a: [true, 1]\n", "a: [\n"):
+        good.write_text(text)
+        with pytest.raises(ValueError, match=str(good)):
+            load_stations(good)
