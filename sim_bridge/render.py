@@ -1,0 +1,569 @@
+"""Vectorised RGB-D rendering of a robot's camera: z-buffered convex faces, noise, boxes, landmarks.
+
+How a frame is made (:meth:`Renderer.render`)
+---------------------------------------------
+1. **Floor**: the floor is a plane, so its image is a homography of a top-view
+   floor texture (:func:`floor_texture`): one ``cv2.warpPerspective``. Its
+   inverse depth per pixel depends only on the camera mounting and is
+   precomputed.
+2. **Faces**: every convex planar face (walls, props, robots, human limbs; see
+   :mod:`sim_bridge.faces`) is transformed into the optical frame in one batch,
+   back-face and frustum culled, clipped at the near plane, and filled with
+   ``cv2.fillConvexPoly`` inside its bounding box. On a plane the inverse depth
+   ``1/z`` is an affine function of the pixel (u, v), so every face gets an exact
+   per-pixel depth and a z-buffer test with a few numpy operations on its box.
+   Map-derived walls are first culled by a 2D ray cast on the occupancy grid
+   (they are taller than the camera, so nothing behind them is visible).
+3. **Depth** (optical z, ``uint16`` mm, 0 = no reading, like a RealSense):
+   Gaussian noise with the D435 model RMS(z) = z^2 * s / (f * b)
+   (:class:`RenderParams` ``subpixel`` s = 0.08, ``baseline_m`` b = 0.050 m,
+   f = fx [px]), zero dropouts on depth edges and outside ``min_range_m`` ..
+   ``max_range_m``. Noise comes from a seeded bank, cropped at a random offset
+   per frame, so frames are cheap and deterministic for a seed.
+4. **RGB**: flat Lambert shading from a light direction, optional per-frame
+   brightness/white-balance jitter, a light blur and sensor noise.
+5. **Ground truth**: a per-pixel object id buffer gives each visible dynamic
+   object's tight box and its visible fraction (:class:`GroundTruthBox`).
+
+Pixel convention: pixel column i has its centre at u = i (OpenCV's), with the
+projection of :mod:`shared.camera`.
+
+Landmarks: :func:`project_landmarks` turns the 3D BlazePose points of
+:func:`sim_bridge.humans.human_landmarks_3d` into MediaPipe-style normalised
+``[x, y, z, visibility]`` rows for a camera, using the rendered depth for
+occlusion, with configurable noise (:class:`LandmarkNoise`).
+
+Examples
+--------
+>>> from shared.camera import intrinsics_from_fov
+>>> info = intrinsics_from_fov(160, 120, 69.4, mount_height_m=0.9, tilt_down_rad=0.26)
+>>> r = Renderer(info, RenderParams(depth_noise=False, rgb_noise_std=0.0, blur=False))
+>>> frame = r.render((0.0, 0.0, 0.0), [])
+>>> frame.rgb.shape, frame.depth_mm.dtype.name, bool(frame.depth_mm[-1, 80] > 0)
+((120, 160, 3), 'uint16', True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from shared.camera import camera_origin, optical_axes
+from shared.messages import CameraInfo
+from sim_bridge.faces import FaceSet, concat, prism
+from sim_bridge.static import StaticWorld
+
+LABELS = ("messenger", "package_robot", "person")
+WALL_TILE_M = 1.5  # [m] map walls are z-buffered in groups of this size
+
+
+@dataclass
+class RenderParams:
+    """Rendering and sensor-noise settings (units in the names)."""
+
+    max_range_m: float = 10.0  # depth beyond reads 0 (D435 practical range)
+    min_range_m: float = 0.2  # depth nearer reads 0
+    depth_noise: bool = True
+    subpixel: float = 0.08  # D435 subpixel disparity RMS
+    baseline_m: float = 0.050  # stereo baseline
+    edge_dropout: float = 0.5  # probability that a pixel on a depth edge reads 0
+    edge_rel_jump: float = 0.05  # relative inverse-depth jump that makes a depth edge
+    rgb_noise_std: float = 3.0  # [grey levels]
+    blur: bool = True  # 3x3 Gaussian blur of RGB (optics)
+    ambient: float = 0.6
+    diffuse: float = 0.45
+    light_dir: tuple[float, float, float] = (0.35, 0.2, 0.9)  # map frame, towards the light
+    jitter: float = 0.0  # 0..1: per-frame brightness/white-balance/light jitter amplitude
+    background_rgb: tuple[int, int, int] = (105, 108, 115)  # above the horizon, nothing modelled
+    near_m: float = 0.05  # near clipping plane (optical z)
+    cull_range_m: float = 20.0  # map walls farther than this are not drawn
+    cull_rays: int = 320
+    min_box_pixels: int = 30  # ground-truth boxes with fewer visible pixels are dropped
+    min_visible_fraction: float = 0.05
+
+
+@dataclass
+class GroundTruthBox:
+    """A visible dynamic object in a frame: tight box of its visible pixels [px]."""
+
+    label: str
+    name: str
+    x1: float
+    y1: float
+    x2: float
+    y2: float
+    visible_fraction: float  # visible pixels / pixels it would cover unoccluded (approx.)
+    pixels: int
+    distance_m: float  # optical depth of the object's centre
+
+
+@dataclass
+class CameraFrame:
+    rgb: np.ndarray  # (H, W, 3) uint8
+    depth_mm: np.ndarray  # (H, W) uint16, 0 = no reading
+    boxes: list[GroundTruthBox] = field(default_factory=list)
+    object_ids: np.ndarray | None = None  # (H, W) uint8, 0 = static/background, k = objects[k-1]
+    depth_true_m: np.ndarray | None = None  # (H, W) float32, noiseless optical depth (inf = none)
+
+
+@dataclass
+class DynamicObject:
+    """A robot or person to draw this frame: its faces (map frame), label and name."""
+
+    label: str  # one of LABELS (or "" for clutter that gets no box)
+    name: str
+    faces: FaceSet
+    centre: tuple[float, float, float] = (0.0, 0.0, 0.0)  # map frame [m], for the box's distance
+
+
+def world_to_optical(pose: tuple[float, float, float], info: CameraInfo) -> tuple[np.ndarray, np.ndarray]:
+    """(A, t) with ``p_optical = A @ (p_map - t)`` for a robot at map pose (x, y, yaw)."""
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    axes = optical_axes(info.tilt_down_rad)
+    return axes @ rz.T, np.array([x, y, 0.0]) + rz @ camera_origin(info)
+
+
+def floor_texture(static: StaticWorld, res_m: float = 0.02, seed: int = 0) -> tuple[np.ndarray, tuple[float, float, float]]:
+    """Top-view RGB floor texture of the world and its placement (x_min, y_max, res_m).
+
+    Concrete with low-frequency mottling, 1 m tile seams, and the world's floor markings.
+    Texture row 0 is at ``y_max`` (image convention).
+    """
+    rng = np.random.default_rng(seed)
+    margin = 2.0
+    x0, y0 = static.x_min - margin, static.y_min - margin
+    x1, y1 = static.x_max + margin, static.y_max + margin
+    w, h = int(math.ceil((x1 - x0) / res_m)), int(math.ceil((y1 - y0) / res_m))
+    small = rng.normal(0.0, 1.0, (max(2, h // 40), max(2, w // 40))).astype(np.float32)
+    mottle = cv2.resize(small, (w, h), interpolation=cv2.INTER_CUBIC)
+    fine = cv2.resize(rng.normal(0.0, 1.0, (max(2, h // 4), max(2, w // 4))).astype(np.float32), (w, h))
+    base = np.array([150.0, 148.0, 140.0], dtype=np.float32)
+    grey = (1.0 + 0.06 * mottle + 0.03 * fine)[..., None] * base
+    tex = np.clip(grey, 0, 255).astype(np.uint8)
+    # tile seams every metre
+    xs = x0 + (np.arange(w) + 0.5) * res_m
+    ys = y1 - (np.arange(h) + 0.5) * res_m
+    seam_x = np.abs(xs - np.round(xs)) < res_m * 0.75
+    seam_y = np.abs(ys - np.round(ys)) < res_m * 0.75
+    tex[:, seam_x] = (tex[:, seam_x] * 0.8).astype(np.uint8)
+    tex[seam_y, :] = (tex[seam_y, :] * 0.8).astype(np.uint8)
+    for poly, colour in static.floor_markings:
+        pts = np.stack([(poly[:, 0] - x0) / res_m, (y1 - poly[:, 1]) / res_m], axis=1)
+        cv2.fillConvexPoly(tex, np.round(pts * 16).astype(np.int32), tuple(int(c) for c in colour), cv2.LINE_AA, 4)
+    return tex, (x0, y1, res_m)
+
+
+def static_faces(static: StaticWorld) -> tuple[FaceSet, np.ndarray, FaceSet, np.ndarray]:
+    """Faces of a static world: grid-culled map walls (with per-box face offsets) and the other props
+    (with a group id per face: one group per box)."""
+    walls, props, offsets, groups = [], [], [0], []
+    for k, b in enumerate(static.boxes):
+        fs = prism(b.footprint(), b.z0, b.z1, b.colour)
+        if static.box_index_grid is not None and b.name.startswith("map:"):
+            # map walls are drawn in groups of nearby boxes (tiles of WALL_TILE_M): far fewer
+            # z-buffer passes, and painter's order inside a small tile is right in practice
+            fs.obj[:] = 0
+            walls.append(fs)
+            offsets.append(offsets[-1] + fs.count)
+        else:
+            props.append(fs)
+            groups.append(np.full(fs.count, k, np.int64))
+    group = np.concatenate(groups) if groups else np.zeros(0, np.int64)
+    return concat(walls), np.asarray(offsets, dtype=np.int64), concat(props), group
+
+
+class Renderer:
+    """Renders one camera (fixed intrinsics and mounting) in a given static world.
+
+    Parameters
+    ----------
+    info : CameraInfo
+        Intrinsics and mounting (``shared.camera`` frames).
+    params : RenderParams
+    static : StaticWorld, optional
+        Static geometry; ``None`` renders an endless floor only.
+    seed : int
+        Seed of the noise banks (frames are deterministic for a seed and frame rng).
+    extra_static : FaceSet, optional
+        More static faces (e.g. packages).
+    """
+
+    def __init__(self, info: CameraInfo, params: RenderParams | None = None, static: StaticWorld | None = None,
+                 seed: int = 0, extra_static: FaceSet | None = None, texture=None) -> None:
+        self.info = info
+        self.p = params or RenderParams()
+        self.static = static
+        self.W, self.H = int(info.width), int(info.height)
+        self.u = np.arange(self.W, dtype=np.float32)
+        self.v = np.arange(self.H, dtype=np.float32)
+        # rays (optical frame, z = 1) and the floor's inverse depth
+        axes = optical_axes(info.tilt_down_rad)
+        h = camera_origin(info)[2]
+        ray_y = (self.v - info.cy) / info.fy  # optical y of the z=1 ray, per row
+        # robot-frame z component of each ray direction: axes.T @ [rx, ry, 1]; axes[:,2] are the z parts
+        dz = axes[0, 2] * ((self.u - info.cx) / info.fx)[None, :] + axes[1, 2] * ray_y[:, None] + axes[2, 2]
+        # a ray point at optical depth z has height h + z*dz; it meets the floor at z = -h/dz
+        with np.errstate(divide="ignore"):
+            self.floor_inv = np.where(dz < -1e-6, -dz / max(h, 1e-6), 0.0).astype(np.float32)
+        floor_rows = np.flatnonzero(self.floor_inv[:, 0] > 0)
+        self.horizon_row = int(floor_rows[0]) if floor_rows.size else self.H
+        self.floor_inv[: self.horizon_row] = 0.0
+        # noise banks (cropped at random offsets per frame)
+        rng = np.random.default_rng(seed)
+        self._pad = 64
+        self._k3 = np.ones((3, 3), np.uint8)
+        bank_shape = (self.H + self._pad, self.W + self._pad)
+        self._gauss = rng.standard_normal(bank_shape, dtype=np.float32)
+        self._uniform = rng.random(bank_shape, dtype=np.float32)
+        self._rgb_noise = np.clip(rng.normal(128.0, max(self.p.rgb_noise_std, 1e-6), bank_shape + (3,)), 0, 255).astype(np.uint8)
+        # static geometry
+        if static is not None:
+            self.walls, self.wall_offsets, props, groups = static_faces(static)
+        else:
+            self.walls, self.wall_offsets, props, groups = FaceSet.empty(), np.zeros(1, np.int64), FaceSet.empty(), np.zeros(0, np.int64)
+        if extra_static is not None and extra_static.count:
+            # extra static faces come in blocks of whole prisms; group them by their object field
+            groups = np.concatenate([groups, 5_000_000 + extra_static.obj.astype(np.int64)])
+            props = concat([props, FaceSet(extra_static.verts, extra_static.colours,
+                                           np.zeros(extra_static.count, np.int32), extra_static.normals)])
+        self.props, self.prop_groups = props, groups
+        self.wall_tile = np.zeros(0, np.int64)
+        if static is not None and static.box_index_grid is not None:
+            centres = np.array([[b.cx, b.cy] for b in static.boxes if b.name.startswith("map:")]).reshape(-1, 2)
+            tiles = np.floor(centres / WALL_TILE_M).astype(np.int64)
+            self.wall_tile = tiles[:, 0] * 100_000 + tiles[:, 1]
+        if texture is None and static is not None:
+            texture = floor_texture(static, seed=seed)
+        self.texture = texture
+
+    # -- helpers ------------------------------------------------------------------------------
+
+    def _shade(self, faces: FaceSet, light: np.ndarray) -> np.ndarray:
+        lam = np.clip(faces.normals @ light, 0.0, 1.0)
+        # faces facing away from the light still get some sky light from above
+        k = self.p.ambient + self.p.diffuse * lam + 0.08 * faces.normals[:, 2]
+        return np.clip(faces.colours * k[:, None].astype(np.float32), 0, 255)
+
+    def _visible_walls(self, pose, A, t) -> tuple[FaceSet, np.ndarray]:
+        """Faces of the map walls hit by a fan of 2D rays from the camera (others are hidden), and their groups."""
+        st = self.static
+        none = (FaceSet.empty(), np.zeros(0, np.int64))
+        if st is None or st.box_index_grid is None or self.walls.count == 0:
+            return none
+        occ = st.occupancy
+        grid = st.box_index_grid
+        res = occ.resolution
+        # azimuth span of the image in the map frame (the corners of a tilted camera reach widest)
+        info = self.info
+        us = np.array([0, info.width - 1, 0, info.width - 1, 0, info.width - 1], dtype=float)
+        vs = np.array([0, 0, info.height - 1, info.height - 1, info.cy, info.cy], dtype=float)
+        rays = np.stack([(us - info.cx) / info.fx, (vs - info.cy) / info.fy, np.ones_like(us)], axis=1) @ A
+        az = np.arctan2(rays[:, 1], rays[:, 0])
+        rel = (az - pose[2] + np.pi) % (2 * np.pi) - np.pi
+        lo, hi = rel.min() - 0.05, rel.max() + 0.05
+        angles = pose[2] + np.linspace(lo, hi, self.p.cull_rays)
+        r = np.arange(res * 0.5, self.p.cull_range_m, res * 0.7)
+        px = t[0] + np.cos(angles)[:, None] * r[None, :]
+        py = t[1] + np.sin(angles)[:, None] * r[None, :]
+        cols = np.floor((px - occ.origin_x) / res).astype(np.int64)
+        rows = np.floor((py - occ.origin_y) / res).astype(np.int64)
+        inside = (rows >= 0) & (rows < grid.shape[0]) & (cols >= 0) & (cols < grid.shape[1])
+        ids = np.where(inside, grid[np.clip(rows, 0, grid.shape[0] - 1), np.clip(cols, 0, grid.shape[1] - 1)], 0)
+        hit = ids > 0
+        first = np.argmax(hit, axis=1)
+        any_hit = hit[np.arange(len(angles)), first]
+        boxes = np.unique(ids[np.arange(len(angles)), first][any_hit])
+        if boxes.size == 0:
+            return none
+        starts, ends = self.wall_offsets[boxes - 1], self.wall_offsets[boxes]
+        idx = np.concatenate([np.arange(a, b) for a, b in zip(starts, ends)])
+        grp = np.concatenate([np.full(b - a, 1_000_000 + self.wall_tile[k - 1], np.int64)
+                              for k, a, b in zip(boxes, starts, ends)])
+        w = self.walls
+        return FaceSet(w.verts[idx], w.colours[idx], w.obj[idx], w.normals[idx]), grp
+
+    # -- main ------------------------------------------------------------------------------
+
+    def render(self, pose: tuple[float, float, float], objects: list[DynamicObject],
+               rng: np.random.Generator | None = None, want_truth_depth: bool = False) -> CameraFrame:
+        """Render the camera of a robot at map pose ``(x, y, yaw)`` with ``objects`` in view."""
+        p, info, W, H = self.p, self.info, self.W, self.H
+        rng = rng if rng is not None else np.random.default_rng(0)
+        A, t = world_to_optical(pose, info)
+        light = np.asarray(p.light_dir, dtype=float)
+        gain = np.ones(3)
+        if p.jitter > 0:
+            light = light + rng.normal(0.0, 0.4 * p.jitter, 3)
+            light[2] = abs(light[2]) + 0.2
+            gain = (1.0 + rng.normal(0.0, 0.15 * p.jitter)) * (1.0 + rng.normal(0.0, 0.05 * p.jitter, 3))
+        light /= np.linalg.norm(light)
+
+        # 1. floor (rows below the horizon; the camera has no roll, so the horizon is a row)
+        inv = self.floor_inv.copy()
+        h0 = self.horizon_row
+        rgb = np.empty((H, W, 3), np.uint8)
+        rgb[:h0] = np.asarray(p.background_rgb, np.uint8)
+        if h0 < H:
+            if self.texture is not None:
+                tex, (tx0, ty1, tres) = self.texture
+                hmg = self._floor_homography(pose, tx0, ty1, tres) @ np.array([[1.0, 0, 0], [0, 1, h0], [0, 0, 1]])
+                cv2.warpPerspective(tex, hmg, (W, H - h0), dst=rgb[h0:], flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                    borderMode=cv2.BORDER_CONSTANT, borderValue=(120, 118, 112))
+            else:
+                rgb[h0:] = (150, 148, 140)
+        ids = np.zeros((H, W), np.uint8)
+
+        # 2. faces
+        labelled = [o for o in objects]
+        dyn = []
+        for k, o in enumerate(labelled, start=1):
+            f = o.faces
+            dyn.append(FaceSet(f.verts, f.colours, np.full(f.count, min(k, 255), np.int32), f.normals))
+        walls, wall_groups = self._visible_walls(pose, A, t)
+        faces = concat([self.props, walls] + dyn)
+        group = np.concatenate([self.prop_groups, wall_groups] +
+                               [np.full(f.count, 10_000_000 + k, np.int64) for k, f in enumerate(dyn)])
+        own = np.zeros(len(labelled) + 1, np.int64)
+        bbox = np.array([[W, H, -1, -1]] * (len(labelled) + 1), dtype=np.int64)
+        if faces.count:
+            self._draw_faces(faces, group, A, t, light, inv, rgb, ids, own, bbox)
+
+        # 3. depth
+        with np.errstate(divide="ignore"):
+            z = 1.0 / inv  # inf where nothing was hit
+        z_true = z.copy() if want_truth_depth else None
+        oy, ox = int(rng.integers(0, self._pad)), int(rng.integers(0, self._pad))
+        np.minimum(z, 1000.0, out=z)
+        if p.depth_noise:
+            zn = z * z
+            zn *= self._gauss[oy:oy + H, ox:ox + W]
+            zn *= p.subpixel / (info.fx * p.baseline_m)  # RMS(z) = z^2 s / (f b)
+            zn += z
+            # dropouts where depth jumps (stereo occlusion shadows, mixed pixels)
+            hi = cv2.dilate(inv, self._k3)
+            lo = cv2.erode(inv, self._k3)
+            edge = (hi - lo) > p.edge_rel_jump * hi
+            edge &= self._uniform[oy:oy + H, ox:ox + W] < p.edge_dropout
+            zn[edge] = 0.0
+        else:
+            zn = z
+        zn = cv2.threshold(zn, p.max_range_m, 0.0, cv2.THRESH_TOZERO_INV)[1]
+        zn = cv2.threshold(zn, p.min_range_m, 0.0, cv2.THRESH_TOZERO)[1]
+        zn *= 1000.0
+        zn += 0.5
+        depth_mm = zn.astype(np.uint16)
+
+        # 4. rgb post
+        if p.blur:
+            rgb = cv2.GaussianBlur(rgb, (3, 3), 0)
+        if not np.allclose(gain, 1.0):
+            rgb = cv2.multiply(rgb, (float(gain[0]), float(gain[1]), float(gain[2]), 0.0))
+        if p.rgb_noise_std > 0:
+            noise = self._rgb_noise[oy:oy + H, ox:ox + W]
+            rgb = cv2.addWeighted(rgb, 1.0, noise, 1.0, -128.0)
+
+        # 5. ground truth boxes
+        boxes = []
+        for k, o in enumerate(labelled, start=1):
+            if not o.label or k > 255 or bbox[k, 2] < 0:
+                continue
+            x0, y0, x1, y1 = bbox[k]
+            sub = ids[y0:y1, x0:x1] == k
+            n = int(np.count_nonzero(sub))
+            if n < p.min_box_pixels:
+                continue
+            frac = min(1.0, n / max(own[k], 1))
+            if frac < p.min_visible_fraction:
+                continue
+            rows = np.flatnonzero(sub.any(axis=1))
+            cols = np.flatnonzero(sub.any(axis=0))
+            c_opt = A @ (np.asarray(o.centre, float) - t)
+            boxes.append(GroundTruthBox(o.label, o.name, float(x0 + cols[0]), float(y0 + rows[0]),
+                                        float(x0 + cols[-1] + 1), float(y0 + rows[-1] + 1), frac, n, float(c_opt[2])))
+        return CameraFrame(rgb=rgb, depth_mm=depth_mm, boxes=boxes, object_ids=ids, depth_true_m=z_true)
+
+    def _floor_homography(self, pose, tx0: float, ty1: float, tres: float) -> np.ndarray:
+        """Homography from image pixels to floor-texture pixels."""
+        info = self.info
+        axes = optical_axes(info.tilt_down_rad)
+        kinv = np.array([[1 / info.fx, 0, -info.cx / info.fx], [0, 1 / info.fy, -info.cy / info.fy], [0, 0, 1]])
+        a = axes.T @ kinv  # pixel -> robot-frame ray direction
+        ox, _, oz = camera_origin(info)
+        hr = np.array([[oz, 0, -ox], [0, oz, 0], [0, 0, -1.0]]) @ np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1.0]]) @ a
+        # rows of a: d_x, d_y, d_z; floor point = o - oz/d_z * d  ->  homogeneous (oz*d_x - ox*d_z, oz*d_y, -d_z)
+        x, y, yaw = pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        wm = np.array([[c, -s, x], [s, c, y], [0, 0, 1.0]])
+        tm = np.array([[1 / tres, 0, -tx0 / tres - 0.5], [0, -1 / tres, ty1 / tres - 0.5], [0, 0, 1.0]])
+        return tm @ wm @ hr
+
+    def _draw_faces(self, faces: FaceSet, group: np.ndarray, A, t, light, inv, rgb, ids, own, bbox) -> None:
+        """Z-buffer the faces into ``inv``/``rgb``/``ids``, one bounding box per group of faces.
+
+        Faces of a group (one static box, one robot, one person) are labelled into a
+        small label image far-to-near (painter's order inside the group), then the whole
+        group is depth-tested against the buffer at once with per-pixel plane depths.
+        """
+        p, info, W, H = self.p, self.info, self.W, self.H
+        vc = (faces.verts - t) @ A.T  # (F, 4, 3) optical
+        nc = faces.normals @ A.T
+        facing = np.einsum("ij,ij->i", nc, vc[:, 0]) < -1e-9
+        z = vc[..., 2]
+        keep = facing & (z.max(axis=1) > p.near_m)
+        if not keep.any():
+            return
+        vc, nc, z = vc[keep], nc[keep], z[keep]
+        colours = self._shade(FaceSet(faces.verts[keep], faces.colours[keep], faces.obj[keep], faces.normals[keep]), light)
+        obj, group = faces.obj[keep], group[keep]
+        zc = np.maximum(z, p.near_m)
+        u = info.fx * vc[..., 0] / zc + info.cx
+        v = info.fy * vc[..., 1] / zc + info.cy
+        clipped = z.min(axis=1) < p.near_m
+        outside = ((u < 0).all(1) | (u > W - 1).all(1) | (v < 0).all(1) | (v > H - 1).all(1)) & ~clipped
+        sel = np.flatnonzero(~outside)
+        if sel.size == 0:
+            return
+        # far to near inside each group
+        order = sel[np.lexsort((-z[sel].mean(axis=1), group[sel]))]
+        vc, nc, u, v, clipped = vc[order], nc[order], u[order], v[order], clipped[order]
+        colours, obj, group = colours[order], obj[order], group[order]
+        n = len(order)
+        d = np.einsum("ij,ij->i", nc, vc[:, 0])
+        # 1/z = (n_x*(u-cx)/fx + n_y*(v-cy)/fy + n_z) / d, as LUTs indexed by label (0 = none)
+        lut_a = np.zeros(n + 1, np.float32)
+        lut_b = np.zeros(n + 1, np.float32)
+        lut_c = np.zeros(n + 1, np.float32)
+        lut_a[1:] = nc[:, 0] / (info.fx * d)
+        lut_b[1:] = nc[:, 1] / (info.fy * d)
+        lut_c[1:] = (nc[:, 2] - nc[:, 0] * info.cx / info.fx - nc[:, 1] * info.cy / info.fy) / d
+        lut_rgb = np.zeros((n + 1, 3), np.uint8)
+        lut_rgb[1:] = colours.astype(np.uint8)
+        polys: list[np.ndarray | None] = list(np.round(np.stack([u, v], axis=2) * 16.0).astype(np.int32))
+        umin, umax, vmin, vmax = u.min(1), u.max(1), v.min(1), v.max(1)
+        for i in np.flatnonzero(clipped):
+            poly = _clip_near(vc[i], p.near_m)
+            if poly is None:
+                polys[i] = None
+                continue
+            pu = info.fx * poly[:, 0] / poly[:, 2] + info.cx
+            pv = info.fy * poly[:, 1] / poly[:, 2] + info.cy
+            pu, pv = np.clip(pu, -4 * W, 5 * W), np.clip(pv, -4 * H, 5 * H)
+            polys[i] = np.round(np.stack([pu, pv], axis=1) * 16.0).astype(np.int32)
+            umin[i], umax[i], vmin[i], vmax[i] = pu.min(), pu.max(), pv.min(), pv.max()
+        bx0 = np.clip(np.floor(umin), 0, W).astype(np.int64)
+        bx1 = np.clip(np.ceil(umax) + 1, 0, W).astype(np.int64)
+        by0 = np.clip(np.floor(vmin), 0, H).astype(np.int64)
+        by1 = np.clip(np.ceil(vmax) + 1, 0, H).astype(np.int64)
+        cuts = np.flatnonzero(np.diff(group)) + 1
+        starts = np.concatenate([[0], cuts])
+        ends = np.concatenate([cuts, [n]])
+        uu, vv = self.u, self.v
+        for s0, s1 in zip(starts.tolist(), ends.tolist()):
+            x0, x1 = int(bx0[s0:s1].min()), int(bx1[s0:s1].max())
+            y0, y1 = int(by0[s0:s1].min()), int(by1[s0:s1].max())
+            if x1 <= x0 or y1 <= y0:
+                continue
+            lab = np.zeros((y1 - y0, x1 - x0), np.uint16)
+            off = (-16 * x0, -16 * y0)
+            for j in range(s0, s1):
+                if polys[j] is not None and bx1[j] > bx0[j] and by1[j] > by0[j]:
+                    cv2.fillPoly(lab, [polys[j]], j + 1, cv2.LINE_8, 4, off)
+            sub = inv[y0:y1, x0:x1]
+            inside = lab > 0
+            if s1 - s0 == 1:  # one face: its plane and colour are scalars
+                iz = (lut_a[s0 + 1] * uu[x0:x1] + lut_c[s0 + 1]) + (lut_b[s0 + 1] * vv[y0:y1])[:, None]
+                win = iz > sub
+                win &= inside
+                np.copyto(sub, iz, where=win)
+                np.copyto(rgb[y0:y1, x0:x1], lut_rgb[s0 + 1], where=win[..., None])
+            else:
+                iz = np.take(lut_a, lab) * uu[x0:x1] + np.take(lut_b, lab) * vv[y0:y1, None] + np.take(lut_c, lab)
+                win = iz > sub
+                win &= inside
+                np.copyto(sub, iz, where=win)
+                np.copyto(rgb[y0:y1, x0:x1], np.take(lut_rgb, lab, axis=0), where=win[..., None])
+            k = int(obj[s0])
+            if k:
+                np.copyto(ids[y0:y1, x0:x1], np.uint8(min(k, 255)), where=win)
+                own[k] += int(np.count_nonzero(inside))
+                b = bbox[k]
+                b[0], b[1], b[2], b[3] = min(b[0], x0), min(b[1], y0), max(b[2], x1), max(b[3], y1)
+
+
+def _clip_near(poly: np.ndarray, near: float) -> np.ndarray | None:
+    """Sutherland-Hodgman clip of a (k, 3) optical-frame polygon to z >= near."""
+    out = []
+    n = len(poly)
+    for j in range(n):
+        a, b = poly[j], poly[(j + 1) % n]
+        ina, inb = a[2] >= near, b[2] >= near
+        if ina:
+            out.append(a)
+        if ina != inb:
+            s = (near - a[2]) / (b[2] - a[2])
+            out.append(a + s * (b - a))
+    return np.array(out) if len(out) >= 3 else None
+
+
+# --------------------------------------------------------------------------------------------
+# Landmarks
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class LandmarkNoise:
+    """Noise on simulated MediaPipe landmarks."""
+
+    pixel_std: float = 2.0  # [px] image-plane noise
+    z_std: float = 0.02  # [normalised units] depth noise
+    dropout: float = 0.02  # probability that a landmark is reported with low visibility at a random spot
+    occlusion_tolerance_m: float = 0.12  # a landmark behind the rendered depth by more than this is occluded
+
+
+def project_landmarks(points_map: np.ndarray, pose: tuple[float, float, float], info: CameraInfo,
+                      depth_true_m: np.ndarray | None = None, noise: LandmarkNoise | None = None,
+                      rng: np.random.Generator | None = None) -> np.ndarray | None:
+    """MediaPipe-style (33, 4) rows ``[x, y, z, visibility]`` of 3D landmarks seen by a camera.
+
+    ``x``, ``y`` are normalised by image width/height; ``z`` is depth relative to the
+    hips' midpoint in roughly the same scale as ``x`` (MediaPipe's convention: smaller is
+    nearer); ``visibility`` is high for landmarks in the image and not occluded
+    (checked against ``depth_true_m`` when given). Returns None if the hips are behind
+    the camera or the person is entirely outside the image.
+    """
+    A, t = world_to_optical(pose, info)
+    opt = (np.asarray(points_map, float) - t) @ A.T
+    z = opt[:, 2]
+    hip_z = (z[23] + z[24]) / 2.0
+    if hip_z <= 0.1:
+        return None
+    zs = np.maximum(z, 0.05)
+    u = info.fx * opt[:, 0] / zs + info.cx
+    v = info.fy * opt[:, 1] / zs + info.cy
+    inside = (z > 0.05) & (u >= 0) & (u <= info.width - 1) & (v >= 0) & (v <= info.height - 1)
+    if not inside.any():
+        return None
+    vis = np.where(inside, 0.95, 0.05)
+    if depth_true_m is not None:
+        iu = np.clip(np.round(u).astype(int), 0, info.width - 1)
+        iv = np.clip(np.round(v).astype(int), 0, info.height - 1)
+        tol = (noise or LandmarkNoise()).occlusion_tolerance_m
+        occluded = inside & (z > depth_true_m[iv, iu] + tol)
+        vis = np.where(occluded, 0.2, vis)
+    zn = (z - hip_z) * info.fx / (hip_z * info.width)
+    if noise is not None:
+        rng = rng if rng is not None else np.random.default_rng(0)
+        u = u + rng.normal(0.0, noise.pixel_std, 33)
+        v = v + rng.normal(0.0, noise.pixel_std, 33)
+        zn = zn + rng.normal(0.0, noise.z_std, 33)
+        vis = np.clip(vis + rng.normal(0.0, 0.03, 33), 0.0, 1.0)
+        drop = rng.random(33) < noise.dropout
+        vis = np.where(drop, np.minimum(vis, 0.3), vis)
+    out = np.stack([u / info.width, v / info.height, zn, vis], axis=1)
+    out[:, :3] = np.clip(out[:, :3], -50.0, 50.0)
+    return out

@@ -1,0 +1,664 @@
+"""The simulated world: pymunk physics of differential-drive robots and scripted humans, in process.
+
+This module is pure: no zenoh, no threads, no wall clock. A :class:`World` is
+deterministic for a scenario and seed, and is stepped by its owner (the zenoh
+bridge in :mod:`sim_bridge.bridge`, or evaluation code directly).
+
+API (others depend on these names)
+----------------------------------
+* ``World.from_scenario(scenario, seed=None)`` -- a :class:`~sim_bridge.scenario.Scenario`,
+  a path, or a mapping; ``seed`` overrides the scenario's.
+* ``world.step(dt=None)`` -- advance by ``dt`` seconds [s] in fixed physics steps of
+  ``world.physics_dt`` (default 1/200 s); ``None`` is one physics step.
+* ``world.time`` -- sim time [s].
+* ``world.set_cmd_vel(robot, linear, angular, stamp=None) -> bool`` -- a velocity command
+  (linear [m/s], angular [rad/s]); clamped to the robot's limits (counted as
+  ``clamped``); NaN, infinities, non-numbers or values beyond any plausible robot
+  (|linear| > 10 m/s, |angular| > 20 rad/s, as :class:`shared.messages.CmdVel`) are
+  rejected, counted and **stop** the robot. ``stamp`` [s, sim time] defaults to now; a
+  command whose stamp is more than ``CMD_TIMEOUT_S`` = 0.5 s old is stale, and the robot
+  stops 0.5 s of sim time after the newest accepted command.
+* ``world.true_pose(name) -> (x, y, yaw)`` -- ground truth of a robot or human (map frame).
+* ``world.odometry(robot) -> shared.messages.Odometry`` -- wheel odometry with the error
+  model of :class:`OdometryParams`, in the robot's odom frame, which starts at
+  (0, 0, 0) at its spawn pose.
+* ``world.pop_collisions(robot) -> list[Collision]`` -- contacts since the last call.
+* ``world.camera_info(robot)``, ``world.render_camera(robot)`` -> ``render.CameraFrame``,
+  ``world.landmarks(robot, frame)`` -> ``[(human, (33, 4) array)]``: the sensors (rendering
+  is lazy: nothing is rendered unless asked).
+* ``world.robot_names``, ``world.human_names``, ``world.stations``, ``world.packages``,
+  ``world.static`` (:class:`~sim_bridge.static.StaticWorld`), ``world.trail(name)``.
+
+Robots (:data:`ROBOT_KINDS`)
+----------------------------
+======== ===================== ============= =========== =================== ==================
+kind     like                  footprint     max speed   max turn rate       accel lin / ang
+======== ===================== ============= =========== =================== ==================
+package  TurtleBot 2 (Kobuki)  0.354 m disc  0.7 m/s     180 deg/s (pi)      1.0 m/s2, 3.0 rad/s2
+messenger TurtleBot 3 Burger   0.138 x 0.178 0.22 m/s    2.84 rad/s          1.0 m/s2, 4.0 rad/s2
+======== ===================== ============= =========== =================== ==================
+
+Odometry error model (defaults, :class:`OdometryParams`)
+--------------------------------------------------------
+Per robot and seed, fixed systematic errors are drawn once: a distance scale
+error of 1-2 % (random sign; a wrong wheel radius), a heading drift of
+0.7-1.3 deg per metre travelled (random sign; unequal wheel diameters), and a
+turn scale error up to 1 % (wheel base). On top: random wheel slip (the ground
+moves up to ~1 % less than the wheels, an Ornstein-Uhlenbeck process with a 2 s
+time constant) and white noise growing with the square root of distance
+(3 mm/sqrt(m), 0.15 deg/sqrt(m), 0.3 deg/sqrt(rad) of turning). Encoders count
+wheel rotation, so a robot pushing against a wall keeps counting, as a real one
+does. ``OdometryParams.perfect()`` switches every error off.
+
+Examples
+--------
+>>> w = World.from_scenario({"robots": [{"name": "package", "kind": "package", "pose": [2, 3, 0]}]}, seed=1)
+>>> for _ in range(20):     # 2 s of commands at 10 Hz; 5 m/s is above the 0.7 m/s limit: clamped
+...     accepted = w.set_cmd_vel("package", 5.0, 0.0)
+...     w.step(0.1)
+>>> x, y, yaw = w.true_pose("package"); round(x, 2), round(y, 2), w.counters("package")["clamped"]
+(3.15, 3.0, 20)
+>>> w.set_cmd_vel("package", float("nan"), 0.0), w.counters("package")["rejected: not finite"]
+(False, 1)
+>>> del w
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import os
+import weakref
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+import pymunk
+
+from shared.camera import intrinsics_from_fov
+from shared.geometry import wrap_angle
+from shared.messages import CameraInfo, Collision, Odometry
+from sim_bridge.humans import BodyDims, PoseAngles, gait_angles, human_landmarks_3d
+from sim_bridge.scenario import BUILTIN_TESTBED, Scenario, load_scenario, parse_scenario
+from sim_bridge.static import StaticWorld, map_world, testbed_world
+
+CMD_TIMEOUT_S = 0.5  # [s] of sim time: a robot without a fresh command stops
+MAX_PLAUSIBLE_LINEAR = 10.0  # [m/s] beyond: garbage, rejected (as CmdVel.validate)
+MAX_PLAUSIBLE_ANGULAR = 20.0  # [rad/s]
+
+_CT_ROBOT, _CT_HUMAN, _CT_STATIC = 1, 2, 3
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """A robot camera: image size, horizontal field of view, mounting and frame rate."""
+
+    width: int = 640
+    height: int = 480
+    hfov_deg: float = 69.4  # RealSense D435 colour camera
+    mount_height_m: float = 0.90
+    tilt_down_deg: float = 15.0
+    mount_x_m: float = 0.10
+    has_depth: bool = True
+    rate_hz: float = 30.0  # [Hz] of sim time
+
+    def __post_init__(self) -> None:
+        if not (16 <= int(self.width) <= 4096 and 16 <= int(self.height) <= 4096):
+            raise ValueError("camera width/height must lie in [16, 4096]")
+        if not 10.0 <= float(self.hfov_deg) <= 150.0:
+            raise ValueError("camera hfov_deg must lie in [10, 150]")
+        if not 0.0 <= float(self.mount_height_m) < 5.0:
+            raise ValueError("camera mount_height_m must lie in [0, 5)")
+        if not -80.0 <= float(self.tilt_down_deg) <= 80.0:
+            raise ValueError("camera tilt_down_deg must lie in [-80, 80]")
+        if not 0.0 < float(self.rate_hz) <= 120.0:
+            raise ValueError("camera rate_hz must lie in (0, 120]")
+
+    def info(self) -> CameraInfo:
+        return intrinsics_from_fov(int(self.width), int(self.height), float(self.hfov_deg),
+                                   mount_height_m=float(self.mount_height_m),
+                                   tilt_down_rad=math.radians(float(self.tilt_down_deg)),
+                                   mount_x_m=float(self.mount_x_m), has_depth=bool(self.has_depth))
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Physical limits and shape of a robot kind."""
+
+    kind: str
+    label: str  # detector label
+    radius_m: float  # disc footprint (0: use the box)
+    length_m: float  # box footprint along x
+    width_m: float  # box footprint along y
+    max_linear_mps: float
+    max_angular_rps: float
+    max_linear_acc_mps2: float
+    max_angular_acc_rps2: float
+    mass_kg: float
+    camera: CameraSpec
+
+
+ROBOT_KINDS: dict[str, RobotSpec] = {
+    "package": RobotSpec("package", "package_robot", 0.177, 0.354, 0.354, 0.7, math.pi, 1.0, 3.0, 6.5,
+                         CameraSpec()),
+    "messenger": RobotSpec("messenger", "messenger", 0.0, 0.138, 0.178, 0.22, 2.84, 1.0, 4.0, 1.0,
+                           CameraSpec(hfov_deg=62.2, mount_height_m=0.22, tilt_down_deg=-12.0, mount_x_m=0.05,
+                                      has_depth=False, rate_hz=10.0)),
+}
+
+
+@dataclass(frozen=True)
+class OdometryParams:
+    """Wheel odometry error model. ``None`` systematic errors are drawn per robot from the seed."""
+
+    scale_error: float | None = None  # fractional distance scale error; None: +/- U(1 %, 2 %)
+    heading_drift_deg_per_m: float | None = None  # [deg/m]; None: +/- U(0.7, 1.3)
+    turn_scale_error: float | None = None  # fractional; None: +/- U(0, 1 %)
+    slip_std: float = 0.01  # fractional ground slip (OU process std)
+    slip_tau_s: float = 2.0  # [s] slip correlation time
+    noise_dist_m_per_sqrt_m: float = 0.003
+    noise_yaw_deg_per_sqrt_m: float = 0.15
+    noise_yaw_deg_per_sqrt_rad: float = 0.3
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"odometry {f.name} must be a finite number or null")
+            if f.name != "scale_error" and f.name not in ("heading_drift_deg_per_m", "turn_scale_error") and v < 0:
+                raise ValueError(f"odometry {f.name} must be >= 0")
+        if self.slip_tau_s <= 0:
+            raise ValueError("odometry slip_tau_s must be > 0")
+        if self.scale_error is not None and abs(self.scale_error) > 0.5:
+            raise ValueError("odometry scale_error must lie in [-0.5, 0.5]")
+
+    @classmethod
+    def perfect(cls) -> OdometryParams:
+        return cls(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+
+    def resolve(self, rng: np.random.Generator) -> OdometryParams:
+        """Draw the systematic errors left as None (always in the same order, for determinism)."""
+        s = rng.choice([-1.0, 1.0], 3)
+        u = rng.random(3)
+        return replace(
+            self,
+            scale_error=self.scale_error if self.scale_error is not None else float(s[0] * (0.01 + 0.01 * u[0])),
+            heading_drift_deg_per_m=(self.heading_drift_deg_per_m if self.heading_drift_deg_per_m is not None
+                                     else float(s[1] * (0.7 + 0.6 * u[1]))),
+            turn_scale_error=self.turn_scale_error if self.turn_scale_error is not None else float(s[2] * 0.01 * u[2]),
+        )
+
+
+class _Robot:
+    def __init__(self, name: str, spec: RobotSpec, pose, odom: OdometryParams, camera: CameraSpec,
+                 rng: np.random.Generator, index: int) -> None:
+        self.name, self.spec, self.odom, self.camera, self.rng, self.index = name, spec, odom, camera, rng, index
+        self.spawn = tuple(float(v) for v in pose)
+        self.v_wheel = 0.0  # [m/s] wheel (encoder) speed after acceleration limits
+        self.w_wheel = 0.0  # [rad/s]
+        self.v_target = 0.0
+        self.w_target = 0.0
+        self.cmd_time = -math.inf  # sim time of the newest accepted command
+        self.slip_v = 0.0
+        self.slip_w = 0.0
+        self.ox = self.oy = self.oyaw = 0.0  # odometry pose, odom frame
+        self.odo_v = self.odo_w = 0.0
+        self.counters: collections.Counter[str] = collections.Counter()
+        self.collisions: collections.deque[Collision] = collections.deque(maxlen=256)
+        self.trail: collections.deque[tuple[float, float, float]] = collections.deque(maxlen=50_000)
+        self.body: pymunk.Body | None = None
+        self.frames = 0
+
+
+class _Human:
+    def __init__(self, entry, dims: BodyDims) -> None:
+        self.entry, self.name, self.dims = entry, entry.name, dims
+        x0, y0, h0 = entry.pose
+        self.pos_keys = [(0.0, x0, y0)] + [(k.t, k.x, k.y) for k in entry.script if k.x is not None]
+        self.head_keys = [(0.0, h0)] + [(k.t, k.heading) for k in entry.script if k.heading is not None]
+        self.body_keys = [(0.0, entry.body)] + [(k.t, k.body) for k in entry.script if k.body is not None]
+        self.x, self.y, self.heading = x0, y0, h0
+        self.angles: PoseAngles = entry.body
+        self.distance = 0.0  # walked [m], drives the gait
+        self.body: pymunk.Body | None = None
+        self.trail: collections.deque[tuple[float, float, float]] = collections.deque(maxlen=50_000)
+
+    def position_at(self, t: float) -> tuple[float, float]:
+        keys = self.pos_keys
+        for (t0, x0, y0), (t1, x1, y1) in zip(keys, keys[1:]):
+            if t < t1:
+                s = 0.0 if t1 <= t0 else (t - t0) / (t1 - t0)
+                s = min(max(s, 0.0), 1.0)
+                return x0 + s * (x1 - x0), y0 + s * (y1 - y0)
+        return keys[-1][1], keys[-1][2]
+
+    def heading_at(self, t: float) -> float:
+        keys = self.head_keys
+        for (t0, h0), (t1, h1) in zip(keys, keys[1:]):
+            if t < t1:
+                s = 0.0 if t1 <= t0 else min(max((t - t0) / (t1 - t0), 0.0), 1.0)
+                return h0 + s * wrap_angle(h1 - h0)
+        return keys[-1][1]
+
+    def angles_at(self, t: float, blend_s: float = 0.5) -> PoseAngles:
+        prev, cur, t_cur = self.body_keys[0][1], self.body_keys[0][1], 0.0
+        for tk, angles in self.body_keys[1:]:
+            if t >= tk:
+                prev, cur, t_cur = cur, angles, tk
+        if t - t_cur < blend_s:
+            return prev.lerp(cur, (t - t_cur) / blend_s)
+        return cur
+
+
+class World:
+    """See the module docstring."""
+
+    def __init__(self, scenario: Scenario, seed: int | None = None) -> None:
+        self.scenario = scenario
+        self.seed = int(scenario.seed if seed is None else seed)
+        self.physics_dt = 1.0 / float(scenario.physics_hz)
+        self._steps = 0
+        self._ss = np.random.SeedSequence(self.seed)
+        if scenario.map == BUILTIN_TESTBED:
+            self.static: StaticWorld = testbed_world()
+        else:
+            from shared.maps import load_map
+
+            self.static = map_world(load_map(scenario.map), height_m=scenario.wall_height_m)
+        self.stations = dict(self.static.stations) | dict(scenario.stations)
+        self.packages = [dict(name=p.name, x=p.x, y=p.y, z=p.z, size=p.size) for p in scenario.packages]
+        self.space = pymunk.Space()
+        self.space.iterations = 15
+        self._shape_names: dict[pymunk.Shape, str] = {}
+        self._build_static()
+        children = self._ss.spawn(len(scenario.robots) + 2)
+        self._render_ss = children[-1]
+        self.robots: dict[str, _Robot] = {}
+        for i, entry in enumerate(scenario.robots):
+            spec = ROBOT_KINDS[entry.kind]
+            rng = np.random.default_rng(children[i])
+            odom = replace(OdometryParams(), **scenario.odometry)
+            odom = replace(odom, **entry.odometry).resolve(rng)
+            camera = replace(spec.camera, **entry.camera)
+            robot = _Robot(entry.name, spec, entry.pose, odom, camera, rng, i)
+            self._add_robot_body(robot)
+            self.robots[entry.name] = robot
+        self.humans: dict[str, _Human] = {}
+        for entry in scenario.humans:
+            human = _Human(entry, BodyDims().scaled(entry.height_m / 1.75))
+            self._add_human_body(human)
+            self.humans[entry.name] = human
+        me = weakref.ref(self)  # no World <-> Space cycle: both go when the World does
+
+        def on_contact(arbiter, space, data) -> None:
+            world = me()
+            if world is not None:
+                world._on_contact(arbiter, space, data)
+
+        self.space.on_collision(_CT_ROBOT, None, post_solve=on_contact)
+        self._renderers: dict[str, Any] = {}
+        self._human_face_cache: dict[str, tuple[tuple, Any]] = {}
+        self._record_trails()
+
+    # ------------------------------------------------------------------ construction
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario | str | os.PathLike | dict, seed: int | None = None) -> World:
+        if isinstance(scenario, Scenario):
+            sc = scenario
+        elif isinstance(scenario, dict):
+            sc = parse_scenario(scenario)
+        else:
+            sc = load_scenario(scenario)
+        return cls(sc, seed=seed)
+
+    def _build_static(self) -> None:
+        body = self.space.static_body
+        for b in self.static.boxes:
+            if not b.is_solid:
+                continue
+            shape = pymunk.Poly(body, [tuple(p) for p in b.footprint()])
+            shape.friction, shape.elasticity, shape.collision_type = 0.6, 0.0, _CT_STATIC
+            self.space.add(shape)
+            self._shape_names[shape] = b.name.split(":")[0] if b.name.startswith("map:") else b.name
+        for p in self.packages:
+            if p["z"] <= 0.01:
+                h = p["size"] / 2
+                shape = pymunk.Poly(body, [(p["x"] - h, p["y"] - h), (p["x"] + h, p["y"] - h),
+                                           (p["x"] + h, p["y"] + h), (p["x"] - h, p["y"] + h)])
+                shape.friction, shape.collision_type = 0.6, _CT_STATIC
+                self.space.add(shape)
+                self._shape_names[shape] = f"package:{p['name']}"
+
+    def _add_robot_body(self, r: _Robot) -> None:
+        s = r.spec
+        if s.radius_m > 0:
+            moment = pymunk.moment_for_circle(s.mass_kg, 0, s.radius_m)
+            body = pymunk.Body(s.mass_kg, moment)
+            shape = pymunk.Circle(body, s.radius_m)
+        else:
+            moment = pymunk.moment_for_box(s.mass_kg, (s.length_m, s.width_m))
+            body = pymunk.Body(s.mass_kg, moment)
+            shape = pymunk.Poly.create_box(body, (s.length_m, s.width_m))
+        body.position = (r.spawn[0], r.spawn[1])
+        body.angle = r.spawn[2]
+        shape.friction, shape.elasticity, shape.collision_type = 0.5, 0.0, _CT_ROBOT
+        self.space.add(body, shape)
+        self._shape_names[shape] = r.name
+        r.body = body
+
+    def _add_human_body(self, h: _Human) -> None:
+        body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        body.position = (h.x, h.y)
+        shape = pymunk.Circle(body, h.dims.collision_radius)
+        shape.friction, shape.collision_type = 0.5, _CT_HUMAN
+        self.space.add(body, shape)
+        self._shape_names[shape] = h.name
+        h.body = body
+
+    def _on_contact(self, arbiter: pymunk.Arbiter, space, data) -> None:
+        if not arbiter.is_first_contact:
+            return
+        a, b = arbiter.shapes
+        na, nb = self._shape_names.get(a, "?"), self._shape_names.get(b, "?")
+        impulse = float(arbiter.total_impulse.length)
+        for me, other in ((na, nb), (nb, na)):
+            robot = self.robots.get(me)
+            if robot is not None:
+                robot.collisions.append(Collision(a=me, b=other, impulse=impulse, stamp=self.time))
+                robot.counters["collisions"] += 1
+
+    # ------------------------------------------------------------------ commands
+
+    def set_cmd_vel(self, robot: str, linear: Any, angular: Any, stamp: Any = None) -> bool:
+        """Command a robot (see the module docstring). Returns True if the command was accepted."""
+        r = self.robots[robot]
+        reason = None
+        values = (linear, angular) if stamp is None else (linear, angular, stamp)
+        if any(isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) for v in values):
+            reason = "rejected: not a number"
+        elif not all(math.isfinite(float(v)) for v in values):
+            reason = "rejected: not finite"
+        elif abs(float(linear)) > MAX_PLAUSIBLE_LINEAR or abs(float(angular)) > MAX_PLAUSIBLE_ANGULAR:
+            reason = "rejected: implausible"
+        elif stamp is not None and float(stamp) < 0:
+            reason = "rejected: negative stamp"
+        if reason is not None:
+            r.counters[reason] += 1
+            self._stop(r)
+            return False
+        now = self.time
+        t_cmd = now if stamp is None else min(float(stamp), now)
+        if now - t_cmd > CMD_TIMEOUT_S:
+            r.counters["stale"] += 1
+            return False
+        lin, ang = float(linear), float(angular)
+        v = min(max(lin, -r.spec.max_linear_mps), r.spec.max_linear_mps)
+        w = min(max(ang, -r.spec.max_angular_rps), r.spec.max_angular_rps)
+        if v != lin or w != ang:
+            r.counters["clamped"] += 1
+        r.counters["accepted"] += 1
+        r.v_target, r.w_target = v, w
+        r.cmd_time = max(r.cmd_time, t_cmd)
+        return True
+
+    def _stop(self, r: _Robot) -> None:
+        r.v_target = r.w_target = 0.0
+        r.cmd_time = -math.inf
+
+    def stop(self, robot: str) -> None:
+        """Stop a robot now (target speed zero; it still decelerates within its limits)."""
+        self._stop(self.robots[robot])
+
+    # ------------------------------------------------------------------ stepping
+
+    @property
+    def time(self) -> float:
+        """Sim time [s]."""
+        return self._steps * self.physics_dt
+
+    def step(self, dt: float | None = None) -> None:
+        """Advance the world by ``dt`` seconds (rounded to whole physics steps; None = one step)."""
+        n = 1 if dt is None else max(0, int(round(float(dt) / self.physics_dt)))
+        for _ in range(n):
+            self._physics_step()
+
+    def _physics_step(self) -> None:
+        dt = self.physics_dt
+        now = self.time
+        for r in self.robots.values():
+            self._drive(r, now, dt)
+        t_next = now + dt
+        for h in self.humans.values():
+            x1, y1 = h.position_at(t_next)
+            hd1 = h.heading_at(t_next)
+            h.body.velocity = ((x1 - h.x) / dt, (y1 - h.y) / dt)
+            h.body.angular_velocity = wrap_angle(hd1 - h.heading) / dt
+        self.space.step(dt)
+        self._steps += 1
+        t = self.time
+        for h in self.humans.values():
+            x1, y1 = h.position_at(t)
+            h.distance += math.hypot(x1 - h.x, y1 - h.y)
+            h.x, h.y, h.heading = x1, y1, h.heading_at(t)
+            h.body.position = (h.x, h.y)
+            h.body.angle = h.heading
+            h.body.velocity = (0.0, 0.0)
+        for r in self.robots.values():
+            self._integrate_odometry(r, dt)
+        if self._steps % max(1, int(round(0.1 / dt))) == 0:
+            self._record_trails()
+
+    def _drive(self, r: _Robot, now: float, dt: float) -> None:
+        s = r.spec
+        if now - r.cmd_time > CMD_TIMEOUT_S and (r.v_target or r.w_target):
+            r.v_target = r.w_target = 0.0
+            r.counters["timeout stops"] += 1
+        dv = r.v_target - r.v_wheel
+        r.v_wheel += min(max(dv, -s.max_linear_acc_mps2 * dt), s.max_linear_acc_mps2 * dt)
+        dw = r.w_target - r.w_wheel
+        r.w_wheel += min(max(dw, -s.max_angular_acc_rps2 * dt), s.max_angular_acc_rps2 * dt)
+        o = r.odom
+        if o.slip_std > 0:
+            a = dt / o.slip_tau_s
+            k = o.slip_std * math.sqrt(2 * a)
+            n = r.rng.standard_normal(2)
+            r.slip_v += -a * r.slip_v + k * n[0]
+            r.slip_w += -a * r.slip_w + k * n[1]
+        v_true = r.v_wheel * (1.0 - min(abs(r.slip_v), 0.5))
+        w_true = r.w_wheel * (1.0 - min(abs(r.slip_w), 0.5))
+        body = r.body
+        c, sn = math.cos(body.angle), math.sin(body.angle)
+        body.velocity = (v_true * c, v_true * sn)
+        body.angular_velocity = w_true
+
+    def _integrate_odometry(self, r: _Robot, dt: float) -> None:
+        o = r.odom
+        ds = r.v_wheel * dt
+        dth = r.w_wheel * dt
+        ds_m = ds * (1.0 + o.scale_error)
+        dth_m = dth * (1.0 + o.turn_scale_error) + math.radians(o.heading_drift_deg_per_m) * ds
+        if o.noise_dist_m_per_sqrt_m or o.noise_yaw_deg_per_sqrt_m or o.noise_yaw_deg_per_sqrt_rad:
+            if ds or dth:
+                n = r.rng.standard_normal(3)
+                ds_m += o.noise_dist_m_per_sqrt_m * math.sqrt(abs(ds)) * n[0]
+                dth_m += (math.radians(o.noise_yaw_deg_per_sqrt_m) * math.sqrt(abs(ds)) * n[1]
+                          + math.radians(o.noise_yaw_deg_per_sqrt_rad) * math.sqrt(abs(dth)) * n[2])
+        mid = r.oyaw + 0.5 * dth_m
+        r.ox += ds_m * math.cos(mid)
+        r.oy += ds_m * math.sin(mid)
+        r.oyaw = wrap_angle(r.oyaw + dth_m)
+        r.odo_v = r.v_wheel * (1.0 + o.scale_error)
+        r.odo_w = r.w_wheel * (1.0 + o.turn_scale_error) + math.radians(o.heading_drift_deg_per_m) * r.v_wheel
+
+    def _record_trails(self) -> None:
+        for r in self.robots.values():
+            r.trail.append(self.true_pose(r.name))
+        for h in self.humans.values():
+            h.trail.append((h.x, h.y, h.heading))
+
+    # ------------------------------------------------------------------ queries
+
+    @property
+    def robot_names(self) -> list[str]:
+        return list(self.robots)
+
+    @property
+    def human_names(self) -> list[str]:
+        return list(self.humans)
+
+    def robot_kind(self, robot: str) -> str:
+        return self.robots[robot].spec.kind
+
+    def robot_spec(self, robot: str) -> RobotSpec:
+        return self.robots[robot].spec
+
+    def true_pose(self, name: str) -> tuple[float, float, float]:
+        """Ground-truth map pose (x [m], y [m], yaw [rad]) of a robot or human."""
+        if name in self.robots:
+            b = self.robots[name].body
+            return float(b.position.x), float(b.position.y), float(wrap_angle(float(b.angle)))
+        h = self.humans[name]
+        return float(h.x), float(h.y), float(wrap_angle(h.heading))
+
+    def true_velocity(self, robot: str) -> tuple[float, float]:
+        """Ground-truth forward speed [m/s] and turn rate [rad/s] of a robot."""
+        b = self.robots[robot].body
+        c, s = math.cos(b.angle), math.sin(b.angle)
+        return float(b.velocity.x * c + b.velocity.y * s), float(b.angular_velocity)
+
+    def odometry(self, robot: str) -> Odometry:
+        """Wheel odometry now, odom frame (starts at 0, 0, 0 at the spawn pose)."""
+        r = self.robots[robot]
+        return Odometry(x=float(r.ox), y=float(r.oy), yaw=float(r.oyaw), linear=r.odo_v, angular=r.odo_w, stamp=self.time)
+
+    def odometry_params(self, robot: str) -> OdometryParams:
+        """The resolved error model of a robot (evaluation only: a robot cannot know it)."""
+        return self.robots[robot].odom
+
+    def spawn_pose(self, robot: str) -> tuple[float, float, float]:
+        return self.robots[robot].spawn
+
+    def counters(self, robot: str) -> collections.Counter[str]:
+        """accepted / clamped / rejected: ... / stale / timeout stops / collisions."""
+        return self.robots[robot].counters
+
+    def pop_collisions(self, robot: str) -> list[Collision]:
+        r = self.robots[robot]
+        out = list(r.collisions)
+        r.collisions.clear()
+        return out
+
+    def human_state(self, name: str) -> tuple[float, float, float, PoseAngles]:
+        """(x, y, heading, joint angles) of a human now, the gait included."""
+        h = self.humans[name]
+        angles = h.angles_at(self.time)
+        x1, y1 = h.position_at(self.time + 0.05)
+        if math.hypot(x1 - h.x, y1 - h.y) > 0.05 * 0.05:  # walking faster than 5 cm/s: swing the legs
+            angles = gait_angles(angles, h.distance * 2 * math.pi / 1.3)
+        return h.x, h.y, h.heading, angles
+
+    def human_landmarks(self, name: str) -> np.ndarray:
+        """(33, 3) map-frame BlazePose landmarks of a human now."""
+        x, y, hd, angles = self.human_state(name)
+        return human_landmarks_3d(angles, x, y, hd, self.humans[name].dims)
+
+    def trail(self, name: str) -> list[tuple[float, float, float]]:
+        """True poses every 0.1 s of sim time (bounded)."""
+        return list(self.robots[name].trail if name in self.robots else self.humans[name].trail)
+
+    def camera_spec(self, robot: str) -> CameraSpec:
+        return self.robots[robot].camera
+
+    def camera_info(self, robot: str) -> CameraInfo:
+        info = self.robots[robot].camera.info()
+        info.stamp = self.time
+        return info
+
+    # ------------------------------------------------------------------ sensors
+
+    def _renderer(self, robot: str):
+        from sim_bridge.models import package_box_faces
+        from sim_bridge.faces import concat
+        from sim_bridge.render import Renderer, RenderParams
+
+        rend = self._renderers.get(robot)
+        if rend is None:
+            r = self.robots[robot]
+            boxes = []
+            for k, p in enumerate(self.packages):
+                fs = package_box_faces(p["x"], p["y"], p["z"], p["size"])
+                fs.obj[:] = k  # one z-buffer group per package
+                boxes.append(fs)
+            extra = concat(boxes) if boxes else None
+            params = RenderParams(**self.scenario.render)
+            rend = Renderer(r.camera.info(), params, self.static, seed=self.seed + 7919 * (r.index + 1),
+                            extra_static=extra, texture=self._texture())
+            self._renderers[robot] = rend
+        return rend
+
+    def _texture(self):
+        cached = getattr(self, "_floor_tex", None)
+        if cached is None:
+            from sim_bridge.render import floor_texture
+
+            cached = self._floor_tex = floor_texture(self.static, seed=self.seed)
+        return cached
+
+    def dynamic_objects(self, exclude: str | None = None) -> list:
+        """What cameras see moving: robots (but ``exclude``) and humans, as render.DynamicObject."""
+        from sim_bridge.models import MESSENGER_HEIGHT_M, PACKAGE_HEIGHT_M, human_faces, robot_faces
+        from sim_bridge.render import DynamicObject
+
+        cache = getattr(self, "_robot_faces", None)
+        if cache is None:
+            cache = self._robot_faces = {k: robot_faces(k) for k in ROBOT_KINDS}
+        out = []
+        for name, r in self.robots.items():
+            if name == exclude:
+                continue
+            x, y, yaw = self.true_pose(name)
+            h = PACKAGE_HEIGHT_M if r.spec.kind == "package" else MESSENGER_HEIGHT_M
+            out.append(DynamicObject(r.spec.label, name, cache[r.spec.kind].transformed(x, y, yaw), (x, y, h / 2)))
+        for name, hm in self.humans.items():
+            x, y, hd, angles = self.human_state(name)
+            key = (round(x, 4), round(y, 4), round(hd, 4), angles)
+            cached = self._human_face_cache.get(name)
+            if cached is None or cached[0] != key:
+                faces = human_faces(angles, x, y, hd, 0, shirt=hm.entry.shirt, trousers=hm.entry.trousers, dims=hm.dims)
+                self._human_face_cache[name] = cached = (key, faces)
+            out.append(DynamicObject("person", name, cached[1], (x, y, hm.dims.hip_z)))
+        return out
+
+    def render_camera(self, robot: str, want_truth_depth: bool = False):
+        """Render ``robot``'s camera now -> ``sim_bridge.render.CameraFrame`` (deterministic per seed and frame)."""
+        r = self.robots[robot]
+        rend = self._renderer(robot)
+        r.frames += 1
+        rng = np.random.default_rng([self.seed, r.index, r.frames, 17])
+        return rend.render(self.true_pose(robot), self.dynamic_objects(exclude=robot), rng,
+                           want_truth_depth=want_truth_depth)
+
+    def landmarks(self, robot: str, frame=None, noise=None) -> list[tuple[str, np.ndarray]]:
+        """MediaPipe-style (33, 4) landmarks of each human ``robot``'s camera sees.
+
+        ``frame`` (a CameraFrame rendered with ``want_truth_depth=True``) enables the
+        occlusion test; ``noise`` defaults to the scenario's ``landmark_noise``.
+        """
+        from sim_bridge.render import LandmarkNoise, project_landmarks
+
+        r = self.robots[robot]
+        if noise is None:
+            noise = LandmarkNoise(**self.scenario.landmark_noise)
+        info = r.camera.info()
+        pose = self.true_pose(robot)
+        rng = np.random.default_rng([self.seed, r.index, r.frames, 23])
+        depth = frame.depth_true_m if frame is not None else None
+        out = []
+        for name in self.humans:
+            pts = project_landmarks(self.human_landmarks(name), pose, info, depth, noise, rng)
+            if pts is not None and (pts[:, 3] > 0.5).sum() >= 8:
+                out.append((name, pts))
+        return out
