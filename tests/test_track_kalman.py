@@ -29,7 +29,7 @@ def _noisy_triangle(v_m_s: float, distance_m: float, seed: int):
 def test_smoothing_lowers_the_position_error(v_m_s, distance_m):
     t, truth, meas, r = _noisy_triangle(v_m_s, distance_m, seed=1)
     trk = TargetTracker()
-    est = np.array([[s.x, s.y] for s in (trk.step(ti, zi, r) for ti, zi in zip(t, meas))])
+    est = np.array([[s.x, s.y] for s in (trk.step(ti, zi, r) for ti, zi in zip(t, meas, strict=True))])
     raw_err = np.sqrt(np.mean(np.sum((meas - truth) ** 2, axis=1)))
     kf_err = np.sqrt(np.mean(np.sum((est - truth) ** 2, axis=1)))
     assert kf_err < 0.7 * raw_err, (kf_err, raw_err)

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from shared.geometry import triangle_duration_s
 from services.track.depth import d435_depth_rms_m
 from services.track.kalman import TargetTracker
 from services.track.segment import GestureSegmenter, SegmentParams, fit_onset, fit_ramp, fit_stop, segment_track
 from services.track.simulate import Phase, sample_motion, triangle_phases
+from shared.geometry import triangle_duration_s
 
 FOCAL_PX = 466.0
 RATE_HZ = 30.0
@@ -26,7 +26,7 @@ def _track(phases, distance_m: float, rng, lateral_m: float = 0.0):
     r = np.diag([sz**2, sl**2])
     meas = truth + rng.normal(size=truth.shape) * [sz, sl]
     trk = TargetTracker()
-    states = [trk.step(ti, zi, r) for ti, zi in zip(t, meas)]
+    states = [trk.step(ti, zi, r) for ti, zi in zip(t, meas, strict=True)]
     est = np.array([[s.x, s.y] for s in states])
     return t, truth, meas, est
 
@@ -90,7 +90,7 @@ def test_a_short_nudge_is_not_a_gesture():
     phases = [Phase(6.0, 0.0, 0.0), Phase(1.0, 0.1, 0.0), Phase(8.0, 0.0, 0.0)]
     t, truth, meas, est = _track(phases, 2.0, rng)
     seg = GestureSegmenter()
-    out = [seg.feed(ti, x, y, True, (mx, my)) for ti, (x, y), (mx, my) in zip(t, est, meas)]
+    out = [seg.feed(ti, x, y, True, (mx, my)) for ti, (x, y), (mx, my) in zip(t, est, meas, strict=True)]
     assert not any(out)
     assert seg.dropped["path too short"] == 1
 
@@ -101,7 +101,7 @@ def test_losing_the_target_abandons_the_gesture():
     t, truth, meas, est = _track(phases, 2.0, rng)
     valid = ~((t > 15.0) & (t < 20.0))  # 5 s without the target, mid-gesture
     seg = GestureSegmenter()
-    out = [seg.feed(ti, x, y, bool(ok), (mx, my)) for ti, (x, y), (mx, my), ok in zip(t, est, meas, valid)]
+    out = [seg.feed(ti, x, y, bool(ok), (mx, my)) for ti, (x, y), (mx, my), ok in zip(t, est, meas, valid, strict=True)]
     assert not any(out)  # neither the gesture nor its remainder after the loss
     assert seg.dropped["target lost"] == 1
     assert seg.dropped["no still lead-in"] >= 1

@@ -11,13 +11,13 @@ import time
 import numpy as np
 import pytest
 
-from shared import keys
-from shared.camera import intrinsics_from_fov
-from shared.messages import Box, CameraInfo, Detections, GestureTrace, Image, Odometry, TrackEstimate, encode
-from shared.service import InProcessBus, Service
 from services.track.pipeline import TrackParams, TrackPipeline
 from services.track.service import TrackService
 from services.track.simulate import Scene, render_cylinder_depth
+from shared import keys
+from shared.camera import intrinsics_from_fov
+from shared.messages import Box, CameraInfo, Detections, Image, Odometry, TrackEstimate, encode
+from shared.service import InProcessBus, Service
 
 W, H = 160, 120
 INFO = intrinsics_from_fov(W, H, 69.0, mount_height_m=0.9, tilt_down_rad=math.radians(15.0), has_depth=True)

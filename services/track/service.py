@@ -25,20 +25,20 @@ from __future__ import annotations
 import argparse
 import time
 
+from services.track.depth import METHODS, DepthParams
+from services.track.pipeline import TrackParams, TrackPipeline
 from shared import keys
 from shared.messages import CameraInfo, Detections, Image, Odometry
 from shared.service import Service, Transport, run_service, service_parser
-from services.track.depth import METHODS, DepthParams
-from services.track.pipeline import TrackParams, TrackPipeline
 
 
 class TrackService(Service):
     """The track service for one robot's camera."""
 
-    def __init__(self, transport: Transport, robot: str, params: TrackParams = TrackParams(),
+    def __init__(self, transport: Transport, robot: str, params: TrackParams | None = None,
                  worker: str | None = None, status_period_s: float = 1.0) -> None:
         super().__init__(transport, robot=robot, name="track", worker=worker, status_period_s=status_period_s)
-        self.params = params
+        self.params = params = params if params is not None else TrackParams()
         self.pipeline = TrackPipeline(params, reject=self.reject)
         self.detections = self.queue(keys.detections(self.robot), Detections, maxlen=64)
         self.depth_in = self.queue(keys.depth(self.robot), Image, maxlen=8, drives_clock=True)
