@@ -11,8 +11,9 @@
 # Works with the classic builder (Debian's docker.io) and with BuildKit.
 ARG BASE=python:3.11-slim
 
-# ---------------------------------------------------------------- build stage
-FROM ${BASE} AS build
+# ---------------------------------------------------------------- dependencies
+# (rebuilt only when pyproject.toml or the wheelhouse change)
+FROM ${BASE} AS deps
 ENV PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_CACHE_DIR=1 PYTHONDONTWRITEBYTECODE=1
 RUN python3 -m venv /opt/waggle
 # Dependencies first, so that editing the source does not reinstall them.
@@ -33,9 +34,11 @@ RUN set -eu; \
         echo "no wheelhouse: installing from the package index"; \
         /opt/waggle/bin/pip install -r requirements.txt; \
     fi
+
+# ---------------------------------------------------------------- the project, as a wheel
+FROM deps AS build
 COPY . /src
-RUN /opt/waggle/bin/pip install --no-deps --no-build-isolation --no-index /src \
-    && /opt/waggle/bin/waggle --version
+RUN /opt/waggle/bin/pip wheel --no-deps --no-build-isolation --no-index --wheel-dir /dist /src
 
 # ---------------------------------------------------------------- run stage
 FROM ${BASE}
@@ -45,14 +48,20 @@ ENV PATH=/opt/waggle/bin:$PATH \
     PYTHONDONTWRITEBYTECODE=1 \
     WAGGLE_MULTICAST=0
 RUN useradd --create-home --uid 10001 --shell /bin/sh waggle
-COPY --from=build /opt/waggle /opt/waggle
+# The dependency layer is reused as long as the dependencies do not change;
+# a source change only adds the small layer of the project's wheel.
+COPY --from=deps /opt/waggle /opt/waggle
 # The service definitions, for `waggle up` inside a container.
 COPY compose.yaml /opt/waggle/share/waggle/compose.yaml
 COPY deploy/ /opt/waggle/share/waggle/deploy/
-USER waggle
-WORKDIR /home/waggle
 # Sets a unique WAGGLE_WORKER per container (replicas share the host's
 # hostname and all run as PID 1), then runs `waggle "$@"`.
 COPY tools/docker/entrypoint.sh /usr/local/bin/waggle-entrypoint
+COPY --from=build /dist /tmp/dist
+RUN /opt/waggle/bin/pip install --no-deps --no-index --no-cache-dir /tmp/dist/*.whl \
+    && rm -rf /tmp/dist \
+    && waggle --version
+USER waggle
+WORKDIR /home/waggle
 ENTRYPOINT ["/usr/local/bin/waggle-entrypoint"]
 CMD ["--help"]

@@ -44,18 +44,46 @@ fi
 
 # ---------------------------------------------------------------- 2. dockerd
 engine_up() { timeout 10 docker info >/dev/null 2>&1; }
+# A pid file is stale when its process is gone, a zombie, or not the program.
+clear_stale_pidfile() {  # FILE PROGRAM
+    local file="$1" prog="$2" pid state comm
+    [ -f "$file" ] || return 0
+    pid="$(cat "$file" 2>/dev/null || true)"
+    state="$(awk '{print $3}' "/proc/$pid/stat" 2>/dev/null || true)"
+    comm="$(cat "/proc/$pid/comm" 2>/dev/null || true)"
+    if [ -z "$pid" ] || [ -z "$state" ] || [ "$state" = Z ] || [ "$comm" != "$prog" ]; then
+        log "removing stale $file (pid ${pid:-?} is not a running $prog)"
+        rm -f "$file"
+    fi
+}
+live_dockerd() {  # pids of dockerd processes that are not zombies
+    local pid
+    for pid in $(pgrep -x dockerd 2>/dev/null || true); do
+        [ "$(awk '{print $3}' "/proc/$pid/stat" 2>/dev/null)" = Z ] || echo "$pid"
+    done
+}
 if engine_up; then
     log "docker engine already running"
 else
-    log "starting dockerd --bridge=none --iptables=false (log: $CACHE/dockerd.log)"
-    # setsid: the engine outlives this script and is not killed with its process group.
-    setsid nohup dockerd --bridge=none --iptables=false --ip6tables=false \
-        >>"$CACHE/dockerd.log" 2>&1 </dev/null &
-    for _ in $(seq 1 60); do
+    if [ -n "$(live_dockerd)" ]; then
+        log "a dockerd is running but does not answer yet; waiting for it"
+    else
+        clear_stale_pidfile /var/run/docker.pid dockerd
+        clear_stale_pidfile /var/run/docker/containerd/containerd.pid containerd
+        log "starting dockerd --bridge=none --iptables=false (log: $CACHE/dockerd.log)"
+        # setsid: the engine outlives this script and is not killed with its process group.
+        setsid nohup dockerd --bridge=none --iptables=false --ip6tables=false \
+            >>"$CACHE/dockerd.log" 2>&1 </dev/null &
+        dockerd_pid=$!
+    fi
+    for _ in $(seq 1 90); do
         engine_up && break
+        if [ -n "${dockerd_pid:-}" ] && ! kill -0 "$dockerd_pid" 2>/dev/null; then
+            break  # it died: no point in waiting
+        fi
         sleep 1
     done
-    engine_up || { tail -n 30 "$CACHE/dockerd.log" >&2; die "dockerd did not come up in 60 s"; }
+    engine_up || { tail -n 20 "$CACHE/dockerd.log" >&2; die "the docker engine did not come up (log: $CACHE/dockerd.log)"; }
     log "docker engine is up"
 fi
 
