@@ -18,6 +18,7 @@ Which level and cells learn an object is :func:`build_targets`'s job.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -209,8 +210,10 @@ def export_onnx(model: TinyYolo, path, names: list[str], opset: int = 13) -> Non
     model = model.eval()
     wrapper = ExportWrapper(model).eval()
     dummy = torch.zeros(1, 3, model.cfg.input_h, model.cfg.input_w)
-    torch.onnx.export(wrapper, (dummy,), str(path), input_names=["images"], output_names=["output0"],
-                      opset_version=opset, dynamo=False)
+    with warnings.catch_warnings():  # the TorchScript exporter warns that it is deprecated; it is what we want
+        warnings.simplefilter("ignore")
+        torch.onnx.export(wrapper, (dummy,), str(path), input_names=["images"], output_names=["output0"],
+                          opset_version=opset, dynamo=False)
     proto = onnx.load(str(path))
     meta = {"names": repr({i: n for i, n in enumerate(names)}), "stride": "8,16,32", "layout": "v5",
             "producer": "waggle detector train"}

@@ -1,0 +1,95 @@
+"""The committed builtin model on simulator renders, the YOLO export, and a short training run on tiny data."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from services.detect.backends import BUILTIN_CLASSES, BUILTIN_MODEL, BuiltinDetector
+from services.detect.dataset_io import DatasetWriter, read_dataset
+from services.detect.postprocess import PostParams, iou_matrix
+
+has_sim = importlib.util.find_spec("sim_bridge.dataset") is not None
+needs_sim = pytest.mark.skipif(not has_sim, reason="sim_bridge.dataset not available")
+needs_model = pytest.mark.skipif(not BUILTIN_MODEL.is_file(), reason="builtin model not trained yet")
+
+
+def _frames(n, seed):
+    from services.detect.tools import scene_frames
+
+    return list(scene_frames(n, seed))
+
+
+@needs_sim
+@needs_model
+def test_builtin_finds_the_messenger_on_fresh_renders():
+    from services.detect.tools import EVAL_SEED
+
+    det = BuiltinDetector(params=PostParams(conf_threshold=0.3))
+    assert tuple(det.names[:3]) == BUILTIN_CLASSES
+    hits = total = false_pos = 0
+    for rgb, boxes in _frames(24, EVAL_SEED + 5):
+        found = [b for b in det.detect(rgb) if b.label == "messenger"]
+        truth = np.array([b[1:] for b in boxes if b[0] == "messenger"], float).reshape(-1, 4)
+        pred = np.array([[b.x1, b.y1, b.x2, b.y2] for b in found], float).reshape(-1, 4)
+        iou = iou_matrix(truth, pred)
+        total += len(truth)
+        hits += int((iou.max(axis=1, initial=0) > 0.5).sum()) if len(pred) else 0
+        false_pos += int((iou.max(axis=0, initial=0) <= 0.5).sum()) if len(truth) else len(pred)
+    assert total >= 10, "the scenes should show the messenger"
+    assert hits / total >= 0.85, f"found {hits} of {total} messengers with IoU > 0.5"
+    assert false_pos <= max(2, total // 10), f"{false_pos} false messenger boxes"
+
+
+@needs_sim
+def test_export_dataset_writes_yolo_labels_that_match_the_renders(tmp_path):
+    from services.detect.tools import export_dataset, scene_frames
+
+    export_dataset(tmp_path / "ds", frames=4, seed=3)
+    names, samples = read_dataset(tmp_path / "ds")
+    assert names == list(BUILTIN_CLASSES)
+    samples = list(samples)
+    assert len(samples) == 4
+    assert (tmp_path / "ds" / "obj.data").read_text().startswith("classes = 3")
+    for sample, (rgb, boxes) in zip(samples, scene_frames(4, 3), strict=True):
+        h, w = rgb.shape[:2]
+        want = sorted((BUILTIN_CLASSES.index(lab), round((x1 + x2) / 2 / w, 4), round((y2 - y1) / h, 4))
+                      for lab, x1, y1, x2, y2 in boxes if lab in BUILTIN_CLASSES and x2 > x1 and y2 > y1)
+        got = sorted((int(c), round(cx, 4), round(bh, 4)) for c, cx, _, _, bh in sample.labels)
+        assert got == want
+
+
+@pytest.mark.skipif(importlib.util.find_spec("torch") is None, reason="torch (train extra) not installed")
+def test_training_runs_on_a_tiny_yolo_dataset_and_exports_onnx(tmp_path):
+    from services.detect.backends import OnnxDetector
+    from services.detect.model_def import NetConfig
+    from services.detect.train import TrainParams, train
+
+    rng = np.random.default_rng(0)
+    writer = DatasetWriter(tmp_path / "ds", ["square"])
+
+    def scene():
+        img = rng.integers(60, 140, (96, 128, 3)).astype(np.uint8)
+        s = int(rng.integers(20, 40))
+        x, y = int(rng.integers(0, 128 - s)), int(rng.integers(0, 96 - s))
+        img[y:y + s, x:x + s] = (250, 30, 30)
+        return img, [("square", x, y, x + s, y + s)]
+
+    for _ in range(64):
+        writer.add(*scene())
+    writer.finish()
+    cfg = NetConfig(input_w=128, input_h=96, widths=(8, 16, 16, 32, 32), neck=(16, 16, 32))
+    report = train(tmp_path / "ds", tmp_path / "m.onnx", cfg,
+                   TrainParams(epochs=12, batch=16, max_minutes=1.0, log_every=1000, lr=1e-2, threads=1), progress=lambda s: None)
+    losses = [h["loss"] for h in report["history"]]
+    assert losses[-1] < 0.5 * losses[0]
+    det = OnnxDetector(tmp_path / "m.onnx", params=PostParams(conf_threshold=0.2))
+    assert det.names == ["square"] and (det.net_w, det.net_h) == (128, 96)
+    hits = 0
+    for _ in range(10):
+        img, ((_, *box),) = scene()
+        found = det.detect(img)
+        hits += any(iou_matrix(np.array([box], float), np.array([[b.x1, b.y1, b.x2, b.y2]]))[0, 0] > 0.5 for b in found)
+    assert hits >= 6
