@@ -264,3 +264,31 @@ def test_zenoh_process_end_to_end(free_port):
             proc.kill()
             proc.wait(timeout=5)
     assert proc.returncode == 0, proc.stderr.read().decode()[-2000:]
+
+
+def test_pipeline_segments_a_gesture_from_depth_frames():
+    """Depth frames of a messenger drawing a triangle at 0.2 m/s -> one GestureTrace with eq. 1's T."""
+    from services.track.simulate import sample_motion, triangle_phases
+
+    phases, (t0, t1) = triangle_phases(0.2, lead_still_s=7.0, tail_still_s=4.0)
+    total = sum(p.duration_s for p in phases) + 0.5
+    t = np.arange(0.0, total, 1 / 30)
+    poses = sample_motion(phases, t, x0=2.0, y0=0.0, yaw0=math.pi)
+    pipe, rec = _pipeline()
+    pipe.on_odom(Odometry(x=0.5, y=-1.0, yaw=0.0))
+    rng = np.random.default_rng(0)
+    gestures = []
+    for k, (x, y, _) in enumerate(poses):
+        mm, _, box = render_cylinder_depth(INFO, (x, y), 0.075, 0.2, Scene(), rng)
+        pipe.on_depth(Image.from_array(mm, "depth_mm", frame_seq=k, stamp=k / 30))
+        det = Detections(frame_seq=k, frame_stamp=k / 30, width=W, height=H,
+                         boxes=[Box(label="messenger", score=0.9, x1=box[0], y1=box[1], x2=box[2], y2=box[3])])
+        gestures += [r.gesture for r in pipe.on_detections(det, now_wall=0.0) if r.gesture is not None]
+    assert len(gestures) == 1, rec.rejects
+    g = gestures[0]
+    assert abs(g.duration_s - (t1 - t0)) < 0.1
+    assert (g.observer_x, g.observer_y) == (0.5, -1.0)
+    # the trace is the triangle drawn on the ground plane: its vertices within a few cm
+    pts = np.c_[g.x, g.y]
+    for vx, vy in poses[np.searchsorted(t, [t0, t0 + 6.0, t0 + 12.0]), :2]:
+        assert np.min(np.hypot(pts[:, 0] - vx, pts[:, 1] - vy)) < 0.05
