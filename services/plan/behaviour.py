@@ -101,6 +101,9 @@ class BehaviourParams:
     follow_lost_s: float = 10.0  # [s] follow target lost this long: back to watching
     odom_timeout_s: float = 0.5  # [s] odometry older than this: no motion
     velocity_smoothing: float = 0.5  # weight of the newest finite-difference target velocity (0..1]
+    association_gate_m: float = 0.8  # [m] a track this close to a known one of the same label updates it
+    max_target_speed_m_s: float = 3.0  # [m/s] velocity estimates are clamped to this (people, robots)
+    max_tracks_per_label: int = 16  # bound on remembered tracks
 
 
 @dataclass
@@ -130,7 +133,7 @@ class Behaviour:
         self.entered_at = 0.0
         self._odom: Odometry | None = None
         self._odom_received = -math.inf
-        self._tracks: dict[str, _Track] = {}
+        self._tracks: dict[str, list[_Track]] = {}  # per label: several people or robots may be tracked
         self._expect_goal_until = -math.inf
         self._last_target_seen = -math.inf
 
@@ -171,17 +174,24 @@ class Behaviour:
         if not all(math.isfinite(v) for v in (track.x, track.y, track.vx, track.vy)):
             return False
         label = track.label
-        old = self._tracks.get(label)
+        p = self.params
+        known = [t for t in self._tracks.get(label, []) if now - t.received <= p.track_timeout_s * 4]
+        old = self._associate(known, track)
         entry = _Track(msg=track, received=now)
-        if old is not None and math.isfinite(track.map_x) and math.isfinite(old.msg.map_x):
-            dt = track.stamp - old.msg.stamp
-            if dt > 1e-3:
-                a = self.params.velocity_smoothing
-                entry.vx_map = (1 - a) * old.vx_map + a * (track.map_x - old.msg.map_x) / dt
-                entry.vy_map = (1 - a) * old.vy_map + a * (track.map_y - old.msg.map_y) / dt
-            else:
-                entry.vx_map, entry.vy_map = old.vx_map, old.vy_map
-        self._tracks[label] = entry
+        if old is not None:
+            known.remove(old)
+            if math.isfinite(track.map_x) and math.isfinite(old.msg.map_x):
+                dt = track.stamp - old.msg.stamp
+                if dt > 1e-3:
+                    a = p.velocity_smoothing
+                    vx = (1 - a) * old.vx_map + a * (track.map_x - old.msg.map_x) / dt
+                    vy = (1 - a) * old.vy_map + a * (track.map_y - old.msg.map_y) / dt
+                    scale = min(1.0, p.max_target_speed_m_s / max(math.hypot(vx, vy), 1e-9))
+                    entry.vx_map, entry.vy_map = vx * scale, vy * scale
+                else:
+                    entry.vx_map, entry.vy_map = old.vx_map, old.vy_map
+        known.append(entry)
+        self._tracks[label] = known[-p.max_tracks_per_label:]
         if label in self.params.messenger_labels and track.valid:
             if self.state == IDLE:
                 self._enter(WATCHING, f"watching {label}", now)
@@ -258,8 +268,26 @@ class Behaviour:
         return True
 
     # ------------------------------------------------------------------ obstacles
+    def _associate(self, known: list[_Track], track: TrackEstimate) -> _Track | None:
+        """The remembered track this estimate continues (nearest within the gate), or None.
+
+        Positions are compared in the map frame when both have one, else in the observer frame.
+        """
+        best, best_d = None, self.params.association_gate_m
+        for t in known:
+            if math.isfinite(track.map_x) and math.isfinite(t.msg.map_x):
+                d = math.hypot(track.map_x - t.msg.map_x, track.map_y - t.msg.map_y)
+            else:
+                d = math.hypot(track.x - t.msg.x, track.y - t.msg.y)
+            if d <= best_d:
+                best, best_d = t, d
+        return best
+
+    def _all_tracks(self) -> list[_Track]:
+        return [t for tracks in self._tracks.values() for t in tracks]
+
     def _fresh_tracks(self, now: float) -> list[_Track]:
-        return [t for t in self._tracks.values()
+        return [t for t in self._all_tracks()
                 if t.msg.valid and now - t.received <= self.params.track_timeout_s]
 
     def _obstacles(self, now: float, exclude: tuple[str, ...] = ()) -> tuple[np.ndarray, list[Disc]]:
@@ -289,7 +317,7 @@ class Behaviour:
         if self.state == STOPPED:
             return 0.0, 0.0, True
         if self.state == WATCHING:
-            last = max((t.received for t in self._tracks.values() if t.msg.label in p.messenger_labels and t.msg.valid),
+            last = max((t.received for t in self._all_tracks() if t.msg.label in p.messenger_labels and t.msg.valid),
                        default=self.entered_at)
             if now - last > p.watch_timeout_s:
                 self._enter(IDLE, f"no messenger seen for {now - last:.0f} s", now)
@@ -321,6 +349,8 @@ class Behaviour:
             self._enter(IDLE, f"{out.detail}; no motion", now)
             return 0.0, 0.0, False
         self.detail = f"{out.status}: {out.detail}"
+        if out.brake:  # an obstacle appeared inside the braking distance: brake at the emergency rate
+            return 0.0, 0.0, True
         return out.v, out.w, False
 
     def _follow(self, now: float) -> tuple[float, float, bool]:

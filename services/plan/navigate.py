@@ -66,6 +66,7 @@ class NavOutput:
     w: float  # [rad/s]
     status: str  # idle | driving | approach | arrived | blocked | unreachable
     detail: str = ""
+    brake: bool = False  # no admissible velocity: brake as hard as the base can (emergency braking)
 
 
 class Navigator:
@@ -189,6 +190,6 @@ class Navigator:
                 self._planned_at = -math.inf  # replan on the next step, with the obstacles as they are then
             why = "no admissible velocity: braking" if out.status == "blocked" else \
                 f"no progress for {now - self._progress_at:.1f} s: waiting for the way to clear"
-            return NavOutput(out.v, out.w, "blocked", why)
+            return NavOutput(out.v, out.w, "blocked", why, brake=out.status == "blocked")
         self._blocked_since = None
         return NavOutput(out.v, out.w, "driving", f"{dist:.2f} m to go")
