@@ -367,3 +367,16 @@ def test_every_named_pose_is_documented():
 def test_doctests(module):
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_pose_pictures_are_drawn(tmp_path):
+    """The README pictures come from this script; it fails if a drawn pose is not read as its own command."""
+    from services.pose import draw_vocabulary
+
+    assert draw_vocabulary.main(["--out", str(tmp_path)]) == 0
+    import cv2
+
+    for name in all_poses():
+        img = cv2.imread(str(tmp_path / f"{name}.png"))
+        assert img is not None and img.shape == (420, 320, 3) and (img < 128).any()
+    assert cv2.imread(str(tmp_path / "vocabulary.png")).shape == (420 * 3, 320 * 4, 3)

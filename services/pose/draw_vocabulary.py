@@ -5,8 +5,9 @@ built with the body model of :mod:`services.pose.skeleton`, seen by a
 simulated camera 3 m in front of the person, turned into MediaPipe-format
 landmarks and drawn from those landmarks (so the pictures show exactly what
 the classifier reads). One PNG per pose, plus ``vocabulary.png`` with all of
-them; each figure is titled with the command that the classifier actually
-returns for it.
+them; each figure is titled with the command that the classifier returns for
+it, and the script fails (exit 1) if that is not the pose's own command.
+The person faces the camera: their left side (L, orange) is on the image's right.
 """
 
 from __future__ import annotations
@@ -20,7 +21,15 @@ import cv2
 import numpy as np
 
 from services.pose.skeleton import human_landmarks
-from services.pose.vocabulary import BONES, POSE_VARIANTS, POSES, UPPER_BODY, ClassifierParams, classify_frame
+from services.pose.vocabulary import (
+    BONES,
+    POSE_VARIANTS,
+    POSES,
+    UPPER_BODY,
+    ClassifierParams,
+    classify_frame,
+    pose_label,
+)
 from shared.camera import intrinsics_from_fov
 from shared.messages import PoseLandmarks
 
@@ -33,33 +42,41 @@ RIGHT_COLOUR = (200, 120, 20)  # BGR blue-ish: the person's right side
 MID_COLOUR = (60, 60, 60)
 
 
-def draw_landmarks(lm: PoseLandmarks, title: str, size: tuple[int, int] = (320, 400)) -> np.ndarray:
-    """Draw one landmark set as a stick figure, cropped around the person; returns a BGR image."""
+def draw_landmarks(lm: PoseLandmarks, title: str, size: tuple[int, int] = (320, 420), scale: float = 1.05) -> np.ndarray:
+    """Draw one landmark set as a stick figure; returns a BGR image.
+
+    Every picture uses the same ``scale`` (output pixels per camera pixel),
+    with the ankles' mid-point at the bottom centre, so poses compare at a glance.
+    """
     pts = np.array(lm.points, dtype=float)
     px = pts[:, :2] * (lm.width, lm.height)
-    lo, hi = px.min(axis=0), px.max(axis=0)
-    centre = 0.5 * (lo + hi)
     out_w, out_h = size
-    scale = 0.78 * min(out_w / max(hi[0] - lo[0], 1.0), (out_h - 50) / max(hi[1] - lo[1], 1.0))
+    anchor = 0.5 * (px[27] + px[28])
     img = np.full((out_h, out_w, 3), 255, np.uint8)
 
     def to_img(i: int) -> tuple[int, int]:
-        x, y = (px[i] - centre) * scale + (out_w / 2, (out_h + 30) / 2)
+        x, y = (px[i] - anchor) * scale + (out_w / 2, out_h - 28)
         return int(round(x)), int(round(y))
 
-    cv2.line(img, (10, out_h - 12), (out_w - 10, out_h - 12), (200, 200, 200), 1, cv2.LINE_AA)
+    cv2.line(img, (10, out_h - 16), (out_w - 10, out_h - 16), (200, 200, 200), 1, cv2.LINE_AA)
     for a, b in BONES:
         left = a % 2 == 1 and b % 2 == 1 and a > 10
         right = a % 2 == 0 and b % 2 == 0 and a > 10
         colour = LEFT_COLOUR if left else RIGHT_COLOUR if right else MID_COLOUR
         cv2.line(img, to_img(a), to_img(b), colour, 4 if a in UPPER_BODY and b in UPPER_BODY else 2, cv2.LINE_AA)
-    head_r = max(int(0.11 * scale * np.linalg.norm(px[11] - px[12])), 6)
-    cv2.circle(img, to_img(0), head_r, MID_COLOUR, 2, cv2.LINE_AA)
+    px_per_m = np.linalg.norm(px[11] - px[12]) / 0.38 * scale
+    ears = 0.5 * (px[7] + px[8])
+    head = tuple(int(round(v)) for v in (ears - anchor) * scale + (out_w / 2, out_h - 28))
+    cv2.circle(img, head, max(int(0.11 * px_per_m), 6), MID_COLOUR, 2, cv2.LINE_AA)
     for i in range(len(px)):
-        cv2.circle(img, to_img(i), 3, (0, 0, 0), -1, cv2.LINE_AA)
-    cv2.putText(img, title, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
-    cv2.putText(img, "L", (to_img(11)[0] + 8, to_img(11)[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.5, LEFT_COLOUR, 1, cv2.LINE_AA)
-    cv2.putText(img, "R", (to_img(12)[0] - 20, to_img(12)[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.5, RIGHT_COLOUR, 1, cv2.LINE_AA)
+        if i > 10 or i == 0:
+            cv2.circle(img, to_img(i), 3, (0, 0, 0), -1, cv2.LINE_AA)
+    for k, line in enumerate(title.split("\n")):
+        cv2.putText(img, line, (8, 22 + 20 * k), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0) if k == 0 else (90, 90, 90), 1, cv2.LINE_AA)
+    lx, ly = to_img(11)
+    rx, ry = to_img(12)
+    cv2.putText(img, "L", (lx + 6, ly + 22), cv2.FONT_HERSHEY_SIMPLEX, 0.5, LEFT_COLOUR, 1, cv2.LINE_AA)
+    cv2.putText(img, "R", (rx - 16, ry + 22), cv2.FONT_HERSHEY_SIMPLEX, 0.5, RIGHT_COLOUR, 1, cv2.LINE_AA)
     return img
 
 
@@ -79,7 +96,12 @@ def main(argv: list[str] | None = None) -> int:
     tiles = []
     for name in list(POSES) + list(POSE_VARIANTS):
         lm, label = render_pose(name)
-        img = draw_landmarks(lm, f"{name} -> {label}")
+        expected = {**POSES, **POSE_VARIANTS}[name]
+        want = "neutral" if expected.command == "none" else pose_label(expected.command, expected.package)
+        if label != want:
+            print(f"draw_vocabulary: {name} is classified as {label}, expected {want}", file=sys.stderr)
+            return 1
+        img = draw_landmarks(lm, f"{name}\n-> {'no command' if want == 'neutral' else want}")
         cv2.imwrite(str(out / f"{name}.png"), img)
         tiles.append(img)
         print(f"{out / (name + '.png')}: classified as {label}")

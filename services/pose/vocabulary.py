@@ -130,8 +130,8 @@ ARM_UP = ArmAngles(165.0, 90.0, 170.0, 90.0)
 ARM_HAND_ON_HEAD = ArmAngles(145.0, 80.0, 100.0, -90.0)
 #: Hand on the waist above the hip, elbow out to the side and a little back (akimbo).
 ARM_HAND_ON_HIP = ArmAngles(50.0, 125.0, 45.0, -65.0)
-#: Elbow raised forward, forearm horizontal across the chest, wrist in front of the other shoulder (arms crossed).
-ARM_CROSSED = ArmAngles(70.0, -15.0, 81.0, -102.0)
+#: Elbow low in front, forearm rising across the chest to in front of the other shoulder (arms crossed in an X).
+ARM_CROSSED = ArmAngles(40.0, -25.0, 120.0, -69.0)
 
 POSES: dict[str, PoseDef] = {
     "neutral": PoseDef(ARM_DOWN, ARM_DOWN, "none", 0, "standing, both arms hanging"),
@@ -219,7 +219,7 @@ class ClassifierParams:
     cross_max_wrist_out_sw: float = 0.1  # [sw] crossed: wrist at most this far out on its own side of the midline ...
     cross_max_fore_az_deg: float = -45.0  # ... the forearm pointing across the body ...
     cross_min_fore_elev_deg: float = 55.0  # ... roughly horizontal ...
-    cross_max_fore_elev_deg: float = 130.0
+    cross_max_fore_elev_deg: float = 145.0
     cross_max_below_shoulder_sw: float = 1.2  # [sw] ... no lower than this below the shoulders
     cross_max_above_shoulder_sw: float = 0.5  # [sw] ... no higher than this above them
 
