@@ -40,12 +40,14 @@ def rig():
     svc.close()
 
 
-def _feed(svc, pub, pose: str, seconds: float, t0: float = 0.0, fps: float = 30.0, human_xy=(6.0, 1.5)):
+def _feed(svc, pub, pose: str, seconds: float, t0: float = 0.0, fps: float = 30.0, human_xy=(6.0, 1.5),
+          others=()):
+    """Publish ``seconds`` of one person ("bob") holding ``pose``; ``others``: (name, pose, xy) seen in the same frames."""
     for i in range(int(seconds * fps) + 1):
-        # the person faces the robot (at 2, 1)
-        heading = math.atan2(1.0 - human_xy[1], 2.0 - human_xy[0])
-        lm = human_landmarks(pose, *human_xy, heading, svc.robot_pose(), CAMERA, human="bob", stamp=t0 + i / fps)
-        pub.publish(keys.sim_landmarks(ROBOT), encode(lm))
+        for name, body, xy in [("bob", pose, human_xy), *others]:
+            heading = math.atan2(1.0 - xy[1], 2.0 - xy[0])  # each person faces the robot (at 2, 1)
+            lm = human_landmarks(body, *xy, heading, svc.robot_pose(), CAMERA, human=name, stamp=t0 + i / fps)
+            pub.publish(keys.sim_landmarks(ROBOT), encode(lm))
         svc.step()
 
 
@@ -77,7 +79,6 @@ def test_neutral_gives_no_command(rig):
 
 def test_pointing_at_a_station(rig):
     svc, pub, commands, _ = rig
-    svc.reader.stations = ()
     _feed(svc, pub, "point_right", 0.6)
     assert commands.items and commands.items[0].command == "go_to"
     floor = (commands.items[0].target_x, commands.items[0].target_y)
@@ -86,10 +87,29 @@ def test_pointing_at_a_station(rig):
     bearing = math.atan2(floor[1] - hy, floor[0] - hx)
     dist = math.hypot(floor[0] - hx, floor[1] - hy) + 1.0
     station = pose_service.Station("bay", hx + dist * math.cos(bearing), hy + dist * math.sin(bearing))
-    svc.reader.stations = (station,)
+    svc.stations = (station,)
+    svc.readers.clear()  # new readers pick up the stations
     _feed(svc, pub, "neutral", 0.2, t0=1.0)
     _feed(svc, pub, "point_right", 0.6, t0=1.3)
     assert (commands.items[-1].target_x, commands.items[-1].target_y) == (station.x, station.y)
+
+
+def test_several_humans_on_one_key_are_read_apart(rig):
+    svc, pub, commands, landmarks = rig
+    _feed(svc, pub, "neutral", 1.0, others=[("alice", "stop", (5.0, -0.5)), ("carol", "package_1", (7.0, 3.0))])
+    got = sorted((c.human, c.command, c.package) for c in commands.items)
+    assert got == [("alice", "stop", 0), ("carol", "package", 1)]
+    alice = next(c for c in commands.items if c.human == "alice")
+    assert (alice.human_x, alice.human_y) == pytest.approx((5.0, -0.5), abs=0.05)
+    assert set(svc.readers) == {"alice", "bob", "carol"} and len(landmarks.items) == 3 * 31
+
+
+def test_humans_beyond_the_limit_are_forgotten_oldest_first(rig):
+    svc, *_ = rig
+    svc.max_humans = 2
+    for name in ("a", "b", "a", "c"):
+        svc.reader(name)
+    assert list(svc.readers) == ["a", "c"]
 
 
 def test_wrong_landmark_count_is_rejected_and_counted(rig):
@@ -155,7 +175,7 @@ def test_cli_parsers():
 
 def test_load_stations(tmp_path):
     good = tmp_path / "robot.yaml"
-    good.write_text("stations:\n  dock: [1.0, 2]\n  shelf: [-3, 4.5]\nother: 1\n")
+    good.write_text("stations:\n  dock: [1.0, 2]\n  shelf: [-3, 4.5, 90]\nother: 1\n")
     assert [(s.name, s.x, s.y) for s in load_stations(good)] == [("dock", 1.0, 2.0), ("shelf", -3.0, 4.5)]
     for text in ("stations: [1, 2]\n", "- 1\n", "stations:\n  a: [1]\n", "stations:\n  a: [true, 1]\n", "a: [\n"):
         good.write_text(text)

@@ -23,6 +23,7 @@ a command.
 from __future__ import annotations
 
 import argparse
+import collections
 import math
 import sys
 from pathlib import Path
@@ -34,7 +35,7 @@ from services.pose.reader import CommandReader, ReaderParams
 from services.pose.vocabulary import Station
 from shared import keys
 from shared.camera import robot_to_map
-from shared.messages import CameraInfo, Image, MessageError, Odometry, PoseLandmarks
+from shared.messages import CameraInfo, HumanCommand, Image, MessageError, Odometry, PoseLandmarks
 from shared.service import Service, Transport, run_service, service_parser
 
 NAME = "pose"
@@ -75,7 +76,9 @@ def parse_station(text: str) -> Station:
 
 
 def load_stations(path: str | Path) -> list[Station]:
-    """Stations from a YAML file with a ``stations:`` mapping ``name: [x, y]`` (a robot config works).
+    """Stations from a YAML file with a ``stations:`` mapping ``name: [x, y]`` or ``[x, y, yaw_deg]``.
+
+    A robot config or a simulator scenario file works as it is (the yaw is ignored).
 
     Raises ValueError (naming the file and the entry) on anything malformed; OSError if unreadable.
     """
@@ -93,9 +96,9 @@ def load_stations(path: str | Path) -> list[Station]:
         raise ValueError(f"{path}: 'stations' must map names to [x, y]")
     out = []
     for name, xy in raw.items():
-        ok = isinstance(xy, (list, tuple)) and len(xy) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xy)
+        ok = isinstance(xy, (list, tuple)) and len(xy) in (2, 3) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xy)
         if not ok or not all(math.isfinite(float(v)) for v in xy):
-            raise ValueError(f"{path}: stations.{name}: expected [x, y] in metres, got {xy!r}")
+            raise ValueError(f"{path}: stations.{name}: expected [x, y] in metres (or [x, y, yaw_deg]), got {xy!r}")
         out.append(Station(str(name), float(xy[0]), float(xy[1])))
     return out
 
@@ -105,13 +108,17 @@ class PoseService(Service):
 
     def __init__(self, transport: Transport, robot: str, backend: str = "sim", *, start_pose=(0.0, 0.0, 0.0),
                  stations=(), params: ReaderParams | None = None, worker: str | None = None,
-                 mediapipe_backend: MediaPipeBackend | None = None) -> None:
+                 mediapipe_backend: MediaPipeBackend | None = None, max_humans: int = 16) -> None:
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; one of {BACKENDS}")
         super().__init__(transport, robot, NAME, worker)
         self.backend_name = backend
         self.start_pose = tuple(float(v) for v in start_pose)
-        self.reader = CommandReader(params or ReaderParams(), stations)
+        self.params = params or ReaderParams()
+        self.stations = tuple(stations)
+        self.max_humans = max_humans
+        #: One reader (classifier state + debounce) per human name, most recently seen last.
+        self.readers: collections.OrderedDict[str, CommandReader] = collections.OrderedDict()
         self.info: CameraInfo | None = None
         self.odom: Odometry | None = None
         self.commands = 0
@@ -119,11 +126,12 @@ class PoseService(Service):
         self._odom_inbox = self.latest(keys.odom(robot), Odometry)
         if backend == "sim":
             self.backend = SimBackend()
-            self._input = self.latest(keys.sim_landmarks(robot), PoseLandmarks, drives_clock=True)
+            # One key carries every human the camera sees: a short queue, then the newest per human.
+            self._input = self.queue(keys.sim_landmarks(robot), PoseLandmarks, maxlen=32, drives_clock=True)
         else:
             self.backend = mediapipe_backend or MediaPipeBackend(static_image_mode=False)
             self._input = self.latest(keys.rgb(robot), Image, drives_clock=True)
-        self._seen_counts: dict[str, int] = {}
+        self._seen_counts: dict[tuple[str, str], int] = {}
 
     def robot_pose(self) -> tuple[float, float, float]:
         """The robot's map pose: the start pose composed with the newest odometry."""
@@ -133,42 +141,63 @@ class PoseService(Service):
         mx, my = robot_to_map(self.odom.x, self.odom.y, sx, sy, syaw)
         return float(mx), float(my), syaw + self.odom.yaw
 
-    def _landmarks(self) -> PoseLandmarks | None:
+    def reader(self, human: str) -> CommandReader:
+        """The reader of one human (created on first sight; the longest-unseen is dropped past ``max_humans``)."""
+        reader = self.readers.get(human)
+        if reader is None:
+            if len(self.readers) >= self.max_humans:
+                gone, _ = self.readers.popitem(last=False)
+                self.log.info("forgetting human %r (more than %d seen)", gone, self.max_humans)
+            reader = self.readers[human] = CommandReader(self.params, self.stations)
+        self.readers.move_to_end(human)
+        return reader
+
+    def _landmark_sets(self) -> list[PoseLandmarks]:
+        """The newest valid landmark set of each human that arrived since the last step."""
+        if self.backend_name == "sim":
+            newest: dict[str, PoseLandmarks] = {}
+            for msg in self._input.drain():
+                newest[msg.human] = self.backend.process(msg)
+            return list(newest.values())
         msg = self._input.take()
         if msg is None:
-            return None
-        if isinstance(msg, PoseLandmarks):
-            return self.backend.process(msg)
+            return []
         try:
-            return self.backend.process_image(msg)
+            lm = self.backend.process_image(msg)
         except MessageError as exc:
             self.reject("image not rgb8", str(exc))
-            return None
+            return []
+        return [] if lm is None else [lm]
 
     def step(self) -> None:
         if (info := self._info_inbox.take()) is not None:
             self.info = info
         if (odom := self._odom_inbox.take()) is not None:
             self.odom = odom
-        lm = self._landmarks()
-        if lm is None:
-            return
+        for lm in self._landmark_sets():
+            self.handle(lm)
+
+    def handle(self, lm: PoseLandmarks) -> HumanCommand | None:
+        """Publish one landmark set, read it, and publish the command it completes (if any)."""
         self.processed += 1
         self.publish(keys.landmarks(self.robot), lm)
-        frame, cmd = self.reader.update(lm, self.info, self.robot_pose())
-        for reason, count in self.reader.counts.items():
-            new = count - self._seen_counts.get(reason, 0)
+        human = lm.human or "human"
+        reader = self.reader(human)
+        _, cmd = reader.update(lm, self.info, self.robot_pose())
+        for reason, count in reader.counts.items():
+            new = count - self._seen_counts.get((human, reason), 0)
             if new > 0:
-                self._seen_counts[reason] = count
-                for _ in range(new):
-                    self.reject(reason, f"{lm.human or 'human'} at stamp {lm.stamp:.3f}")
+                self._seen_counts[(human, reason)] = count
+                self.rejects[reason] += new - 1
+                self.reject(reason, f"{human} at stamp {lm.stamp:.3f}")
         if cmd is None:
-            return
+            return None
         self.commands += 1
         self.publish(keys.human_command(self.robot), cmd)
         log = self.log.warning if cmd.command == "stop" else self.log.info
         log("command %s%s from %s (confidence %.2f, human at %.2f, %.2f)", cmd.command,
-            f" {cmd.package}" if cmd.command == "package" else "", cmd.human, cmd.confidence, cmd.human_x, cmd.human_y)
+            f" {cmd.package}" if cmd.command == "package" else "", human, cmd.confidence, cmd.human_x, cmd.human_y)
+        return cmd
 
     def close(self) -> None:
         super().close()
