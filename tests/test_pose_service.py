@@ -181,3 +181,59 @@ def test_load_stations(tmp_path):
         good.write_text(text)
         with pytest.raises(ValueError, match=str(good)):
             load_stations(good)
+
+
+def test_zenoh_process_end_to_end(free_port):
+    """`waggle pose` as a process over zenoh on loopback: a bad landmark message is counted in the
+    status, a held stop pose comes out as a stop command; SIGTERM stops it cleanly."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    import zenoh
+
+    from shared.messages import ServiceStatus
+
+    endpoint = f"tcp/127.0.0.1:{free_port}"
+    env = dict(os.environ, WAGGLE_LOG_LEVEL="WARNING")
+    proc = subprocess.Popen([sys.executable, "-m", "shared.cli", "pose", "--robot", ROBOT, "--listen", endpoint,
+                             "--no-multicast", "--pose", "2,1,0"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("connect/endpoints", f'["{endpoint}"]')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    got: list[HumanCommand] = []
+    statuses: list[ServiceStatus] = []
+    try:
+        with zenoh.open(conf) as session:
+            session.declare_subscriber(keys.human_command(ROBOT), lambda s: got.append(decode(s.payload.to_bytes(), HumanCommand)))
+            session.declare_subscriber(f"waggle/{ROBOT}/status/pose/*",
+                                       lambda s: statuses.append(decode(s.payload.to_bytes(), ServiceStatus)))
+            good = human_landmarks("stop", 6.0, 1.5, math.pi, (2.0, 1.0, 0.0), CAMERA, human="bob")
+            bad = msgpack.unpackb(encode(good))
+            bad["points"] = bad["points"][:17]
+            deadline = time.monotonic() + 20.0
+            k = 0
+            while not got and time.monotonic() < deadline:
+                session.put(keys.camera_info(ROBOT), encode(CAMERA))
+                session.put(keys.sim_landmarks(ROBOT), msgpack.packb(bad))
+                good.stamp = k / 30
+                session.put(keys.sim_landmarks(ROBOT), encode(good))
+                k += 1
+                time.sleep(0.02)
+            assert got, "no HumanCommand within 20 s"
+            assert got[0].command == "stop" and got[0].human == "bob"
+            assert (got[0].human_x, got[0].human_y) == pytest.approx((6.0, 1.5), abs=0.05)
+            deadline = time.monotonic() + 5.0
+            while not any(s.rejected.get("bad PoseLandmarks", 0) for s in statuses) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert any(s.rejected.get("bad PoseLandmarks", 0) >= 1 for s in statuses), "bad landmarks not in the status"
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5)
+    assert proc.returncode == 0, proc.stderr.read().decode()[-2000:]
