@@ -103,7 +103,7 @@ class GroundTruthBox:
 @dataclass
 class CameraFrame:
     rgb: np.ndarray  # (H, W, 3) uint8
-    depth_mm: np.ndarray  # (H, W) uint16, 0 = no reading
+    depth_mm: np.ndarray | None  # (H, W) uint16, 0 = no reading; None for an RGB-only camera
     boxes: list[GroundTruthBox] = field(default_factory=list)
     object_ids: np.ndarray | None = None  # (H, W) uint8, 0 = static/background, k = objects[k-1]
     depth_true_m: np.ndarray | None = None  # (H, W) float32, noiseless optical depth (inf = none)
@@ -160,9 +160,11 @@ def floor_texture(static: StaticWorld, res_m: float = 0.02, seed: int = 0) -> tu
 
 def static_faces(static: StaticWorld) -> tuple[FaceSet, np.ndarray, FaceSet, np.ndarray]:
     """Faces of a static world: grid-culled map walls (with per-box face offsets) and the other props
-    (with a group id per face: one group per box)."""
+    with a z-buffer group id per face. Parts of one named object (``rack:shelf0``, ``rack:bin00`` ...)
+    share a group (painter's order inside it); each wall is its own group."""
     walls, props, offsets, groups = [], [], [0], []
-    for k, b in enumerate(static.boxes):
+    group_ids: dict[str, int] = {}
+    for b in static.boxes:
         fs = prism(b.footprint(), b.z0, b.z1, b.colour)
         if static.box_index_grid is not None and b.name.startswith("map:"):
             # map walls are drawn in groups of nearby boxes (tiles of WALL_TILE_M): far fewer
@@ -171,8 +173,10 @@ def static_faces(static: StaticWorld) -> tuple[FaceSet, np.ndarray, FaceSet, np.
             walls.append(fs)
             offsets.append(offsets[-1] + fs.count)
         else:
+            key = b.name if b.name.startswith("wall:") else b.name.split(":")[0]
+            gid = group_ids.setdefault(key, len(group_ids))
             props.append(fs)
-            groups.append(np.full(fs.count, k, np.int64))
+            groups.append(np.full(fs.count, gid, np.int64))
     group = np.concatenate(groups) if groups else np.zeros(0, np.int64)
     return concat(walls), np.asarray(offsets, dtype=np.int64), concat(props), group
 
@@ -290,8 +294,12 @@ class Renderer:
     # -- main ------------------------------------------------------------------------------
 
     def render(self, pose: tuple[float, float, float], objects: list[DynamicObject],
-               rng: np.random.Generator | None = None, want_truth_depth: bool = False) -> CameraFrame:
-        """Render the camera of a robot at map pose ``(x, y, yaw)`` with ``objects`` in view."""
+               rng: np.random.Generator | None = None, want_truth_depth: bool = False,
+               want_depth: bool = True) -> CameraFrame:
+        """Render the camera of a robot at map pose ``(x, y, yaw)`` with ``objects`` in view.
+
+        ``want_depth=False`` (an RGB-only camera) skips the depth image (``depth_mm`` is None).
+        """
         p, info, W, H = self.p, self.info, self.W, self.H
         rng = rng if rng is not None else np.random.default_rng(0)
         A, t = world_to_optical(pose, info)
@@ -310,10 +318,14 @@ class Renderer:
         rgb[:h0] = np.asarray(p.background_rgb, np.uint8)
         if h0 < H:
             if self.texture is not None:
+                # warped at half resolution and scaled up: the floor is the blurriest part of a frame anyway
                 tex, (tx0, ty1, tres) = self.texture
-                hmg = self._floor_homography(pose, tx0, ty1, tres) @ np.array([[1.0, 0, 0], [0, 1, h0], [0, 0, 1]])
-                cv2.warpPerspective(tex, hmg, (W, H - h0), dst=rgb[h0:], flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                                    borderMode=cv2.BORDER_CONSTANT, borderValue=(120, 118, 112))
+                fh, fw = (H - h0 + 1) // 2, (W + 1) // 2
+                hmg = self._floor_homography(pose, tx0, ty1, tres) @ np.array(
+                    [[2.0, 0, 0.5], [0, 2.0, h0 + 0.5], [0, 0, 1]])
+                half = cv2.warpPerspective(tex, hmg, (fw, fh), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                           borderMode=cv2.BORDER_CONSTANT, borderValue=(120, 118, 112))
+                rgb[h0:] = cv2.resize(half, (W, 2 * fh), interpolation=cv2.INTER_LINEAR)[: H - h0]
             else:
                 rgb[h0:] = (150, 148, 140)
         ids = np.zeros((H, W), np.uint8)
@@ -339,7 +351,9 @@ class Renderer:
         z_true = z.copy() if want_truth_depth else None
         oy, ox = int(rng.integers(0, self._pad)), int(rng.integers(0, self._pad))
         np.minimum(z, 1000.0, out=z)
-        if p.depth_noise:
+        if not want_depth:
+            pass
+        elif p.depth_noise:
             zn = z * z
             zn *= self._gauss[oy:oy + H, ox:ox + W]
             zn *= p.subpixel / (info.fx * p.baseline_m)  # RMS(z) = z^2 s / (f b)
@@ -352,11 +366,14 @@ class Renderer:
             zn[edge] = 0.0
         else:
             zn = z
-        zn = cv2.threshold(zn, p.max_range_m, 0.0, cv2.THRESH_TOZERO_INV)[1]
-        zn = cv2.threshold(zn, p.min_range_m, 0.0, cv2.THRESH_TOZERO)[1]
-        zn *= 1000.0
-        zn += 0.5
-        depth_mm = zn.astype(np.uint16)
+        if want_depth:
+            zn = cv2.threshold(zn, p.max_range_m, 0.0, cv2.THRESH_TOZERO_INV)[1]
+            zn = cv2.threshold(zn, p.min_range_m, 0.0, cv2.THRESH_TOZERO)[1]
+            zn *= 1000.0
+            zn += 0.5
+            depth_mm = zn.astype(np.uint16)
+        else:
+            depth_mm = None
 
         # 4. rgb post
         if p.blur:

@@ -34,7 +34,9 @@ map frame. Relative paths are relative to the scenario file.
         height_m: 1.75
         shirt: [200, 40, 40]      #   RGB
         trousers: [40, 40, 60]
-        script:                   #   timed keyframes, sorted by t [s]; each sets any of body / x, y / heading
+        script:                   #   timed keyframes, sorted by t [s]; each sets any of body / x, y / heading.
+                                  #   x, y and heading move linearly from the previous keyframe's t (or 0)
+                                  #   to this t; body switches at t (blended over 0.5 s)
           - {t: 3.0, body: point_left}
           - {t: 6.0, x: 9.5, y: 2.5}        # walks there, arriving at t = 6
           - {t: 8.0, heading: 180, body: {right_upper: [165, 90], right_fore: [170, 90]}}

@@ -17,7 +17,8 @@ API (others depend on these names)
   (|linear| > 10 m/s, |angular| > 20 rad/s, as :class:`shared.messages.CmdVel`) are
   rejected, counted and **stop** the robot. ``stamp`` [s, sim time] defaults to now; a
   command whose stamp is more than ``CMD_TIMEOUT_S`` = 0.5 s old is stale, and the robot
-  stops 0.5 s of sim time after the newest accepted command.
+  stops 0.5 s of sim time after the newest accepted command. ``emergency=True``
+  (``CmdVel.emergency``) brakes at 3.5 m/s^2 instead of the normal limits.
 * ``world.true_pose(name) -> (x, y, yaw)`` -- ground truth of a robot or human (map frame).
 * ``world.odometry(robot) -> shared.messages.Odometry`` -- wheel odometry with the error
   model of :class:`OdometryParams`, in the robot's odom frame, which starts at
@@ -85,6 +86,10 @@ from sim_bridge.static import StaticWorld, map_world, testbed_world
 CMD_TIMEOUT_S = 0.5  # [s] of sim time: a robot without a fresh command stops
 MAX_PLAUSIBLE_LINEAR = 10.0  # [m/s] beyond: garbage, rejected (as CmdVel.validate)
 MAX_PLAUSIBLE_ANGULAR = 20.0  # [rad/s]
+EMERGENCY_DECEL_MPS2 = 3.5  # [m/s^2] braking on CmdVel.emergency (0.7 m/s stops within 0.2 s)
+EMERGENCY_DECEL_RPS2 = 12.0  # [rad/s^2]
+WHEEL_FORCE_PER_KG = 20.0  # [N/kg] traction limit of the wheels (about 2 g: far above the accel limits)
+WHEEL_TORQUE_PER_KGM2 = 200.0  # [N m / (kg m^2)] turning traction limit
 
 _CT_ROBOT, _CT_HUMAN, _CT_STATIC = 1, 2, 3
 
@@ -201,6 +206,7 @@ class _Robot:
         self.v_target = 0.0
         self.w_target = 0.0
         self.cmd_time = -math.inf  # sim time of the newest accepted command
+        self.emergency = False  # braking at the emergency deceleration
         self.slip_v = 0.0
         self.slip_w = 0.0
         self.ox = self.oy = self.oyaw = 0.0  # odometry pose, odom frame
@@ -209,15 +215,27 @@ class _Robot:
         self.collisions: collections.deque[Collision] = collections.deque(maxlen=256)
         self.trail: collections.deque[tuple[float, float, float]] = collections.deque(maxlen=50_000)
         self.body: pymunk.Body | None = None
+        self.control: pymunk.Body | None = None
         self.frames = 0
 
 
 class _Human:
+    """A scripted person: x/y and heading move linearly from the previous keyframe's time (any
+    keyframe, or 0) to each keyframe's t; the body pose switches at t, blended over 0.5 s."""
+
     def __init__(self, entry, dims: BodyDims) -> None:
         self.entry, self.name, self.dims = entry, entry.name, dims
         x0, y0, h0 = entry.pose
-        self.pos_keys = [(0.0, x0, y0)] + [(k.t, k.x, k.y) for k in entry.script if k.x is not None]
-        self.head_keys = [(0.0, h0)] + [(k.t, k.heading) for k in entry.script if k.heading is not None]
+        self.start = (x0, y0, h0)
+        self.pos_keys: list[tuple[float, float, float, float]] = []  # (t0, t1, x, y)
+        self.head_keys: list[tuple[float, float, float]] = []  # (t0, t1, heading)
+        prev_t = 0.0
+        for k in entry.script:
+            if k.x is not None:
+                self.pos_keys.append((prev_t, k.t, k.x, k.y))
+            if k.heading is not None:
+                self.head_keys.append((prev_t, k.t, k.heading))
+            prev_t = k.t
         self.body_keys = [(0.0, entry.body)] + [(k.t, k.body) for k in entry.script if k.body is not None]
         self.x, self.y, self.heading = x0, y0, h0
         self.angles: PoseAngles = entry.body
@@ -226,21 +244,27 @@ class _Human:
         self.trail: collections.deque[tuple[float, float, float]] = collections.deque(maxlen=50_000)
 
     def position_at(self, t: float) -> tuple[float, float]:
-        keys = self.pos_keys
-        for (t0, x0, y0), (t1, x1, y1) in zip(keys, keys[1:]):
-            if t < t1:
-                s = 0.0 if t1 <= t0 else (t - t0) / (t1 - t0)
-                s = min(max(s, 0.0), 1.0)
-                return x0 + s * (x1 - x0), y0 + s * (y1 - y0)
-        return keys[-1][1], keys[-1][2]
+        x, y = self.start[0], self.start[1]
+        for t0, t1, xk, yk in self.pos_keys:
+            if t >= t1:
+                x, y = xk, yk
+                continue
+            if t > t0:
+                s = (t - t0) / (t1 - t0)
+                x, y = x + s * (xk - x), y + s * (yk - y)
+            break
+        return x, y
 
     def heading_at(self, t: float) -> float:
-        keys = self.head_keys
-        for (t0, h0), (t1, h1) in zip(keys, keys[1:]):
-            if t < t1:
-                s = 0.0 if t1 <= t0 else min(max((t - t0) / (t1 - t0), 0.0), 1.0)
-                return h0 + s * wrap_angle(h1 - h0)
-        return keys[-1][1]
+        h = self.start[2]
+        for t0, t1, hk in self.head_keys:
+            if t >= t1:
+                h = hk
+                continue
+            if t > t0:
+                h = h + (t - t0) / (t1 - t0) * wrap_angle(hk - h)
+            break
+        return h
 
     def angles_at(self, t: float, blend_s: float = 0.5) -> PoseAngles:
         prev, cur, t_cur = self.body_keys[0][1], self.body_keys[0][1], 0.0
@@ -345,9 +369,23 @@ class World:
         body.position = (r.spawn[0], r.spawn[1])
         body.angle = r.spawn[2]
         shape.friction, shape.elasticity, shape.collision_type = 0.5, 0.0, _CT_ROBOT
-        self.space.add(body, shape)
+        # The wheels: a kinematic control body moves at the wheel speeds, and force-limited joints drag
+        # the robot after it (pymunk's top-down "tank" pattern). Contacts are hard constraints, so a
+        # robot cannot push through a wall; the pivot also keeps it from sliding sideways.
+        control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        control.position = body.position
+        control.angle = body.angle
+        pivot = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
+        pivot.max_bias = 0.0
+        pivot.max_force = WHEEL_FORCE_PER_KG * s.mass_kg
+        gear = pymunk.GearJoint(control, body, 0.0, 1.0)
+        gear.error_bias = 0.0
+        gear.max_bias = 0.0
+        gear.max_force = WHEEL_TORQUE_PER_KGM2 * moment
+        self.space.add(body, shape, control, pivot, gear)
         self._shape_names[shape] = r.name
         r.body = body
+        r.control = control
 
     def _add_human_body(self, h: _Human) -> None:
         body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
@@ -372,9 +410,18 @@ class World:
 
     # ------------------------------------------------------------------ commands
 
-    def set_cmd_vel(self, robot: str, linear: Any, angular: Any, stamp: Any = None) -> bool:
-        """Command a robot (see the module docstring). Returns True if the command was accepted."""
+    def set_cmd_vel(self, robot: str, linear: Any, angular: Any, stamp: Any = None, emergency: bool = False) -> bool:
+        """Command a robot (see the module docstring). Returns True if the command was accepted.
+
+        ``emergency=True`` is an emergency stop (``CmdVel.emergency``): the robot brakes at
+        ``EMERGENCY_DECEL_MPS2`` whatever ``linear``/``angular`` say.
+        """
         r = self.robots[robot]
+        if emergency is True:
+            r.counters["emergency stops"] += 1
+            self._stop(r)
+            r.emergency = True
+            return True
         reason = None
         values = (linear, angular) if stamp is None else (linear, angular, stamp)
         if any(isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) for v in values):
@@ -402,6 +449,7 @@ class World:
         r.counters["accepted"] += 1
         r.v_target, r.w_target = v, w
         r.cmd_time = max(r.cmd_time, t_cmd)
+        r.emergency = False
         return True
 
     def _stop(self, r: _Robot) -> None:
@@ -429,6 +477,10 @@ class World:
         dt = self.physics_dt
         now = self.time
         for r in self.robots.values():
+            # Chipmunk moves bodies at the start of a step with the velocities solved in the previous
+            # one, so the wheels' previous speeds are what moves the robot in this step: count them
+            # first, then set the new ones.
+            self._integrate_odometry(r, dt)
             self._drive(r, now, dt)
         t_next = now + dt
         for h in self.humans.values():
@@ -446,8 +498,6 @@ class World:
             h.body.position = (h.x, h.y)
             h.body.angle = h.heading
             h.body.velocity = (0.0, 0.0)
-        for r in self.robots.values():
-            self._integrate_odometry(r, dt)
         if self._steps % max(1, int(round(0.1 / dt))) == 0:
             self._record_trails()
 
@@ -456,10 +506,13 @@ class World:
         if now - r.cmd_time > CMD_TIMEOUT_S and (r.v_target or r.w_target):
             r.v_target = r.w_target = 0.0
             r.counters["timeout stops"] += 1
+        acc_v, acc_w = s.max_linear_acc_mps2, s.max_angular_acc_rps2
+        if r.emergency:
+            acc_v, acc_w = max(acc_v, EMERGENCY_DECEL_MPS2), max(acc_w, EMERGENCY_DECEL_RPS2)
         dv = r.v_target - r.v_wheel
-        r.v_wheel += min(max(dv, -s.max_linear_acc_mps2 * dt), s.max_linear_acc_mps2 * dt)
+        r.v_wheel += min(max(dv, -acc_v * dt), acc_v * dt)
         dw = r.w_target - r.w_wheel
-        r.w_wheel += min(max(dw, -s.max_angular_acc_rps2 * dt), s.max_angular_acc_rps2 * dt)
+        r.w_wheel += min(max(dw, -acc_w * dt), acc_w * dt)
         o = r.odom
         if o.slip_std > 0:
             a = dt / o.slip_tau_s
@@ -470,9 +523,11 @@ class World:
         v_true = r.v_wheel * (1.0 - min(abs(r.slip_v), 0.5))
         w_true = r.w_wheel * (1.0 - min(abs(r.slip_w), 0.5))
         body = r.body
-        c, sn = math.cos(body.angle), math.sin(body.angle)
-        body.velocity = (v_true * c, v_true * sn)
-        body.angular_velocity = w_true
+        # executed in the next step, which turns from angle + omega*dt: aim at that step's mid heading
+        mid = body.angle + body.angular_velocity * dt + 0.5 * w_true * dt
+        c, sn = math.cos(mid), math.sin(mid)
+        r.control.velocity = (v_true * c, v_true * sn)
+        r.control.angular_velocity = w_true
 
     def _integrate_odometry(self, r: _Robot, dt: float) -> None:
         o = r.odom
@@ -639,7 +694,7 @@ class World:
         r.frames += 1
         rng = np.random.default_rng([self.seed, r.index, r.frames, 17])
         return rend.render(self.true_pose(robot), self.dynamic_objects(exclude=robot), rng,
-                           want_truth_depth=want_truth_depth)
+                           want_truth_depth=want_truth_depth, want_depth=r.camera.has_depth)
 
     def landmarks(self, robot: str, frame=None, noise=None) -> list[tuple[str, np.ndarray]]:
         """MediaPipe-style (33, 4) landmarks of each human ``robot``'s camera sees.

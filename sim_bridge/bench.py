@@ -1,0 +1,98 @@
+"""Speed benchmark of the simulator: RGB-D render ms/frame, physics and odometry cost.
+
+Run ``python -m sim_bridge.bench`` (or ``waggle bench render``). It renders the
+package robot's 640x480 RGB-D camera in the testbed scenario (messenger, a
+second package robot and two people in view) and, with ``--depot``, in the
+depot map, and prints the median and 90th percentile wall time per frame, then
+the cost of one physics step (1/200 s, with odometry integration) and of one
+``world.odometry()`` call.
+
+Timings are wall-clock on whatever else the machine is running; run it on an
+idle machine for the figure in the README.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+
+
+def _scene(map_ref: str):
+    from sim_bridge.world import World
+
+    if map_ref == "testbed":
+        sc = {
+            "seed": 3, "map": "builtin:testbed",
+            "robots": [{"name": "package", "kind": "package", "pose": [2.0, 3.0, 0]},
+                       {"name": "messenger", "kind": "messenger", "pose": [4.5, 3.2, 180]},
+                       {"name": "package2", "kind": "package", "pose": [6.5, 2.0, 90]}],
+            "humans": [{"name": "alice", "pose": [5.5, 4.2, 200], "body": "point_left"},
+                       {"name": "bob", "pose": [9.0, 1.8, 160], "body": "neutral"}],
+            "packages": [{"name": "p1", "x": 14.47, "y": 2.2, "z": 0.6, "size": 0.25}],
+        }
+    else:
+        sc = {
+            "seed": 3, "map": "team:maps/depot.yaml",
+            "robots": [{"name": "package", "kind": "package", "pose": [4.0, 7.5, 0]},
+                       {"name": "messenger", "kind": "messenger", "pose": [6.5, 7.5, 180]}],
+            "humans": [{"name": "carol", "pose": [8.5, 6.0, 150], "body": "follow_me"}],
+        }
+    return World.from_scenario(sc)
+
+
+def time_render(world, robot: str, frames: int, warmup: int = 5) -> list[float]:
+    """Wall time [ms] of each of ``frames`` renders of ``robot``'s camera (after ``warmup`` frames)."""
+    out = []
+    for i in range(frames + warmup):
+        world.step(1.0 / 30.0)
+        t0 = time.perf_counter()
+        world.render_camera(robot)
+        dt = (time.perf_counter() - t0) * 1000.0
+        if i >= warmup:
+            out.append(dt)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m sim_bridge.bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=200, help="frames to time (default 200)")
+    parser.add_argument("--depot", action="store_true", help="also time the depot map (needs the team folder)")
+    args = parser.parse_args(argv)
+    if args.frames < 1:
+        print("bench: --frames must be >= 1", file=sys.stderr)
+        return 2
+    maps = ["testbed"] + (["depot"] if args.depot else [])
+    for m in maps:
+        try:
+            world = _scene(m)
+        except ValueError as exc:
+            print(f"bench: cannot build {m}: {exc}", file=sys.stderr)
+            return 2
+        world.set_cmd_vel("package", 0.2, 0.3)
+        ms = time_render(world, "package", args.frames)
+        q = statistics.quantiles(ms, n=10)
+        print(f"render {m} 640x480 RGB-D: median {statistics.median(ms):.2f} ms/frame, p90 {q[-1]:.2f} ms "
+              f"({args.frames} frames)")
+    world = _scene("testbed")
+    n = 2000
+    t0 = time.perf_counter()
+    for i in range(n):
+        if i % 20 == 0:
+            for r in world.robot_names:
+                world.set_cmd_vel(r, 0.2, 0.5 * math.sin(i / 200.0))
+        world.step()
+    step_us = (time.perf_counter() - t0) / n * 1e6
+    t0 = time.perf_counter()
+    for _ in range(n):
+        world.odometry("package")
+    odo_us = (time.perf_counter() - t0) / n * 1e6
+    print(f"physics step (1/200 s, {len(world.robot_names)} robots, {len(world.human_names)} humans, odometry "
+          f"integration): {step_us:.1f} us; odometry() query: {odo_us:.1f} us")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
