@@ -283,8 +283,12 @@ def _path_weights(t: np.ndarray, t_leave: float, side_s: float, turn_s: float) -
 
 
 def _model_path(t: np.ndarray, vertices: np.ndarray, t_leave: float, side_s: float, turn_s: float) -> np.ndarray:
-    """Model positions (n, 2) at times ``t`` (see :func:`_path_weights`)."""
-    return _path_weights(t, t_leave, side_s, turn_s) @ vertices
+    """Model positions (n, 2) at times ``t`` (see :func:`_path_weights`; the same path by interpolation)."""
+    knots = t_leave + np.cumsum([0.0, side_s, turn_s, side_s, turn_s, side_s])
+    v = vertices
+    px = [v[0, 0], v[1, 0], v[1, 0], v[2, 0], v[2, 0], v[0, 0]]
+    py = [v[0, 1], v[1, 1], v[1, 1], v[2, 1], v[2, 1], v[0, 1]]
+    return np.column_stack([np.interp(t, knots, px), np.interp(t, knots, py)])
 
 
 def motion_duration(t, x, y, vertices: np.ndarray, code: GestureCode, params: DecodeParams | None = None

@@ -1,0 +1,217 @@
+"""Decoding triangles: the gesture codes against the paper, θ and T estimators, the decode service."""
+
+from __future__ import annotations
+
+import doctest
+import math
+
+import numpy as np
+import pytest
+
+from services.classify.synthetic import NoiseModel, synth_trace
+from services.decode import decoder, service as decode_service
+from services.decode.decoder import DecodeError, DecodeParams, decode_arrays
+from shared import geometry, gesture_code, keys
+from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code, triangle_plan, vertex_direction
+from shared.messages import Classification, GestureTrace, Goal, encode
+from shared.service import InProcessBus, Service
+
+PAPER = GestureCode()
+FULL = GestureCode(name="full_range")
+SPEEDS_T = [(0.05, 36.0), (0.08, 27.0), (0.1, 24.0), (0.2, 18.0)]
+
+
+# --------------------------------------------------------------------------
+# the codes
+# --------------------------------------------------------------------------
+
+
+def test_k_is_the_papers_0_278():
+    assert round(PAPER.k_m_s, 3) == 0.278
+    assert PAPER.k_m_s == pytest.approx(geometry.distance_gain_k(10.0, 0.05))
+
+
+@pytest.mark.parametrize("v, T", SPEEDS_T)
+def test_paper_code_r_is_k_times_T(v, T):
+    assert PAPER.decode(T) == pytest.approx(PAPER.k_m_s * T)
+    assert PAPER.encode(PAPER.k_m_s * T) == pytest.approx(T)
+    assert PAPER.speed_for_distance(PAPER.k_m_s * T) == pytest.approx(v)
+
+
+def test_paper_code_cannot_express_short_distances():
+    # T > 12 s always, and the Burger's 0.22 m/s caps T below at 12 + 1.2/0.22 s
+    assert PAPER.r_min_m == pytest.approx(PAPER.k_m_s * (12 + 1.2 / 0.22))
+    assert PAPER.r_min_m > 12 * PAPER.k_m_s > 3.3
+    with pytest.raises(CodeRangeError, match="cannot express"):
+        PAPER.encode(2.0)
+
+
+def test_full_range_code_covers_zero_to_d_max_within_speed_limits():
+    assert FULL.t0_s == pytest.approx(18.0) and FULL.c_m_s == pytest.approx(10.0 / 18.0)
+    r = np.linspace(0.0, 10.0, 101)
+    v = np.array([FULL.speed_for_distance(x) for x in r])
+    assert v.max() == pytest.approx(0.2) and v.min() == pytest.approx(0.05)
+    assert np.all(v <= gesture_code.BURGER_MAX_SPEED_M_S) and np.all(np.diff(v) < 0)
+    assert np.allclose([FULL.decode(FULL.encode(x)) for x in r], r)
+    assert FULL.decode(10.0) == 0.0 and FULL.decode(100.0) == 10.0  # clipped to the code's range
+    with pytest.raises(CodeRangeError):
+        FULL.encode(10.5)
+
+
+def test_code_settings_are_validated_and_shared_through_the_robot_config(tmp_path):
+    with pytest.raises(ValueError, match="exceeds the robot limit"):
+        GestureCode(name="full_range", v_max_m_s=0.3)
+    with pytest.raises(ValueError):
+        GestureCode(name="morse")
+    messenger = tmp_path / "messenger.yaml"
+    package = tmp_path / "package.yaml"
+    section = "gesture_code:\n  name: full_range\n  d_max_m: 8.0\n"
+    messenger.write_text("robot: messenger\n" + section)
+    package.write_text("robot: package\n" + section)
+    a, b = load_gesture_code(messenger), load_gesture_code(package)
+    assert a == b and a.d_max_m == 8.0
+    assert b.decode(a.encode(5.0)) == pytest.approx(5.0)
+    assert load_gesture_code(None) == PAPER
+    (tmp_path / "bad.yaml").write_text("gesture_code:\n  nmae: paper\n")
+    with pytest.raises(ValueError, match="unknown setting"):
+        load_gesture_code(tmp_path / "bad.yaml")
+
+
+@pytest.mark.parametrize("theta_deg", range(-180, 180, 15))
+def test_triangle_plan_tells_theta_and_turns_the_short_way(theta_deg):
+    theta = math.radians(theta_deg)
+    for heading in (math.pi, 0.3, -2.0):
+        alpha, ccw = triangle_plan(theta, heading)
+        assert abs(alpha) <= math.radians(150) + 1e-9
+        assert float(geometry.wrap_angle(vertex_direction(heading + alpha, ccw) - theta)) == pytest.approx(0, abs=1e-9)
+
+
+def test_plus_minus_30_need_no_initial_turn():
+    for deg, sense in ((30, True), (-30, False)):
+        alpha, ccw = triangle_plan(math.radians(deg), math.pi)
+        assert alpha == pytest.approx(0.0, abs=1e-12) and ccw is sense
+
+
+# --------------------------------------------------------------------------
+# the decoder
+# --------------------------------------------------------------------------
+
+THETAS = np.radians(np.linspace(-150, 150, 16))
+
+
+def _grid(noise, seed=0, thetas=THETAS):
+    rng = np.random.default_rng(seed)
+    for v, _ in SPEEDS_T:
+        for th in thetas:
+            yield v, th, synth_trace("triangle", rng, noise=noise, theta_rad=th, speed_m_s=v)
+
+
+def test_noise_free_decoding_is_exact_for_both_estimators():
+    for v, th, tr in _grid(NoiseModel.off(), thetas=THETAS[::2]):
+        d = decode_arrays(tr.t, tr.x, tr.y, tr.t_gesture_start, tr.t_gesture_end, PAPER)
+        assert float(geometry.angle_errors_deg(d.theta_rad, th)) == pytest.approx(0.0, abs=0.2)
+        assert float(geometry.angle_errors_deg(decoder.theta_paper(tr.x, tr.y), th)) == pytest.approx(0.0, abs=0.2)
+        assert d.duration_method == "motion"
+        assert d.duration_s == pytest.approx(float(geometry.triangle_duration_s(v)), abs=0.02)
+        assert d.r_m == pytest.approx(PAPER.k_m_s * d.duration_s)
+    paper = decode_arrays(tr.t, tr.x, tr.y, tr.t_gesture_start, tr.t_gesture_end, PAPER,
+                          DecodeParams(theta_method="paper"))
+    assert paper.theta_method == "paper" and paper.theta_rad == pytest.approx(decoder.theta_paper(tr.x, tr.y))
+
+
+def test_with_noise_the_fit_beats_the_papers_estimator():
+    noise = NoiseModel().scaled(0.7)
+    e_fit, e_paper, e_r, e_seg = [], [], [], []
+    for v, th, tr in _grid(noise, seed=11, thetas=THETAS[::2]):
+        d = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], PAPER)
+        e_fit.append(float(geometry.angle_errors_deg(d.theta_rad, th)))
+        e_paper.append(float(geometry.angle_errors_deg(decoder.theta_paper(tr.x, tr.y), th)))
+        e_r.append(d.r_m - PAPER.decode(tr.duration_s))
+        # the segment duration of a trace cut anywhere is wrong; the motion fit does not care
+        e_seg.append(PAPER.decode(tr.t[-1] - tr.t[0]) - PAPER.decode(tr.duration_s))
+    assert geometry.rmse(e_fit) < 0.7 * geometry.rmse(e_paper)
+    assert geometry.rmse(e_fit) < 4.0
+    assert geometry.rmse(e_r) < 0.15 < geometry.rmse(e_seg)
+
+
+def test_goal_from_the_observer_pose():
+    tr = synth_trace("triangle", np.random.default_rng(2), noise=NoiseModel.off(), theta_rad=math.radians(90),
+                     speed_m_s=0.1)
+    d = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], FULL, observer_x=1.0, observer_y=2.0,
+                      observer_yaw=math.pi / 2)
+    # 24 s with the full-range code is 10/18*(24-18) = 3.33 m, at yaw + theta = 180 degrees
+    assert d.r_m == pytest.approx(10.0 / 3.0, abs=0.01)
+    assert (d.goal_x, d.goal_y) == pytest.approx((1.0 - d.r_m, 2.0), abs=0.01)
+    assert d.code == "full_range"
+
+
+def test_segment_duration_is_available():
+    tr = synth_trace("triangle", np.random.default_rng(4), noise=NoiseModel.off(), theta_rad=0.2, speed_m_s=0.08)
+    d = decode_arrays(tr.t, tr.x, tr.y, tr.t_gesture_start, tr.t_gesture_end, PAPER,
+                      DecodeParams(duration_method="segment"))
+    assert d.duration_method == "segment" and d.duration_s == pytest.approx(27.0)
+
+
+def test_too_short_traces_cannot_be_decoded():
+    with pytest.raises(DecodeError, match="too few"):
+        decode_arrays([0, 1, 2], [2, 2.1, 2.0], [0, 0.1, 0.0], 0, 2)
+    with pytest.raises(DecodeError):
+        decode_arrays(np.linspace(0, 20, 100), np.full(100, 2.0), np.zeros(100), 0, 20)  # never moved
+
+
+def test_docstring_examples_run():
+    for module in (decoder, gesture_code):
+        result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+        assert result.attempted > 0 and result.failed == 0
+
+
+# --------------------------------------------------------------------------
+# the service
+# --------------------------------------------------------------------------
+
+
+def _classification(shape, confidence=0.95, n=None, observer=(1.0, 2.0, 0.0), seed=3):
+    tr = synth_trace("triangle", np.random.default_rng(seed), noise=NoiseModel.off(), theta_rad=0.5, speed_m_s=0.1)
+    t, x, y = tr.t, tr.x, tr.y
+    if n is not None:
+        t, x, y = t[:n], x[:n], y[:n]
+    trace = GestureTrace(t=t.tolist(), x=x.tolist(), y=y.tolist(), t_start=float(t[0]), t_end=float(t[-1]),
+                         observer_x=observer[0], observer_y=observer[1], observer_yaw=observer[2], stamp=float(t[-1]))
+    return Classification(shape=shape, confidence=confidence, extent=0.5, trace=trace, stamp=float(t[-1]))
+
+
+@pytest.fixture
+def bus_service():
+    bus = InProcessBus()
+    svc = decode_service.DecodeService(bus.transport(), "package", PAPER, DecodeParams(), 0.7, worker="w0")
+    probe = Service(bus.transport(), "package", "probe", worker="p0")
+    goals = probe.queue(keys.goal("package"), Goal)
+    yield bus, svc, goals
+    svc.close()
+    probe.close()
+
+
+def test_service_publishes_goals_only_for_confident_triangles(bus_service):
+    bus, svc, goals = bus_service
+    feed = bus.transport()
+    for msg in (_classification("square"), _classification("unknown", 0.0), _classification("circle"),
+                _classification("triangle", 0.5), _classification("triangle", n=5),
+                _classification("triangle", observer=(math.nan, math.nan, math.nan))):
+        feed.publish(keys.shape("package"), encode(msg))
+    feed.publish(keys.shape("package"), b"rubbish")
+    svc.step()
+    assert goals.drain() == []
+    assert svc.rejects["bad Classification"] == 1
+    assert svc.rejects["undecodable triangle"] == 1 and svc.rejects["no observer pose"] == 1
+    feed.publish(keys.shape("package"), encode(_classification("triangle")))
+    svc.step()
+    (goal,) = goals.drain()
+    assert goal.theta_rad == pytest.approx(0.5, abs=0.01)
+    assert goal.r_m == pytest.approx(PAPER.k_m_s * 24.0, abs=0.01)
+    assert (goal.x, goal.y) == pytest.approx((1.0 + goal.r_m * math.cos(0.5), 2.0 + goal.r_m * math.sin(0.5)), abs=0.01)
+
+
+def test_decode_cli_rejects_bad_flags(capsys):
+    with pytest.raises(SystemExit) as exc:
+        decode_service.main(["--robot", "package", "--theta-method", "magic"])
+    assert exc.value.code == 2
