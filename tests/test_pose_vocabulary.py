@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import services.pose.reader
+import services.pose.service
 import services.pose.skeleton
 import services.pose.vocabulary
 from services.pose.reader import CommandReader, ReaderParams
@@ -363,7 +364,7 @@ def test_every_named_pose_is_documented():
     assert all(f"``{name}``" in doc for name in all_poses())
 
 
-@pytest.mark.parametrize("module", [services.pose.vocabulary, services.pose.skeleton, services.pose.reader])
+@pytest.mark.parametrize("module", [services.pose.vocabulary, services.pose.skeleton, services.pose.reader, services.pose.service])
 def test_doctests(module):
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0
