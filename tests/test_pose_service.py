@@ -237,3 +237,27 @@ def test_zenoh_process_end_to_end(free_port):
             proc.kill()
             proc.wait(timeout=5)
     assert proc.returncode == 0, proc.stderr.read().decode()[-2000:]
+
+
+def test_mediapipe_backend_without_the_human_extra_is_a_clear_error(capsys, monkeypatch):
+    monkeypatch.setattr(pose_service, "mediapipe_available", lambda: False)
+    assert pose_service.main(["--robot", "r1", "--backend", "mediapipe"]) == 2
+    err = capsys.readouterr().err
+    assert "human" in err and "mediapipe==0.10.14" in err and len(err.strip().splitlines()) == 1
+
+
+def test_building_the_mediapipe_backend_without_mediapipe_raises_human_extra_missing(monkeypatch):
+    import builtins
+
+    from services.pose import backends
+
+    real_import = builtins.__import__
+
+    def no_mediapipe(name, *args, **kwargs):
+        if name == "mediapipe" or name.startswith("mediapipe."):
+            raise ImportError("No module named 'mediapipe'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_mediapipe)
+    with pytest.raises(backends.HumanExtraMissing, match=r"pip install -e '\.\[human\]'"):
+        backends.MediaPipeBackend()
