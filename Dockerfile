@@ -19,12 +19,10 @@ RUN python3 -m venv /opt/waggle
 # Dependencies first, so that editing the source does not reinstall them.
 # `wheelhous[e]` is a glob: it copies the wheelhouse when there is one, and
 # nothing (no error) when there is none.
-COPY pyproject.toml wheelhous[e] /build/
+COPY pyproject.toml tools/airgap/requirements.py wheelhous[e] /build/
 # Runtime deps only (no train/human extras: the image runs ONNX, no torch, no
 # mediapipe) plus the build backend, so the project itself installs offline.
-RUN cd /build && /opt/waggle/bin/python -c 'import tomllib; \
-p = tomllib.load(open("pyproject.toml", "rb")); \
-print("\n".join(p["project"]["dependencies"] + p["build-system"]["requires"]))' > requirements.txt
+RUN cd /build && /opt/waggle/bin/python requirements.py pyproject.toml > requirements.txt
 RUN set -eu; \
     cd /build; \
     if ls ./*.whl >/dev/null 2>&1; then \

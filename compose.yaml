@@ -14,10 +14,11 @@
 #   docker compose --env-file deploy/package.env down
 #
 # Each env file sets COMPOSE_PROJECT_NAME (one project per robot), COMPOSE_PROFILES
-# (which services the robot runs), WAGGLE_ROBOT and WAGGLE_CONNECT (its domain).
+# (which services the robot runs), WAGGLE_ROBOT, WAGGLE_CONNECT (its domain) and
+# where it starts on the map (WAGGLE_POSE, WAGGLE_MAP) for the testbed scenario.
 # To run a robot's stack on its own machine, point WAGGLE_CONNECT at the
 # machine that listens for that robot's domain, e.g.
-#   WAGGLE_CONNECT=tcp/192.0.2.10:7451 docker compose --env-file deploy/package.env up -d
+#   WAGGLE_CONNECT=tcp/<world-host>:7450 docker compose --env-file deploy/package.env up -d
 # (the shell environment overrides the env file).
 #
 # All containers use the host network (the air-gapped engine runs with
@@ -34,7 +35,7 @@ x-waggle: &waggle
 
 x-waggle-env: &waggle-env
   WAGGLE_ROBOT: ${WAGGLE_ROBOT:-}
-  WAGGLE_CONNECT: ${WAGGLE_CONNECT:-tcp/127.0.0.1:7451}
+  WAGGLE_CONNECT: ${WAGGLE_CONNECT:-tcp/127.0.0.1:7450}
   WAGGLE_LISTEN: ${WAGGLE_LISTEN:-}
   WAGGLE_MODE: ${WAGGLE_MODE:-peer}
   WAGGLE_MULTICAST: ${WAGGLE_MULTICAST:-0}
@@ -47,19 +48,18 @@ services:
   sim:
     <<: *waggle
     profiles: [sim]
-    command: [sim, "${WAGGLE_SCENARIO:-testbed}"]
+    # Robot i of the scenario listens on tcp/127.0.0.1:<base+i> (testbed: package
+    # 7450, messenger 7451), ground truth on <base+100>; compose runs in real time.
+    command: [sim, "${WAGGLE_SCENARIO:-testbed}", --base-port, "${WAGGLE_SIM_BASE_PORT:-7450}",
+              --rate, "${WAGGLE_SIM_RATE:-1}"]
     environment:
-      WAGGLE_MULTICAST: ${WAGGLE_MULTICAST:-0}
       WAGGLE_LOG_LEVEL: ${WAGGLE_LOG_LEVEL:-INFO}
-      # robot=endpoint pairs: the bridge listens on each robot's domain endpoint.
-      WAGGLE_DOMAINS: ${WAGGLE_DOMAINS:-package=tcp/127.0.0.1:7451,messenger=tcp/127.0.0.1:7452}
-      WAGGLE_REALTIME: ${WAGGLE_REALTIME:-1}
 
   # ---------------------------------------------------------------- a robot's stack
   pose:
     <<: *waggle
     profiles: [package, messenger]
-    command: [pose]
+    command: [pose, --pose, "${WAGGLE_POSE:-0,0,0}"]
     environment: *waggle-env
 
   detect:
@@ -95,5 +95,5 @@ services:
   plan:
     <<: *waggle
     profiles: [package, messenger]
-    command: [plan]
+    command: [plan, --map, "${WAGGLE_MAP:-testbed}", --pose, "${WAGGLE_POSE:-0,0,0}"]
     environment: *waggle-env

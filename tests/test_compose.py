@@ -68,15 +68,22 @@ def docker():
         pytest.skip(problem)
 
 
-def _free_ports(n: int) -> list[int]:
-    socks = [socket.socket() for _ in range(n)]
-    try:
-        for s in socks:
-            s.bind(("127.0.0.1", 0))
-        return [s.getsockname()[1] for s in socks]
-    finally:
-        for s in socks:
-            s.close()
+def _free_base_port() -> int:
+    """A port P with P and P+1 free on loopback (the sim's robot 0 and 1 endpoints)."""
+    for _ in range(50):
+        with socket.socket() as probe:
+            probe.bind(("127.0.0.1", 0))
+            base = probe.getsockname()[1]
+        if base > 65000:
+            continue
+        try:
+            with socket.socket() as a, socket.socket() as b:
+                a.bind(("127.0.0.1", base))
+                b.bind(("127.0.0.1", base + 1))
+            return base
+        except OSError:
+            continue
+    raise AssertionError("no two consecutive free loopback ports")
 
 
 # A minimal service: joins the robot's domain exactly as the real services do
@@ -92,18 +99,18 @@ with open_session(ZenohSettings.from_env()) as session:
     service.run()
 """
 
-# The world: listens on every robot's domain endpoint, one zenoh session per domain.
+# The world: listens on robot i's endpoint tcp/127.0.0.1:<base+i>, one zenoh
+# session per domain, like `waggle sim` (whose compose command it receives).
 HUB = """
-import os, signal, threading
+import signal, sys, threading
 from shared.service import open_session
 from shared.zenoh_config import ZenohSettings
+argv = sys.argv[1:]
+base = int(argv[argv.index("--base-port") + 1])
 stop = threading.Event()
 signal.signal(signal.SIGTERM, lambda *_: stop.set())
-sessions = []
-for pair in os.environ["WAGGLE_DOMAINS"].split(","):
-    robot, endpoint = pair.split("=", 1)
-    sessions.append(open_session(ZenohSettings(listen=[endpoint], multicast=False)))
-print("hub listening:", os.environ["WAGGLE_DOMAINS"], flush=True)
+sessions = [open_session(ZenohSettings(listen=[f"tcp/127.0.0.1:{base + i}"], multicast=False)) for i in range(2)]
+print("hub listening on", base, base + 1, flush=True)
 stop.wait()
 for s in sessions:
     s.close()
@@ -149,13 +156,13 @@ def _wait_for(predicate, timeout_s: float, what: str):
 
 
 def test_compose_stacks_scale_and_talk_over_loopback(docker, tmp_path):
-    pkg_port, msg_port = _free_ports(2)
-    pkg, msg = f"tcp/127.0.0.1:{pkg_port}", f"tcp/127.0.0.1:{msg_port}"
+    base_port = _free_base_port()
+    pkg, msg = f"tcp/127.0.0.1:{base_port}", f"tcp/127.0.0.1:{base_port + 1}"
     tag = f"waggletest{os.getpid()}"
     override = _override(tmp_path / "override.yaml")
     base = {**os.environ, "WAGGLE_IMAGE": IMAGE}
     projects = [
-        (f"{tag}-sim", "deploy/sim.env", {**base, "WAGGLE_DOMAINS": f"package={pkg},messenger={msg}"}, []),
+        (f"{tag}-sim", "deploy/sim.env", {**base, "WAGGLE_SIM_BASE_PORT": str(base_port)}, []),
         (f"{tag}-package", "deploy/package.env", {**base, "WAGGLE_CONNECT": pkg}, ["--scale", "detect=2"]),
         (f"{tag}-messenger", "deploy/messenger.env", {**base, "WAGGLE_CONNECT": msg}, []),
     ]

@@ -88,17 +88,21 @@ def test_package_stack_from_the_real_compose_file():
     assert names == ["pose", "detect", "track", "classify", "decode", "plan"]
     for spec in stack.services:
         assert spec.environment["WAGGLE_ROBOT"] == "package"
-        assert spec.environment["WAGGLE_CONNECT"] == "tcp/127.0.0.1:7451"
+        assert spec.environment["WAGGLE_CONNECT"] == "tcp/127.0.0.1:7450"
         assert spec.environment["WAGGLE_MULTICAST"] == "0"
         assert spec.restart == "unless-stopped"
-        assert spec.argv("py") == ["py", "-m", "shared.cli", spec.name]
+        assert spec.argv("py")[:4] == ["py", "-m", "shared.cli", spec.name]
+    by_name = {s.name: s for s in stack.services}
+    # The start pose comes from deploy/package.env, interpolated into the commands.
+    assert by_name["plan"].command == ("plan", "--map", "testbed", "--pose", "3.0,3.0,0.0")
+    assert by_name["pose"].command == ("pose", "--pose", "3.0,3.0,0.0")
 
 
 def test_messenger_stack_has_its_own_domain_and_services():
     stack = load_stack(COMPOSE, robot="messenger", environ={})
     names = {s.name for s in stack.services}
     assert "dance" in names and "classify" not in names and "decode" not in names
-    assert {s.environment["WAGGLE_CONNECT"] for s in stack.services} == {"tcp/127.0.0.1:7452"}
+    assert {s.environment["WAGGLE_CONNECT"] for s in stack.services} == {"tcp/127.0.0.1:7451"}
 
 
 def test_shell_environment_overrides_the_env_file_and_scale_applies():

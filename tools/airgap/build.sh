@@ -15,6 +15,8 @@ die() { printf 'build: error: %s\n' "$*" >&2; exit 1; }
 timeout 10 docker info >/dev/null 2>&1 || die "no docker engine answers; run tools/airgap/prepare.sh first"
 docker image inspect "$BASE_IMAGE" >/dev/null 2>&1 || die "base image $BASE_IMAGE is missing; run tools/airgap/prepare.sh first"
 ls "$REPO"/wheelhouse/*.whl >/dev/null 2>&1 || die "no wheels in $REPO/wheelhouse; run tools/airgap/prepare.sh first"
+python3 "$REPO/tools/airgap/requirements.py" "$REPO/pyproject.toml" | cmp -s - "$REPO/wheelhouse/requirements.txt" \
+    || die "the wheelhouse does not match pyproject.toml's dependencies; rerun tools/airgap/prepare.sh"
 
 log "docker build -t $IMAGE --build-arg BASE=$BASE_IMAGE (wheelhouse: $(ls "$REPO"/wheelhouse/*.whl | wc -l) wheels)"
 # --network host: the build needs no network (pip runs with --no-index), and

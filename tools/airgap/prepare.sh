@@ -117,15 +117,7 @@ fi
 # The runtime dependencies, read from pyproject.toml (never the train/human extras:
 # the image runs ONNX models, no torch, no mediapipe), plus the build backend.
 reqs="$CACHE/requirements.txt"
-"$PY" - "$REPO/pyproject.toml" >"$reqs" <<'PYEOF'
-import sys, tomllib
-with open(sys.argv[1], "rb") as f:
-    project = tomllib.load(f)
-for dep in project["project"]["dependencies"]:
-    print(dep)
-for dep in project["build-system"]["requires"]:
-    print(dep)
-PYEOF
+"$PY" "$REPO/tools/airgap/requirements.py" "$REPO/pyproject.toml" >"$reqs"
 key="$(sha256sum "$reqs" | cut -c1-16)"
 wcache="$CACHE/wheels-$key"
 if [ -f "$wcache/.complete" ]; then
