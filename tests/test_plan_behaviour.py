@@ -210,14 +210,13 @@ def test_stop_halts_from_full_speed_within_0_2_s_of_sim_time():
 
 
 def target_path(t: float, speed: float = 0.3) -> tuple[float, float, float, float]:
-    """A target walking east, then curving north: position [m] and velocity [m/s] at time t [s]."""
+    """A target walking east for 15 s, then a quarter circle north: position [m] and velocity [m/s] at time t [s]."""
+    x0 = 3.0 + speed * 15.0  # where the straight part ends and the curve (radius 3 m, centre (x0, 6)) begins
     if t < 15.0:
         return 3.0 + speed * t, 3.0, speed, 0.0
-    # quarter circle of radius 3 m around (7.5, 6.0)
-    phi = (t - 15.0) * speed / 3.0 - math.pi / 2
-    phi = min(phi, 0.0)
+    phi = min((t - 15.0) * speed / 3.0 - math.pi / 2, 0.0)
     moving = phi < 0.0
-    return (7.5 + 3.0 * math.cos(phi), 6.0 + 3.0 * math.sin(phi),
+    return (x0 + 3.0 * math.cos(phi), 6.0 + 3.0 * math.sin(phi),
             -speed * math.sin(phi) if moving else 0.0, speed * math.cos(phi) if moving else 0.0)
 
 
@@ -267,3 +266,44 @@ def test_following_does_not_drive_into_a_wall():
         out = loop.step([("person", 7.0, 3.0, 0.0, 0.0)])
     assert loop.robot.x < 5.0 - loop.limits.radius_m
     assert "obstacle" in out.state.detail or out.cmd.linear == 0.0
+
+
+def boxes_of(loop: Loop, info, label: str, x: float, y: float, height_m: float, half_width_m: float = 0.2):
+    """The detection box of an upright target (a square prism) seen by the robot's camera, clipped to the image."""
+    from shared.camera import project
+    from shared.messages import Box, Detections
+
+    rx, ry = map_to_robot(np.array([x]), np.array([y]), loop.robot.x, loop.robot.y, loop.robot.yaw)
+    corners = np.array([[rx[0] + dx, ry[0] + dy, z] for dx in (-half_width_m, half_width_m)
+                        for dy in (-half_width_m, half_width_m) for z in (0.0, height_m)])
+    u, v, z = project(corners, info)
+    if np.any(z <= 0):
+        return Detections(width=info.width, height=info.height, stamp=loop.t, frame_stamp=loop.t)
+    x1, x2 = np.clip([u.min(), u.max()], 0, info.width - 1)
+    y1, y2 = np.clip([v.min(), v.max()], 0, info.height - 1)
+    box = Box(label=label, score=0.9, x1=float(x1), y1=float(y1), x2=float(x2), y2=float(y2))
+    return Detections(width=info.width, height=info.height, boxes=[box], stamp=loop.t, frame_stamp=loop.t)
+
+
+@pytest.mark.parametrize("label, command, height", [("person", "follow_me", 1.75),
+                                                     ("messenger", "follow_messenger", 0.26)])
+def test_following_from_box_size_without_depth(label, command, height):
+    from shared.camera import intrinsics_from_fov
+
+    info = intrinsics_from_fov(640, 480, 69.4, mount_height_m=0.9, tilt_down_rad=math.radians(15), mount_x_m=0.1)
+    start = DWAState(1.5, 3.0, 0.0)
+    loop = Loop(behaviour_at(start), start, dt=0.05)
+    loop.step()
+    assert loop.b.on_command(HumanCommand(command=command, confidence=0.9), loop.t)
+    set_d = (loop.b.params.follow_human if label == "person" else loop.b.params.follow_messenger).set_distance_m
+    errors = []
+    while loop.t < 40.0:
+        x, y, _, _ = target_path(loop.t, speed=0.2 if label == "messenger" else 0.3)
+        half_width = loop.b.params.near_surface_m[label]
+        assert loop.b.on_detections(boxes_of(loop, info, label, x, y, height, half_width), info, loop.t)
+        out = loop.step()
+        if loop.t > 6.0:
+            errors.append(math.hypot(x - loop.robot.x, y - loop.robot.y) - set_d)
+    assert "(box;" in out.state.detail
+    errors = np.abs(errors)
+    assert errors.max() <= 0.2, f"max distance error {errors.max():.3f} m"

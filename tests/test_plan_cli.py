@@ -225,3 +225,26 @@ def test_service_process_starts_and_stops_on_sigterm(free_port):
         if proc.poll() is None:
             proc.kill()
             proc.wait(timeout=5)
+
+
+def test_service_follows_a_box_when_there_is_no_depth():
+    from shared.camera import intrinsics_from_fov
+    from shared.messages import Box, Detections
+
+    h = Harness()
+    h.at(0.0)
+    h.send(keys.human_command("pkg"), HumanCommand(command="follow_me", confidence=0.9, stamp=0.05))
+    person = Box(label="person", score=0.9, x1=300.0, y1=0.0, x2=340.0, y2=300.0)  # feet visible, head cut
+    h.send(keys.detections("pkg"), Detections(width=640, height=480, boxes=[person], stamp=0.05, frame_stamp=0.05))
+    h.at(0.1)
+    assert h.svc.rejects["Detections before CameraInfo"] == 1 and h.cmds[-1].linear == 0.0
+    info = intrinsics_from_fov(640, 480, 69.4, mount_height_m=0.9, tilt_down_rad=math.radians(15), mount_x_m=0.1)
+    info.stamp = 0.15
+    h.send(keys.camera_info("pkg"), info)
+    h.send(keys.detections("pkg"), Detections(width=640, height=480, boxes=[person], stamp=0.15, frame_stamp=0.15))
+    h.at(0.2)
+    assert h.states[-1].state == "following_human" and "(box;" in h.states[-1].detail
+    assert h.cmds[-1].linear > 0.0  # the person is farther than the set distance
+    h.send(keys.detections("pkg"), Detections(width=320, height=240, boxes=[person], stamp=0.25, frame_stamp=0.25))
+    h.at(0.3)
+    assert h.svc.rejects["bad Detections"] == 1

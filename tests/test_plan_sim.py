@@ -139,7 +139,7 @@ def test_emergency_stop_from_full_speed_within_0_2_s_in_the_simulator():
 
 
 def test_following_a_walking_human_in_the_simulator():
-    # alice walks east along the hall at 0.3 m/s, then turns north-east; the robot follows at 1.2 m.
+    # alice walks east along the hall at 0.3 m/s, then turns north-east; the robot follows at its set distance.
     scenario = {
         "robots": [{"name": "package", "kind": "package", "pose": [1.5, 2.5, 0], "odometry": PERFECT_ODOMETRY}],
         "humans": [{"name": "alice", "pose": [3.0, 2.5, 0], "body": "neutral",

@@ -62,15 +62,40 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from shared.maps import OccupancyMap
-from shared.messages import BehaviourState, Classification, CmdVel, Goal, HumanCommand, Odometry, TrackEstimate
+from shared.messages import (
+    BehaviourState,
+    CameraInfo,
+    Classification,
+    CmdVel,
+    Detections,
+    Goal,
+    HumanCommand,
+    Odometry,
+    TrackEstimate,
+)
 
 from .costmap import Disc
 from .dwa import DWAState, safe_command
-from .follow import FollowParams, follow_command
+from .follow import BoxRange, FollowParams, box_range_bearing, follow_command
 from .navigate import Navigator, NavParams
 
 IDLE, WATCHING, RECEIVING, GOING, FOLLOW_MESSENGER, FOLLOW_HUMAN, STOPPED = (
     "idle", "watching", "receiving_gesture", "going_to_goal", "following_messenger", "following_human", "stopped")
+
+
+def _default_heights() -> dict[str, float]:
+    # Height [m] of what the detector boxes, for box-size ranging (the simulator's models; an adult).
+    return {"messenger": 0.26, "package_robot": 1.45, "person": 1.75}
+
+
+def _default_widths() -> dict[str, float]:
+    # Width [m] across what the detector boxes (an adult's shoulders; the simulator's robots).
+    return {"messenger": 0.16, "package_robot": 0.354, "person": 0.45}
+
+
+def _default_near_surface() -> dict[str, float]:
+    # Distance [m] from the visible near surface to the target's centre (as the track service uses).
+    return {"messenger": 0.07, "package_robot": 0.177, "person": 0.12}
 
 
 def _default_radii() -> dict[str, float]:
@@ -84,7 +109,9 @@ class BehaviourParams:
 
     nav: NavParams = field(default_factory=NavParams)
     follow_messenger: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=1.0))
-    follow_human: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=1.2))
+    # 1.5 m: close enough to follow, far enough that a person's feet stay in the (down-tilted) camera's view,
+    # so box ranging without depth still works.
+    follow_human: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=1.5))
     messenger_labels: tuple[str, ...] = ("messenger",)
     human_labels: tuple[str, ...] = ("person",)
     obstacle_radius_m: dict[str, float] = field(default_factory=_default_radii)  # per label [m]
@@ -104,6 +131,10 @@ class BehaviourParams:
     association_gate_m: float = 0.8  # [m] a track this close to a known one of the same label updates it
     max_target_speed_m_s: float = 3.0  # [m/s] velocity estimates are clamped to this (people, robots)
     max_tracks_per_label: int = 16  # bound on remembered tracks
+    target_height_m: dict[str, float] = field(default_factory=_default_heights)  # per label [m], box ranging
+    near_surface_m: dict[str, float] = field(default_factory=_default_near_surface)  # per label [m], box ranging
+    target_width_m: dict[str, float] = field(default_factory=_default_widths)  # per label [m], box ranging
+    min_box_score: float = 0.5  # detections below this score are not followed
 
 
 @dataclass
@@ -112,6 +143,14 @@ class Decision:
 
     cmd: CmdVel
     state: BehaviourState
+
+
+@dataclass
+class _BoxTarget:
+    where: BoxRange
+    received: float  # [s] caller time when it arrived
+    stamp: float  # [s] sensor time of the frame
+    range_rate: float = 0.0  # [m/s] smoothed d(range)/dt
 
 
 @dataclass
@@ -134,6 +173,7 @@ class Behaviour:
         self._odom: Odometry | None = None
         self._odom_received = -math.inf
         self._tracks: dict[str, list[_Track]] = {}  # per label: several people or robots may be tracked
+        self._boxes: dict[str, _BoxTarget] = {}  # per label: the best box of the latest frame (no-depth fallback)
         self._expect_goal_until = -math.inf
         self._last_target_seen = -math.inf
 
@@ -197,6 +237,36 @@ class Behaviour:
                 self._enter(WATCHING, f"watching {label}", now)
             elif self.state == WATCHING and math.hypot(track.vx, track.vy) >= self.params.gesture_speed_m_s:
                 self._enter(RECEIVING, f"{label} is moving: reading its gesture", now)
+        return True
+
+    def on_detections(self, detections: Detections, info: CameraInfo, now: float) -> bool:
+        """Detection boxes: the follow fallback when there is no depth track (box-size ranging, as in the paper).
+
+        Keeps, per label, the highest-scoring box's range and bearing
+        (:func:`services.plan.follow.box_range_bearing`) and its range rate.
+        """
+        p = self.params
+        if detections.width != info.width or detections.height != info.height:
+            return False
+        best: dict[str, object] = {}
+        for box in detections.boxes:
+            if box.label in p.target_height_m and box.score >= p.min_box_score:
+                if box.label not in best or box.score > best[box.label].score:
+                    best[box.label] = box
+        stamp = detections.frame_stamp if detections.frame_stamp > 0 else now  # sensor time of the frame
+        for label, box in best.items():
+            where = box_range_bearing(box, info, p.target_height_m[label], p.near_surface_m.get(label, 0.0),
+                                      p.target_width_m.get(label, math.nan))
+            if not math.isfinite(where.range_m):
+                continue
+            old = self._boxes.get(label)
+            target = _BoxTarget(where=where, received=now, stamp=stamp)
+            if old is not None and now - old.received <= p.track_timeout_s and stamp > old.stamp:
+                rate = (where.range_m - old.where.range_m) / (stamp - old.stamp)
+                a = p.velocity_smoothing
+                target.range_rate = (1 - a) * old.range_rate + a * max(-p.max_target_speed_m_s,
+                                                                       min(p.max_target_speed_m_s, rate))
+            self._boxes[label] = target
         return True
 
     def on_classification(self, result: Classification, now: float) -> bool:
@@ -360,24 +430,33 @@ class Behaviour:
         fparams = p.follow_messenger if messenger else p.follow_human
         who = "messenger" if messenger else "human"
         targets = [t for t in self._fresh_tracks(now) if t.msg.label in labels]
-        if not targets:
+        boxes = [b for label, b in self._boxes.items() if label in labels and now - b.received <= p.track_timeout_s]
+        if not targets and not boxes:
             lost_for = now - self._last_target_seen
             if lost_for > p.follow_lost_s:
                 self._enter(WATCHING, f"lost the {who} for {lost_for:.0f} s: stopped following", now)
             else:
                 self.detail = f"following the {who}: target lost {lost_for:.1f} s, holding still"
             return 0.0, 0.0, False
-        target = min(targets, key=lambda t: math.hypot(t.msg.x, t.msg.y))
         self._last_target_seen = now
-        rng = math.hypot(target.msg.x, target.msg.y)
-        bearing = math.atan2(target.msg.y, target.msg.x)
         pose = self.pose(now)
         speed_ff = 0.0
-        if pose is not None and math.isfinite(target.msg.map_x) and rng > 1e-6:
-            ux, uy = target.msg.map_x - pose.x, target.msg.map_y - pose.y
-            norm = math.hypot(ux, uy)
-            if norm > 1e-6:
-                speed_ff = (target.vx_map * ux + target.vy_map * uy) / norm
+        if targets:  # a depth track: range and bearing from it, target velocity from its map positions
+            source = "depth"
+            target = min(targets, key=lambda t: math.hypot(t.msg.x, t.msg.y))
+            rng = math.hypot(target.msg.x, target.msg.y)
+            bearing = math.atan2(target.msg.y, target.msg.x)
+            if pose is not None and math.isfinite(target.msg.map_x):
+                ux, uy = target.msg.map_x - pose.x, target.msg.map_y - pose.y
+                norm = math.hypot(ux, uy)
+                if norm > 1e-6:
+                    speed_ff = (target.vx_map * ux + target.vy_map * uy) / norm
+        else:  # no depth: box-size ranging; the target's speed along the line of sight = ours + range rate
+            source = "box"
+            box = min(boxes, key=lambda b: b.where.range_m)
+            rng, bearing = box.where.range_m, box.where.bearing_rad
+            if pose is not None:
+                speed_ff = pose.v * math.cos(bearing) + box.range_rate
         v, w = follow_command(rng, bearing, fparams, p.nav.limits, target_speed_m_s=speed_ff)
         if pose is None:
             self.detail = f"following the {who}: no fresh odometry, holding still"
@@ -385,6 +464,6 @@ class Behaviour:
         dynamic, _ = self._obstacles(now, exclude=labels)
         costmap = self.navigator.static if self.navigator is not None else None
         v, w, ok = safe_command(pose, v, w, costmap, dynamic, p.nav.limits, p.nav.dwa)
-        self.detail = f"following the {who} at {rng:.2f} m (set {fparams.set_distance_m:.2f} m)" + \
+        self.detail = f"following the {who} at {rng:.2f} m ({source}; set {fparams.set_distance_m:.2f} m)" + \
             ("" if ok else "; obstacle ahead, slowed")
         return v, w, False

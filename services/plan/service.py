@@ -15,9 +15,9 @@ invalid start/goal: one-line error on stderr; for an invalid goal the JSON
 is printed too).
 
 **Service.** A thin shell over :class:`services.plan.behaviour.Behaviour`:
-it subscribes the robot's odometry (latest), track estimates, classified
-shapes, decoded goals and human commands (bounded queues: none may be
-skipped), feeds them to the state machine, and at ``--rate`` Hz of sim (or
+it subscribes the robot's odometry, detections and camera info (latest
+values), track estimates, classified shapes, decoded goals and human
+commands (bounded queues: none may be skipped), feeds them to the state machine, and at ``--rate`` Hz of sim (or
 sensor) time publishes a :class:`~shared.messages.CmdVel` on
 ``waggle/<robot>/base/cmd_vel`` and the :class:`~shared.messages.BehaviourState`
 on ``waggle/<robot>/plan/state``. A ``stop`` command is acted on in the same
@@ -37,7 +37,7 @@ import numpy as np
 
 from shared import keys
 from shared.maps import MapError, OccupancyMap, load_map
-from shared.messages import Classification, Goal, HumanCommand, Odometry, TrackEstimate
+from shared.messages import CameraInfo, Classification, Detections, Goal, HumanCommand, Odometry, TrackEstimate
 from shared.service import Service, Transport, run_service, service_parser
 
 from .astar import PlanResult, plan_path
@@ -210,6 +210,10 @@ class PlanService(Service):
         self.shapes = self.queue(keys.shape(robot), Classification, maxlen=8)
         self.goals = self.queue(keys.goal(robot), Goal, maxlen=8)
         self.commands = self.queue(keys.human_command(robot), HumanCommand, maxlen=16)
+        # Boxes for following without depth (box-size ranging); sensor streams, newest only.
+        self.detections = self.latest(keys.detections(robot), Detections)
+        self.camera_info = self.latest(keys.camera_info(robot), CameraInfo)
+        self._info: CameraInfo | None = None
         self._last_tick = -math.inf
         self.ticks = 0
 
@@ -227,6 +231,16 @@ class PlanService(Service):
         for track in self.tracks.drain():
             if not b.on_track(track, now):
                 self.reject("bad TrackEstimate", "non-finite values")
+        info = self.camera_info.take()
+        if info is not None:
+            self._info = info
+        dets = self.detections.take()
+        if dets is not None:
+            if self._info is None:
+                self.reject("Detections before CameraInfo", "cannot range boxes without intrinsics")
+            elif not b.on_detections(dets, self._info, now):
+                self.reject("bad Detections", f"image size {dets.width}x{dets.height} != camera "
+                                              f"{self._info.width}x{self._info.height}")
         for shape in self.shapes.drain():
             b.on_classification(shape, now)
             self.log.info("gesture %s (%.2f): %s -> %s", shape.shape, shape.confidence, b.detail, b.state)

@@ -1,0 +1,93 @@
+"""P-controllers and box ranging (following without depth, as in the paper)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from services.plan.dwa import RobotLimits
+from services.plan.follow import (
+    ApproachParams,
+    FollowParams,
+    approach_command,
+    box_range_bearing,
+    follow_command,
+    range_from_box,
+    target_range_m,
+)
+from shared.camera import intrinsics_from_fov, project
+from shared.messages import Box
+
+INFO = intrinsics_from_fov(640, 480, 69.4, mount_height_m=0.9, tilt_down_rad=math.radians(15), mount_x_m=0.1)
+
+
+def box_of(x: float, y: float, height: float, half: float) -> Box:
+    """The box of a square prism standing at (x, y) [robot frame], clipped to the image."""
+    corners = np.array([[x + dx, y + dy, z] for dx in (-half, half) for dy in (-half, half) for z in (0.0, height)])
+    u, v, _ = project(corners, INFO)
+    return Box(label="t", x1=float(max(u.min(), 0)), x2=float(min(u.max(), INFO.width - 1)),
+               y1=float(max(v.min(), 0)), y2=float(min(v.max(), INFO.height - 1)))
+
+
+@pytest.mark.parametrize("x, y, height, half, method", [
+    (1.0, 0.0, 0.26, 0.07, "top"),  # a messenger close by: its bottom is below the image
+    (2.0, 0.3, 0.26, 0.07, "floor"),
+    (3.5, -0.8, 0.26, 0.07, "floor"),
+    (3.0, -0.5, 1.45, 0.177, "height"),  # a package robot (taller than the camera), all in view
+    (6.0, 0.0, 1.75, 0.12, "height"),  # a person far away: whole body in view, ranged by box size
+    (8.0, 1.0, 1.75, 0.12, "height"),
+    (1.6, 0.1, 1.75, 0.12, "floor"),  # a person at following distance: head cut, feet visible
+])
+def test_box_ranging_recovers_the_position(x, y, height, half, method):
+    got = box_range_bearing(box_of(x, y, height, half), INFO, height, near_surface_m=half)
+    assert got.method == method
+    assert got.range_m == pytest.approx(math.hypot(x, y), rel=0.03)
+    assert got.bearing_rad == pytest.approx(math.atan2(y, x), abs=0.03)
+
+
+def test_box_ranging_gives_nan_when_nothing_is_usable():
+    box = Box(label="t", x1=0.0, x2=639.0, y1=0.0, y2=479.0)  # fills the image
+    assert math.isnan(box_range_bearing(box, INFO, 1.75).range_m)
+    assert box_range_bearing(box, INFO, 1.75).method == "none"
+    assert math.isnan(box_range_bearing(Box(label="t", x1=1, x2=5, y1=100, y2=100), INFO, 1.75).range_m)
+
+
+def test_range_from_box_pinhole():
+    assert range_from_box(100.0, 0.5, 400.0) == pytest.approx(2.0)
+    assert math.isnan(range_from_box(0.0, 0.5, 400.0))
+    assert math.isnan(range_from_box(math.nan, 0.5, 400.0))
+    assert target_range_m(1.3, 100.0, 0.5, 400.0) == 1.3  # depth wins
+    assert target_range_m(0.0, 100.0, 0.5, 400.0) == pytest.approx(2.0)  # no depth reading: box size
+    assert target_range_m(None, 100.0, 0.5, 400.0) == pytest.approx(2.0)
+
+
+def test_follow_command_laws():
+    limits = RobotLimits()
+    p = FollowParams(set_distance_m=1.0, k_linear=1.0, k_angular=2.0)
+    assert follow_command(1.0, 0.0, p, limits) == (0.0, 0.0)
+    v, w = follow_command(1.3, 0.0, p, limits)
+    assert v == pytest.approx(0.3) and w == 0.0
+    v, _ = follow_command(0.5, 0.0, p, limits)
+    assert v == 0.0  # never reverses (min_linear_m_s = 0): too close means stand still
+    v, w = follow_command(3.0, 0.3, p, limits)
+    assert 0.0 < v < 2.0 and w == pytest.approx(0.6)  # slows while turning towards the target
+    v, _ = follow_command(30.0, 0.0, p, limits)
+    assert v == limits.max_linear_m_s
+    _, w = follow_command(2.0, 3.0, p, limits)
+    assert w == limits.max_angular_rad_s
+    v, _ = follow_command(1.0, 0.0, p, limits, target_speed_m_s=0.25)
+    assert v == pytest.approx(0.25)  # feed-forward keeps pace with a moving target
+    assert follow_command(math.nan, 0.0, p, limits) == (0.0, 0.0)
+    assert follow_command(2.0, math.inf, p, limits) == (0.0, 0.0)
+
+
+def test_approach_command_arrives_and_turns_first():
+    p = ApproachParams(tolerance_m=0.1, max_speed_m_s=0.3)
+    assert approach_command(0.0, 0.0, 0.0, 0.05, 0.0, p) == (0.0, 0.0, True)
+    v, w, arrived = approach_command(0.0, 0.0, 0.0, 2.0, 0.0, p)
+    assert not arrived and v == pytest.approx(0.3) and w == 0.0
+    v, w, _ = approach_command(0.0, 0.0, 0.0, -1.0, 0.0, p)  # goal behind: turn on the spot
+    assert v == 0.0 and abs(w) > 0
+    assert approach_command(math.nan, 0.0, 0.0, 1.0, 0.0, p) == (0.0, 0.0, False)
