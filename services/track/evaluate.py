@@ -50,7 +50,8 @@ def one_trial(v_m_s: float, distance_m: float, rng: np.random.Generator, noise_s
     meas = truth + rng.multivariate_normal(np.zeros(2), r, size=t.size)
     trk = TargetTracker()
     est = np.array([[st.x, st.y] for st in (trk.step(ti, zi, r) for ti, zi in zip(t, meas, strict=True))])
-    gestures = segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1])
+    gestures = segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1],
+                             measured_cov=[r] * t.size)
     if len(gestures) != 1:
         return math.nan
     return gestures[0].duration_s - (t1 - t0)

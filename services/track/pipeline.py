@@ -34,12 +34,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from shared.camera import robot_to_map
-from shared.messages import CameraInfo, Detections, GestureTrace, Image, Odometry, TrackEstimate
 from services.track.depth import DepthParams, DepthUnavailable, box_depth
 from services.track.ground import GroundParams, ground_measurement, to_map
 from services.track.kalman import KalmanParams, TargetTracker
 from services.track.segment import GestureSegmenter, SegmentParams
+from shared.camera import robot_to_map
+from shared.messages import CameraInfo, Detections, GestureTrace, Image, Odometry, TrackEstimate
 
 Reject = Callable[[str, str], None]
 
@@ -212,7 +212,8 @@ class TrackPipeline:
             covariance=[float(v) for v in state.covariance.ravel()], map_x=map_x, map_y=map_y,
             range_m=0.0 if m is None else m.range_m, valid=state.valid, stamp=stamp)
         gesture = self.segmenter.feed(stamp, state.x, state.y, state.valid and state.updated,
-                                      None if z is None else (float(z[0]), float(z[1])))
+                                      None if z is None else (float(z[0]), float(z[1])),
+                                      None if m is None else m.covariance)
         if gesture is not None:
             ox, oy, oyaw = pose if pose is not None else (math.nan, math.nan, math.nan)
             result.gesture = gesture.to_message(ox, oy, oyaw)

@@ -223,6 +223,23 @@ def fit_ramp(t, x, y, tau1_range: tuple[float, float], tau2_range: tuple[float, 
     return a, b
 
 
+def whiten(x: np.ndarray, y: np.ndarray, covs: list[tuple[float, float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    """Map points by L⁻¹ (mean covariance = L Lᵀ) so their noise is isotropic; identity without covariances.
+
+    The still–ramp–still model is preserved by any linear map, and after
+    whitening an unweighted least-squares fit is the maximum-likelihood one.
+    """
+    if not covs:
+        return x, y
+    xx, xy, yy = np.mean(np.array(covs), axis=0)
+    try:
+        chol = np.linalg.cholesky(np.array([[xx, xy], [xy, yy]]))
+    except np.linalg.LinAlgError:
+        return x, y
+    w = np.linalg.solve(chol, np.vstack([x, y]))
+    return w[0], w[1]
+
+
 @dataclass
 class _Sample:
     t: float
@@ -231,6 +248,7 @@ class _Sample:
     mx: float
     my: float
     valid: bool
+    cov: tuple[float, float, float] | None = None  # measurement covariance (xx, xy, yy) [m²]
 
 
 @dataclass
@@ -305,12 +323,13 @@ class GestureSegmenter:
         return math.hypot(float(tc @ arr[:, 1]) / den, float(tc @ arr[:, 2]) / den)
 
     def feed(self, t: float, x: float, y: float, valid: bool = True,
-             measured_xy: tuple[float, float] | None = None) -> Gesture | None:
+             measured_xy: tuple[float, float] | None = None, measured_cov=None) -> Gesture | None:
         """Add one filtered sample (stamp [s], position [m]).
 
         ``valid`` False (coasting) samples are kept out of the motion logic
         and the trace. ``measured_xy`` is the raw measurement of this frame,
-        used for the precise start/end fit (the filtered position if None).
+        used for the precise start/end fit (the filtered position if None);
+        ``measured_cov`` its 2x2 covariance, used to weight x against y in that fit.
         """
         p = self.params
         if not all(math.isfinite(v) for v in (t, x, y)) or (self.last_t is not None and t < self.last_t):
@@ -318,7 +337,12 @@ class GestureSegmenter:
             return None
         self.last_t = t
         mx, my = (x, y) if measured_xy is None else measured_xy
-        s = _Sample(t, x, y, float(mx), float(my), bool(valid))
+        cov = None
+        if measured_cov is not None:
+            c = np.asarray(measured_cov, dtype=float).reshape(2, 2)
+            if np.all(np.isfinite(c)) and c[0, 0] > 0 and c[1, 1] > 0:
+                cov = (float(c[0, 0]), float(c[0, 1]), float(c[1, 1]))
+        s = _Sample(t, x, y, float(mx), float(my), bool(valid), cov)
         if self.active is None:
             self.history.append(s)
             while self.history and t - self.history[0].t > p.history_s:
@@ -401,8 +425,8 @@ class GestureSegmenter:
             self.dropped["too few points"] += 1
             return None
         t = np.array([s.t for s in samples])
-        mx = np.array([s.mx for s in samples])
-        my = np.array([s.my for s in samples])
+        mx, my = whiten(np.array([s.mx for s in samples]), np.array([s.my for s in samples]),
+                        [s.cov for s in samples if s.cov is not None])
         on0, off0 = act.motions[0]
         on_n, off_n = act.motions[-1]
         prev_t = t[0]
@@ -439,16 +463,17 @@ class GestureSegmenter:
                        path_m=path, motions=tuple((float(b), float(e)) for b, e in act.motions))
 
 
-def segment_track(t, x, y, valid=None, measured_x=None, measured_y=None,
+def segment_track(t, x, y, valid=None, measured_x=None, measured_y=None, measured_cov=None,
                   params: SegmentParams = SegmentParams()) -> list[Gesture]:
-    """Offline: every gesture in a whole filtered track (arrays of equal length)."""
+    """Offline: every gesture in a whole filtered track (arrays of equal length; ``measured_cov`` (N, 2, 2))."""
     seg = GestureSegmenter(params)
     n = len(t)
     valid = np.ones(n, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
     out = []
     for i in range(n):
         meas = None if measured_x is None else (float(measured_x[i]), float(measured_y[i]))
-        g = seg.feed(float(t[i]), float(x[i]), float(y[i]), bool(valid[i]), meas)
+        cov = None if measured_cov is None else measured_cov[i]
+        g = seg.feed(float(t[i]), float(x[i]), float(y[i]), bool(valid[i]), meas, cov)
         if g is not None:
             out.append(g)
     return out
