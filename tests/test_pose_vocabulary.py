@@ -381,3 +381,15 @@ def test_pose_pictures_are_drawn(tmp_path):
         img = cv2.imread(str(tmp_path / f"{name}.png"))
         assert img is not None and img.shape == (420, 320, 3) and (img < 128).any()
     assert cv2.imread(str(tmp_path / "vocabulary.png")).shape == (420 * 3, 320 * 4, 3)
+
+
+def test_camera_info_of_another_image_size_is_not_used_for_geometry():
+    lm = human_landmarks("stop", 3.0, 0.0, math.pi, (0.0, 0.0, 0.0), CAMERA)
+    lm.width, lm.height = 1280, 960  # landmarks from a bigger image than the camera info says
+    reader = CommandReader()
+    cmds = []
+    for i in range(20):
+        lm.stamp = i / 30
+        cmds += [c for c in [reader.update(lm, CAMERA, (0.0, 0.0, 0.0))[1]] if c is not None]
+    assert cmds and cmds[0].command == "stop" and math.isnan(cmds[0].human_x)
+    assert reader.counts["landmark image size differs from camera info"] == 20

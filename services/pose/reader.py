@@ -155,6 +155,9 @@ class CommandReader:
             raise ValueError(f"landmarks must be {LANDMARK_COUNT} x 4, got {points.shape}")
         frame = classify_frame(points, self.params.classifier, landmarks.width, landmarks.height)
         self.last_frame = frame
+        if info is not None and (info.width, info.height) != (landmarks.width, landmarks.height):
+            self.counts["landmark image size differs from camera info"] += 1
+            info = None  # the geometry would be wrong: no position, no pointing target
         geo = locate(points, frame, info, robot_pose, self.stations, self.params) if frame.command != "none" else None
         before = self.debouncer.out_of_order
         held = self.debouncer.update(landmarks.stamp, frame.label, frame.confidence, geo)

@@ -49,7 +49,7 @@ from services.pose.vocabulary import (
     RIGHT_SHOULDER,
     ArmAngles,
     PoseDef,
-    _unit_dir,
+    segment_direction,
 )
 from shared.camera import camera_origin, map_to_robot, optical_to_robot, robot_to_optical
 from shared.messages import LANDMARK_COUNT, CameraInfo, PoseLandmarks
@@ -89,8 +89,8 @@ class BodyShape:
 def _arm(points: np.ndarray, shoulder: np.ndarray, arm: ArmAngles, side: float, shape: BodyShape) -> None:
     """Fill elbow, wrist and hand points of one arm (in place)."""
     base = 0 if side > 0 else 1  # left landmarks have the odd index of each pair
-    u = np.array(_unit_dir(arm.upper_elevation_deg, arm.upper_azimuth_deg, side))
-    f = np.array(_unit_dir(arm.fore_elevation_deg, arm.fore_azimuth_deg, side))
+    u = np.array(segment_direction(arm.upper_elevation_deg, arm.upper_azimuth_deg, side))
+    f = np.array(segment_direction(arm.fore_elevation_deg, arm.fore_azimuth_deg, side))
     elbow = shoulder + shape.upper_arm_m * u
     wrist = elbow + shape.forearm_m * f
     # A flat hand continuing the forearm; "across" is a perpendicular in the palm.

@@ -167,8 +167,12 @@ def pose_label(command: str, package: int = 0) -> str:
     return f"package_{package}" if command == "package" else command
 
 
-def _unit_dir(elevation_deg: float, azimuth_deg: float, side: float) -> tuple[float, float, float]:
-    """Unit vector (x fwd, y left, z up) of a segment; ``side`` = +1 for the left arm, -1 for the right."""
+def segment_direction(elevation_deg: float, azimuth_deg: float, side: float) -> tuple[float, float, float]:
+    """Unit vector (body frame: x fwd, y left, z up) of a segment; ``side`` = +1 for the left arm, -1 for the right.
+
+    >>> [round(v, 3) + 0.0 for v in segment_direction(90.0, 90.0, -1.0)]  # right arm straight out sideways
+    [0.0, -1.0, 0.0]
+    """
     el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
     horizontal = math.sin(el)
     return (horizontal * math.cos(az), side * horizontal * math.sin(az), -math.cos(el))
