@@ -32,12 +32,15 @@ def test_builtin_finds_the_messenger_on_fresh_renders():
     hits = total = false_pos = 0
     for rgb, boxes in _frames(24, EVAL_SEED + 5):
         found = [b for b in det.detect(rgb) if b.label == "messenger"]
-        truth = np.array([b[1:] for b in boxes if b[0] == "messenger"], float).reshape(-1, 4)
         pred = np.array([[b.x1, b.y1, b.x2, b.y2] for b in found], float).reshape(-1, 4)
-        iou = iou_matrix(truth, pred)
+        truth = np.array([b[1:5] for b in boxes if b[0] == "messenger" and b[5] >= 0.3], float).reshape(-1, 4)
+        anything = np.array([b[1:5] for b in boxes if b[0] == "messenger"], float).reshape(-1, 4)
         total += len(truth)
-        hits += int((iou.max(axis=1, initial=0) > 0.5).sum()) if len(pred) else 0
-        false_pos += int((iou.max(axis=0, initial=0) <= 0.5).sum()) if len(truth) else len(pred)
+        if len(pred) and len(truth):
+            hits += int((iou_matrix(truth, pred).max(axis=1) > 0.5).sum())
+        if len(pred):  # a box on no messenger at all (a barely visible one is not a false positive)
+            best = iou_matrix(pred, anything).max(axis=1) if len(anything) else np.zeros(len(pred))
+            false_pos += int((best <= 0.3).sum())
     assert total >= 10, "the scenes should show the messenger"
     assert hits / total >= 0.85, f"found {hits} of {total} messengers with IoU > 0.5"
     assert false_pos <= max(2, total // 10), f"{false_pos} false messenger boxes"
@@ -45,7 +48,7 @@ def test_builtin_finds_the_messenger_on_fresh_renders():
 
 @needs_sim
 def test_export_dataset_writes_yolo_labels_that_match_the_renders(tmp_path):
-    from services.detect.tools import export_dataset, scene_frames
+    from services.detect.tools import TRAIN_MIN_VISIBLE, export_dataset, scene_frames
 
     export_dataset(tmp_path / "ds", frames=4, seed=3)
     names, samples = read_dataset(tmp_path / "ds")
@@ -56,7 +59,8 @@ def test_export_dataset_writes_yolo_labels_that_match_the_renders(tmp_path):
     for sample, (rgb, boxes) in zip(samples, scene_frames(4, 3), strict=True):
         h, w = rgb.shape[:2]
         want = sorted((BUILTIN_CLASSES.index(lab), round((x1 + x2) / 2 / w, 4), round((y2 - y1) / h, 4))
-                      for lab, x1, y1, x2, y2 in boxes if lab in BUILTIN_CLASSES and x2 > x1 and y2 > y1)
+                      for lab, x1, y1, x2, y2, vis in boxes
+                      if lab in BUILTIN_CLASSES and x2 > x1 and y2 > y1 and vis >= TRAIN_MIN_VISIBLE)
         got = sorted((int(c), round(cx, 4), round(bh, 4)) for c, cx, _, _, bh in sample.labels)
         assert got == want
 

@@ -23,7 +23,8 @@ import numpy as np
 
 from services.detect.postprocess import iou_matrix
 
-GtBox = tuple[str, tuple[float, float, float, float]]
+#: (label, box) or (label, box, difficult)
+GtBox = tuple
 DetBox = tuple[str, float, tuple[float, float, float, float]]
 
 
@@ -55,21 +56,29 @@ def ap_per_class(detections: Sequence[Sequence[DetBox]], ground_truth: Sequence[
         raise ValueError("detections and ground truth must cover the same frames")
     out = {}
     for label in classes:
-        gts = [np.array([b for lab, b in frame if lab == label], np.float64).reshape(-1, 4) for frame in ground_truth]
-        n_gt = int(sum(len(g) for g in gts))
+        gts = [np.array([g[1] for g in frame if g[0] == label], np.float64).reshape(-1, 4) for frame in ground_truth]
+        hard = [np.array([bool(g[2]) if len(g) > 2 else False for g in frame if g[0] == label], bool)
+                for frame in ground_truth]
+        n_gt = int(sum(int((~h).sum()) for h in hard))
         dets = [(score, i, box) for i, frame in enumerate(detections) for lab, score, box in frame if lab == label]
         dets.sort(key=lambda d: -d[0])
         matched = [np.zeros(len(g), bool) for g in gts]
         tp = np.zeros(len(dets))
+        ignored = np.zeros(len(dets), bool)
         for k, (_, i, box) in enumerate(dets):
             if len(gts[i]) == 0:
                 continue
             ious = iou_matrix(np.array(box, np.float64)[None], gts[i])[0]
-            ious[matched[i]] = -1.0
+            ious[matched[i] & ~hard[i]] = -1.0
             j = int(np.argmax(ious))
             if ious[j] >= iou_threshold:
-                tp[k] = 1.0
-                matched[i][j] = True
+                if hard[i][j]:
+                    ignored[k] = True
+                else:
+                    tp[k] = 1.0
+                    matched[i][j] = True
+        dets = [d for d, ign in zip(dets, ignored, strict=True) if not ign]
+        tp = tp[~ignored]
         if n_gt == 0:
             out[label] = ClassAP(label, float("nan"), 0, len(dets), float("nan"), float("nan"), float("nan"), float("nan"))
             continue

@@ -39,16 +39,27 @@ def _fail(prog: str, text: str) -> int:
     return 2
 
 
-def box_tuple(box) -> tuple[str, float, float, float, float]:
-    """(label, x1, y1, x2, y2) from a ground-truth box object or tuple."""
+#: Training labels keep objects at least this visible (less is a sliver behind a crate).
+TRAIN_MIN_VISIBLE = 0.15
+#: Evaluation counts objects at least this visible; less visible ones are "difficult" (VOC): ignored.
+EVAL_MIN_VISIBLE = 0.3
+
+GtTuple = tuple[str, float, float, float, float, float]
+
+
+def box_tuple(box) -> GtTuple:
+    """(label, x1, y1, x2, y2, visible_fraction) from a ground-truth box object or tuple."""
     if isinstance(box, (tuple, list)):
         label, x1, y1, x2, y2 = box[:5]
-        return str(label), float(x1), float(y1), float(x2), float(y2)
-    return str(box.label), float(box.x1), float(box.y1), float(box.x2), float(box.y2)
+        visible = box[5] if len(box) > 5 else 1.0
+        return str(label), float(x1), float(y1), float(x2), float(y2), float(visible)
+    return (str(box.label), float(box.x1), float(box.y1), float(box.x2), float(box.y2),
+            float(getattr(box, "visible_fraction", 1.0)))
 
 
-def scene_frames(n: int, seed: int, **kwargs) -> Iterator[tuple[np.ndarray, list[tuple[str, float, float, float, float]]]]:
-    """(rgb, boxes) from the simulator's random scenes (``sim_bridge.dataset``)."""
+def scene_frames(n: int, seed: int, **kwargs) -> Iterator[tuple[np.ndarray, list[GtTuple]]]:
+    """(rgb, boxes) from the simulator's random scenes (``sim_bridge.dataset``): poses 0.8-6 m,
+    crates as occluders, colour/light jitter; boxes as :func:`box_tuple`."""
     from sim_bridge.dataset import random_scene_frames
 
     for rgb, _depth, boxes in random_scene_frames(n, seed, **kwargs):
@@ -61,12 +72,17 @@ def _progress_line(done: int, total: int, t0: float, what: str) -> str:
     return f"{what} {done}/{total} ({done / max(elapsed, 1e-9):.1f}/s, ETA {int(eta) // 60}:{int(eta) % 60:02d})"
 
 
-def export_dataset(out: Path, frames: int, seed: int, valid_fraction: float = 0.0, every: int = 200) -> Path:
-    """Render ``frames`` training frames into a YOLO dataset at ``out``; returns its ``obj.data``."""
+def export_dataset(out: Path, frames: int, seed: int, valid_fraction: float = 0.0, every: int = 200,
+                   min_visible: float = TRAIN_MIN_VISIBLE) -> Path:
+    """Render ``frames`` training frames into a YOLO dataset at ``out``; returns its ``obj.data``.
+
+    Objects less visible than ``min_visible`` get no label line.
+    """
     writer = DatasetWriter(out, BUILTIN_CLASSES)
     t0 = time.monotonic()
     counts = dict.fromkeys(BUILTIN_CLASSES, 0)
     for k, (rgb, boxes) in enumerate(scene_frames(frames, seed)):
+        boxes = [b[:5] for b in boxes if b[5] >= min_visible]
         writer.add(rgb, boxes)
         for label, *_ in boxes:
             if label in counts:
@@ -106,8 +122,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def evaluate(detector, frames: int, seed: int, every: int = 100) -> dict:
-    """AP50 per class of ``detector`` on ``frames`` fresh renders; also the inference times [ms]."""
+def evaluate(detector, frames: int, seed: int, every: int = 100, min_visible: float = EVAL_MIN_VISIBLE) -> dict:
+    """AP50 per class of ``detector`` on ``frames`` fresh renders; also the inference times [ms].
+
+    ``ap``: objects less visible than ``min_visible`` are difficult (ignored:
+    neither a miss nor, when detected, a false positive); ``ap_all``: every
+    object counts.
+    """
     from services.detect.metrics import ap_per_class
 
     dets, gts, times = [], [], []
@@ -117,11 +138,13 @@ def evaluate(detector, frames: int, seed: int, every: int = 100) -> dict:
         found = detector.detect(rgb)
         times.append((time.perf_counter() - t) * 1000.0)
         dets.append([(b.label, b.score, (b.x1, b.y1, b.x2, b.y2)) for b in found])
-        gts.append([(label, (x1, y1, x2, y2)) for label, x1, y1, x2, y2 in boxes])
+        gts.append([(label, (x1, y1, x2, y2), visible < min_visible) for label, x1, y1, x2, y2, visible in boxes])
         if (k + 1) % every == 0 or k + 1 == frames:
             print(_progress_line(k + 1, frames, t0, "evaluated"), flush=True)
     classes = [c for c in detector.names if c in BUILTIN_CLASSES] or list(detector.names)
-    return {"ap": ap_per_class(dets, gts, classes), "ms": np.asarray(times), "frames": len(gts)}
+    every_box = [[(label, box, False) for label, box, _ in frame] for frame in gts]
+    return {"ap": ap_per_class(dets, gts, classes), "ap_all": ap_per_class(dets, every_box, classes),
+            "ms": np.asarray(times), "frames": len(gts)}
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
@@ -136,8 +159,12 @@ def cmd_eval(args: argparse.Namespace) -> int:
           f"conf >= {args.conf})", flush=True)
     result = evaluate(detector, args.frames, args.seed)
     print()
-    print(f"AP50 on {result['frames']} simulator frames, seed {args.seed} (training used seed {TRAIN_SEED}):")
+    print(f"AP50 on {result['frames']} fresh simulator frames, seed {args.seed} (training renders use seed "
+          f"{TRAIN_SEED}); objects less than {EVAL_MIN_VISIBLE:.0%} visible are 'difficult' (ignored, VOC rule):")
     print(format_table(result["ap"]))
+    print()
+    print("AP50 counting every object, however occluded:")
+    print(format_table(result["ap_all"]))
     ms = result["ms"]
     print(f"inference incl. pre/post-processing: median {np.median(ms):.2f} ms, p90 {np.percentile(ms, 90):.2f} ms "
           f"(during eval; the speed figure comes from services/detect/bench.py)")
@@ -157,7 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     exp = sub.add_parser("export-dataset", help="render simulator frames into a YOLO/Darknet dataset")
     exp.add_argument("--out", required=True, help="dataset folder to write")
-    exp.add_argument("--frames", type=int, default=4000)
+    exp.add_argument("--frames", type=int, default=5000)
     exp.add_argument("--seed", type=int, default=TRAIN_SEED)
     exp.add_argument("--valid-fraction", type=float, default=0.0, help="fraction listed in valid.txt instead of train.txt")
     exp.set_defaults(func=cmd_export)
@@ -165,7 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr = sub.add_parser("train", help="train the builtin model (torch, CPU) and export ONNX")
     tr.add_argument("--data", help="existing YOLO dataset folder (default: export fresh renders)")
     tr.add_argument("--workdir", help="where to export renders (default: a new temp folder)")
-    tr.add_argument("--frames", type=int, default=4000, help="renders to export when --data is not given")
+    tr.add_argument("--frames", type=int, default=5000, help="renders to export when --data is not given")
     tr.add_argument("--seed", type=int, default=TRAIN_SEED)
     tr.add_argument("--out", default=str(BUILTIN_MODEL), help=f"ONNX file to write (default {BUILTIN_MODEL})")
     tr.add_argument("--epochs", type=int, default=40)
