@@ -36,12 +36,14 @@ x-waggle: &waggle
 x-waggle-env: &waggle-env
   WAGGLE_ROBOT: ${WAGGLE_ROBOT:-}
   WAGGLE_CONNECT: ${WAGGLE_CONNECT:-tcp/127.0.0.1:7450}
-  WAGGLE_LISTEN: ${WAGGLE_LISTEN:-}
   WAGGLE_MODE: ${WAGGLE_MODE:-peer}
   WAGGLE_MULTICAST: ${WAGGLE_MULTICAST:-0}
-  ZENOH_CONFIG: ${ZENOH_CONFIG:-}
-  WAGGLE_CONFIG: ${WAGGLE_CONFIG:-}
   WAGGLE_LOG_LEVEL: ${WAGGLE_LOG_LEVEL:-INFO}
+  # Optional: passed through only when set (in the shell or the env file).
+  WAGGLE_LISTEN:
+  ZENOH_CONFIG:
+  WAGGLE_CONFIG:
+  WAGGLE_WORKER:
 
 services:
   # ---------------------------------------------------------------- the world
@@ -59,41 +61,41 @@ services:
   pose:
     <<: *waggle
     profiles: [package, messenger]
-    command: [pose, --pose, "${WAGGLE_POSE:-0,0,0}"]
+    command: [pose, --robot, "${WAGGLE_ROBOT:-}", --pose, "${WAGGLE_POSE:-0,0,0}"]
     environment: *waggle-env
 
   detect:
     <<: *waggle
     profiles: [package, messenger]
-    command: [detect]
+    command: [detect, --robot, "${WAGGLE_ROBOT:-}"]
     environment: *waggle-env
 
   track:
     <<: *waggle
     profiles: [package, messenger]
-    command: [track]
+    command: [track, --robot, "${WAGGLE_ROBOT:-}"]
     environment: *waggle-env
 
   classify:
     <<: *waggle
     profiles: [package]
-    command: [classify]
+    command: [classify, --robot, "${WAGGLE_ROBOT:-}"]
     environment: *waggle-env
 
   decode:
     <<: *waggle
     profiles: [package]
-    command: [decode]
+    command: [decode, --robot, "${WAGGLE_ROBOT:-}"]
     environment: *waggle-env
 
   dance:
     <<: *waggle
     profiles: [messenger]
-    command: [dance]
+    command: [dance, --robot, "${WAGGLE_ROBOT:-}"]
     environment: *waggle-env
 
   plan:
     <<: *waggle
     profiles: [package, messenger]
-    command: [plan, --map, "${WAGGLE_MAP:-testbed}", --pose, "${WAGGLE_POSE:-0,0,0}"]
+    command: [plan, --robot, "${WAGGLE_ROBOT:-}", --map, "${WAGGLE_MAP:-testbed}", --pose, "${WAGGLE_POSE:-0,0,0}"]
     environment: *waggle-env

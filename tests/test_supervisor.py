@@ -91,11 +91,13 @@ def test_package_stack_from_the_real_compose_file():
         assert spec.environment["WAGGLE_CONNECT"] == "tcp/127.0.0.1:7450"
         assert spec.environment["WAGGLE_MULTICAST"] == "0"
         assert spec.restart == "unless-stopped"
-        assert spec.argv("py")[:4] == ["py", "-m", "shared.cli", spec.name]
+        assert spec.argv("py")[:6] == ["py", "-m", "shared.cli", spec.name, "--robot", "package"]
     by_name = {s.name: s for s in stack.services}
     # The start pose comes from deploy/package.env, interpolated into the commands.
-    assert by_name["plan"].command == ("plan", "--map", "testbed", "--pose", "3.0,3.0,0.0")
-    assert by_name["pose"].command == ("pose", "--pose", "3.0,3.0,0.0")
+    assert by_name["plan"].command == ("plan", "--robot", "package", "--map", "testbed", "--pose", "3.0,3.0,0.0")
+    assert by_name["pose"].command == ("pose", "--robot", "package", "--pose", "3.0,3.0,0.0")
+    # Optional settings are passed through only when set, never as "".
+    assert not {"WAGGLE_CONFIG", "ZENOH_CONFIG", "WAGGLE_LISTEN"} & set(by_name["detect"].environment)
 
 
 def test_messenger_stack_has_its_own_domain_and_services():
@@ -107,9 +109,10 @@ def test_messenger_stack_has_its_own_domain_and_services():
 
 def test_shell_environment_overrides_the_env_file_and_scale_applies():
     stack = load_stack(COMPOSE, robot="package", names=["detect"], scale={"detect": 3},
-                       environ={"WAGGLE_CONNECT": "tcp/127.0.0.1:9999"})
+                       environ={"WAGGLE_CONNECT": "tcp/127.0.0.1:9999", "ZENOH_CONFIG": "/etc/z.json5"})
     (detect,) = stack.services
     assert detect.environment["WAGGLE_CONNECT"] == "tcp/127.0.0.1:9999"
+    assert detect.environment["ZENOH_CONFIG"] == "/etc/z.json5"
     assert detect.replicas == 3
 
 
