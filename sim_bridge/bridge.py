@@ -132,6 +132,7 @@ class SimCore:
         self.frames: dict[str, int] = dict.fromkeys(world.robot_names, 0)
         self.last_frames: dict[str, object] = {}  # robot -> newest CameraFrame (for dumps)
         self.real_time_factor = 1.0
+        self._primed = False
 
     def command(self, robot: str, msg: CmdVel) -> bool:
         """Apply a decoded command (stamp 0 = unknown: receipt time)."""
@@ -191,9 +192,16 @@ class SimCore:
         return out
 
     def advance(self, dt: float | None = None) -> list[tuple[str, str, Message]]:
-        """Step the world by ``dt`` (default one tick) and return the messages due."""
+        """Step the world by ``dt`` (default one tick) and return the messages due.
+
+        The first call also returns what is due at the start time (clock, odometry, camera info...).
+        """
+        out = []
+        if not self._primed:
+            self._primed = True
+            out = self.outputs()
         self.world.step(self.p.tick_s if dt is None else dt)
-        return self.outputs()
+        return out + self.outputs()
 
 
 @dataclass
