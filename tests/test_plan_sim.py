@@ -35,11 +35,13 @@ class SimLoop:
         self.last = None
 
     def tracks(self):
+        """Every other robot and every human, as a perfect tracker would report them."""
         x, y, yaw = self.w.true_pose(self.robot)
-        for name in self.w.human_names:
+        others = [(n, self.w.robot_spec(n).label) for n in self.w.robot_names if n != self.robot]
+        for name, label in others + [(n, "person") for n in self.w.human_names]:
             hx, hy, _ = self.w.true_pose(name)
             rx, ry = map_to_robot(np.array([hx]), np.array([hy]), x, y, yaw)
-            yield TrackEstimate(label="person", x=float(rx[0]), y=float(ry[0]), map_x=hx, map_y=hy,
+            yield TrackEstimate(label=label, x=float(rx[0]), y=float(ry[0]), map_x=hx, map_y=hy,
                                 range_m=float(math.hypot(rx[0], ry[0])), stamp=self.w.time)
 
     def control(self):
@@ -106,6 +108,27 @@ def test_corridor_and_doorway_in_the_simulator(tmp_path):
     assert loop.collisions == [], loop.collisions[:3]
     trail = np.array(world.trail("package"))
     assert trail[:, 0].max() > 9.0 and trail[:, 0].min() < 4.0  # it really went through door and corridor
+
+
+@pytest.mark.parametrize("seed", [1, 3])
+def test_testbed_scenario_past_the_messenger_and_a_walking_human(seed):
+    # The shipped testbed scenario: the messenger stands 2.5 m ahead, bob walks across the hall near the goal.
+    import yaml
+
+    from sim_bridge.scenario import example_path
+
+    scenario = yaml.safe_load(example_path("testbed").read_text())
+    scenario["robots"][0]["odometry"] = PERFECT_ODOMETRY
+    world = World.from_scenario(scenario, seed=seed)
+    b = Behaviour(builtin_testbed_map(), BehaviourParams(start_pose=world.spawn_pose("package")))
+    loop = SimLoop(world, b)
+    loop.control()
+    assert b.on_goal(Goal(x=12.0, y=4.3), world.time), b.detail
+    out = loop.run(60.0, until=lambda o: o.state.state != "going_to_goal")
+    x, y, _ = world.true_pose("package")
+    assert "reached" in out.state.detail, out.state.detail
+    assert math.hypot(x - 12.0, y - 4.3) < 0.15
+    assert loop.collisions == [], loop.collisions[:3]
 
 
 def test_emergency_stop_from_full_speed_within_0_2_s_in_the_simulator():

@@ -86,7 +86,9 @@ class DWAParams:
     n_linear: int = 11  # samples of v in the window
     n_angular: int = 21  # samples of w in the window
     min_clearance_m: float = 0.03  # [m] robot edge to obstacle, kept over the whole rollout
-    lookahead_m: float = 1.3  # [m] carrot distance along the global path (beyond v_max * horizon)
+    lookahead_m: float = 1.3  # [m] carrot distance along the global path at full speed (beyond v_max * horizon)
+    min_lookahead_m: float = 0.4  # [m] carrot distance when slow: the carrot moves in with speed, so a slow
+    #                               robot squeezing past an obstacle aims at the path next to it, not beyond it
     path_window: int = 120  # path points considered around the robot (bounds the path term's cost)
     weight_heading: float = 0.6  # heading error to the carrot at the rollout's end [per pi rad]
     weight_goal: float = 1.0  # distance from the rollout's end to the carrot [per v_max*horizon m]
@@ -256,7 +258,9 @@ def dwa_step(state: DWAState, goal_xy: tuple[float, float], path: np.ndarray | N
 
     if path is not None and len(path) > 0:
         path = np.asarray(path, dtype=float)
-        carrot, nearest = carrot_point(path, state.x, state.y, params.lookahead_m, params.path_window)
+        horizon = _horizon_s(limits, params)
+        lookahead = min(params.lookahead_m, max(params.min_lookahead_m, abs(state.v) * horizon + 0.25))
+        carrot, nearest = carrot_point(path, state.x, state.y, lookahead, params.path_window)
         local = path[nearest: nearest + params.path_window]
     else:
         carrot = np.asarray(goal_xy, dtype=float)
