@@ -1,0 +1,242 @@
+"""``waggle dance --robot ID``: the messenger's gesture-forming service.
+
+Subscribes its own odometry (latest), camera detections and camera info
+(latest) and the human commands read by its pose service (queue); publishes
+``cmd_vel`` and ``GestureProgress``. Behaviour:
+
+* ``go_to`` (with a map target) → approach the package robot, then draw a
+  triangle telling the target's distance and direction from the package
+  robot (``gesture_code:`` of the robot config: both robots read the same
+  section); ``follow_messenger`` → approach, circle; ``follow_me`` →
+  approach, square; ``stop`` → abort at once (zero command, progress
+  ``aborted``); anything else is ignored.
+* The approach uses the latest detection labelled ``--target-label``
+  (``package_robot``) no older than 0.5 s; without one it turns slowly to
+  search. ``--no-approach`` skips it (already facing the package robot).
+* The messenger's map pose is its odometry composed with ``--odom-origin``
+  (its start pose on the map, also settable as ``dance: odom_origin`` in the
+  robot config).
+
+All control is in :mod:`services.dance.controller` (pure); this module only
+moves messages.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from dataclasses import dataclass
+
+from services.dance.controller import (
+    Approach,
+    ApproachParams,
+    DanceController,
+    DanceParams,
+    bearing_range_from_box,
+    compose_pose,
+    plan_shape,
+    target_in_package_frame,
+)
+from shared import keys
+from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code
+from shared.messages import CameraInfo, CmdVel, Detections, HumanCommand, Odometry
+from shared.service import Service, Transport, run_service, service_parser
+
+NAME = "dance"
+SHAPE_FOR_COMMAND = {"go_to": "triangle", "follow_messenger": "circle", "follow_me": "square"}
+MAX_DETECTION_AGE_S = 0.5  # [s]
+
+
+@dataclass(frozen=True)
+class DanceServiceParams:
+    """Service settings."""
+
+    target_label: str = "package_robot"
+    approach: bool = True
+    odom_origin: tuple[float, float, float] = (0.0, 0.0, 0.0)  # messenger's odom frame on the map (x, y, yaw)
+
+
+class DanceService(Service):
+    """Thin wrapper: commands in, controllers stepped on each new odometry sample, cmd_vel out."""
+
+    def __init__(self, transport: Transport, robot: str, code: GestureCode, settings: DanceServiceParams,
+                 dance: DanceParams | None = None, approach: ApproachParams | None = None,
+                 worker: str | None = None) -> None:
+        super().__init__(transport, robot, NAME, worker)
+        self.code = code
+        self.settings = settings
+        self.dance_params = dance or DanceParams()
+        self.approach_params = approach or ApproachParams()
+        self.odom = self.latest(keys.odom(robot), Odometry, drives_clock=True)
+        self.detections = self.latest(keys.detections(robot), Detections)
+        self.camera = self.latest(keys.camera_info(robot), CameraInfo)
+        self.commands = self.queue(keys.human_command(robot), HumanCommand, maxlen=16)
+        self.mode = "idle"  # idle | approaching | drawing
+        self.pending: HumanCommand | None = None
+        self.approacher: Approach | None = None
+        self.controller: DanceController | None = None
+        self.last_odom: Odometry | None = None
+        self.last_detections: Detections | None = None
+        self.camera_info: CameraInfo | None = None
+        self.package_range_m = math.nan
+
+    # -- inputs ------------------------------------------------------------
+    def on_command(self, cmd: HumanCommand) -> None:
+        if cmd.command == "stop":
+            if self.controller is not None:
+                self.controller.abort()
+            if self.mode != "idle":
+                self.log.info("stop: aborting %s", self.mode)
+            self.mode, self.pending, self.approacher = "idle", None, None
+            self._send(CmdVel())
+            if self.controller is not None:
+                self.publish(keys.gesture_progress(self.robot), self.controller.progress(self.clock.now()))
+                self.controller = None
+            return
+        shape = SHAPE_FOR_COMMAND.get(cmd.command)
+        if shape is None:
+            return
+        if self.mode != "idle":
+            self.reject("busy", f"{cmd.command} while {self.mode}")
+            return
+        if shape == "triangle" and not (math.isfinite(cmd.target_x) and math.isfinite(cmd.target_y)):
+            self.reject("go_to without target", "HumanCommand go_to needs target_x/target_y")
+            return
+        self.pending = cmd
+        if self.settings.approach:
+            self.mode, self.approacher = "approaching", Approach(self.approach_params)
+            self.log.info("%s: approaching the package robot", cmd.command)
+        else:
+            self._start_drawing(self.clock.now())
+
+    def _target_bearing_range(self, now: float) -> tuple[float | None, float | None]:
+        det, cam = self.last_detections, self.camera_info
+        if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
+            return None, None
+        boxes = [b for b in det.boxes if b.label == self.settings.target_label]
+        if not boxes:
+            return None, None
+        b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
+        return bearing_range_from_box(b.x1, b.y1, b.x2, b.y2, cam.fx, cam.fy, cam.cx, self.approach_params.target_height_m)
+
+    # -- drawing -----------------------------------------------------------
+    def _start_drawing(self, now: float) -> None:
+        cmd = self.pending
+        shape = SHAPE_FOR_COMMAND[cmd.command]
+        if shape == "triangle":
+            odom = self.last_odom
+            if odom is None:
+                self.reject("no odometry", "cannot place the target without a pose")
+                self.mode = "idle"
+                return
+            pose = compose_pose(self.settings.odom_origin, (odom.x, odom.y, odom.yaw))
+            rng = self.package_range_m if math.isfinite(self.package_range_m) else self.approach_params.standoff_m
+            r, theta = target_in_package_frame(cmd.target_x, cmd.target_y, pose, rng, self.dance_params)
+            r_told = self.code.clamp_distance(r)
+            if abs(r_told - r) > 1e-6:
+                self.log.warning("target %.2f m away: the %s code can only tell %.2f m", r, self.code.name, r_told)
+            try:
+                speed = self.code.speed_for_distance(r_told)
+            except CodeRangeError as exc:
+                self.reject("target not expressible", str(exc))
+                self.mode = "idle"
+                return
+            plan = plan_shape("triangle", theta, speed, self.dance_params)
+            self.log.info("triangle: r=%.2f m theta=%.1f deg -> v=%.3f m/s, T=%.1f s", r_told, math.degrees(theta),
+                          speed, plan.gesture_duration_s)
+        else:
+            plan = plan_shape(shape, 0.0, 0.0, self.dance_params)
+            self.log.info("%s for %s", shape, cmd.command)
+        self.controller = DanceController(plan, self.dance_params)
+        self.mode, self.approacher, self.pending = "drawing", None, None
+
+    def _send(self, cmd: CmdVel) -> None:
+        cmd.stamp = max(0.0, self.clock.now())
+        self.publish(keys.cmd_vel(self.robot), cmd)
+
+    # -- loop --------------------------------------------------------------
+    def step(self) -> None:
+        cam = self.camera.take()
+        if cam is not None:
+            self.camera_info = cam
+        det = self.detections.take()
+        if det is not None:
+            self.last_detections = det
+        for cmd in self.commands.drain():
+            self.on_command(cmd)
+        odom = self.odom.take()
+        if odom is None:
+            return
+        if self.last_odom is not None and odom.stamp < self.last_odom.stamp:
+            self.reject("odometry went back in time", f"{odom.stamp} < {self.last_odom.stamp}")
+            return
+        self.last_odom = odom
+        self.processed += 1
+        now = odom.stamp
+        if self.mode == "approaching":
+            bearing, rng = self._target_bearing_range(now)
+            if rng is not None:
+                self.package_range_m = rng
+            self._send(self.approacher.step(bearing, rng, now))
+            if self.approacher.done:
+                self._start_drawing(now)
+        if self.mode == "drawing":
+            cmd, progress = self.controller.step(odom, now)
+            self._send(cmd)
+            self.publish(keys.gesture_progress(self.robot), progress)
+            if self.controller.done:
+                self.log.info("%s done", self.controller.plan.shape)
+                self.mode, self.controller = "idle", None
+
+
+def _pose_arg(text: str) -> tuple[float, float, float]:
+    try:
+        parts = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,YAW numbers, got {text!r}") from None
+    if len(parts) != 3 or not all(math.isfinite(v) for v in parts):
+        raise argparse.ArgumentTypeError(f"expected X,Y,YAW, got {text!r}")
+    return parts[0], parts[1], parts[2]
+
+
+def _config_origin(path: str | None) -> tuple[float, float, float] | None:
+    if not path:
+        return None
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as handle:
+            doc = yaml.safe_load(handle) or {}
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not valid YAML") from exc
+    origin = (doc.get("dance") or {}).get("odom_origin") if isinstance(doc, dict) else None
+    if origin is None:
+        return None
+    try:
+        return _pose_arg(",".join(str(v) for v in origin))
+    except argparse.ArgumentTypeError as exc:
+        raise ValueError(f"{path}: dance.odom_origin: {exc}") from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``waggle dance --robot ID [--no-approach] [--odom-origin X,Y,YAW] [--target-label L] [--standoff M]``."""
+    parser = service_parser(NAME, "the messenger: approach the package robot and draw gesture shapes")
+    parser.add_argument("--no-approach", action="store_true", help="skip the approach (already facing it)")
+    parser.add_argument("--odom-origin", type=_pose_arg, default=None, help="odometry frame's map pose X,Y,YAW")
+    parser.add_argument("--target-label", default="package_robot", help="detection label of the package robot")
+    parser.add_argument("--standoff", type=float, default=ApproachParams().standoff_m, help="approach distance [m]")
+
+    def factory(transport: Transport, args: argparse.Namespace) -> DanceService:
+        if not 0.5 <= args.standoff <= 10.0:
+            raise ValueError("--standoff must be in [0.5, 10] m")
+        origin = args.odom_origin or _config_origin(args.config) or (0.0, 0.0, 0.0)
+        settings = DanceServiceParams(target_label=args.target_label, approach=not args.no_approach, odom_origin=origin)
+        return DanceService(transport, args.robot, load_gesture_code(args.config), settings,
+                            approach=ApproachParams(standoff_m=args.standoff), worker=args.worker)
+
+    return run_service(argv, parser, factory)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,227 @@
+"""The messenger's controllers on a unicycle with odometry noise, and the dance service."""
+
+from __future__ import annotations
+
+import doctest
+import math
+
+import numpy as np
+import pytest
+
+from services.classify.classifier import classify, load_config
+from services.dance import controller, unicycle
+from services.dance import service as dance_service
+from services.dance.controller import (
+    Approach,
+    ApproachParams,
+    DanceController,
+    approach_command,
+    bearing_range_from_box,
+    plan_shape,
+    target_in_package_frame,
+)
+from services.dance.unicycle import Unicycle, UnicycleParams
+from services.decode.decoder import fit_triangle
+from shared import geometry, keys
+from shared.gesture_code import GestureCode
+from shared.messages import CmdVel, GestureProgress, HumanCommand, Odometry, encode
+from shared.service import InProcessBus, Service
+
+NOISY = UnicycleParams(odom_scale_sigma=0.01, odom_turn_sigma=0.005, odom_heading_walk_rad_sqrt_s=0.002)
+DT = 1.0 / 30.0
+STANDOFF = 2.5  # [m] messenger in front of the observer, facing it
+
+
+def run_plan(plan, params=UnicycleParams(), seed=0, abort_at=None):
+    """Drive a plan on the unicycle. Rows: (time the command was issued, observer-frame x, y after the
+    step, true speed, commanded linear, commanded angular); the observer is at the origin facing +x."""
+    ctl = DanceController(plan)
+    sim = Unicycle(params, seed=seed)
+    rows, progress = [], []
+    while not ctl.done and sim.t < 200:
+        if abort_at is not None and sim.t >= abort_at and not ctl.aborted:
+            ctl.abort()
+        if ctl.aborted and sim.t >= abort_at + 1.0:
+            break
+        t_cmd = sim.t
+        cmd, prog = ctl.step(sim.odometry(), sim.t)
+        progress.append(prog)
+        sim.step(cmd, DT)
+        rows.append((t_cmd, STANDOFF - sim.x, -sim.y, sim.v, cmd.linear, cmd.angular))
+    return np.array(rows), progress, ctl
+
+
+def drawn_theta_and_duration(path):
+    """Vertex direction of the triangle really drawn and the time from leaving the start vertex to
+    the end of the last corner turn (true motion + the final turn's 4 s, as in eq. 1)."""
+    t, x, y, v = path[:, 0], path[:, 1], path[:, 2], path[:, 3]
+    fit = fit_triangle(t, x, y)
+    moving = np.flatnonzero(np.abs(v) > 1e-3)
+    return fit.theta_rad, t[moving[-1]] - t[moving[0]] + 4.0
+
+
+@pytest.mark.parametrize("v", [0.05, 0.2])
+def test_triangle_tells_theta_and_lasts_eq1(v):
+    thetas = np.radians(np.arange(-150, 151, 30))
+    e_theta, e_t = [], []
+    for i, th in enumerate(thetas):
+        path, progress, ctl = run_plan(plan_shape("triangle", th, v), NOISY, seed=i)
+        theta, duration = drawn_theta_and_duration(path)
+        e_theta.append(float(geometry.angle_errors_deg(theta, th)))
+        e_t.append(duration - float(geometry.triangle_duration_s(v)))
+        assert progress[-1].done and progress[-1].fraction == 1.0
+        assert np.all(np.diff([p.fraction for p in progress]) >= -1e-12)
+        assert np.max(np.abs(path[:, 4])) <= 0.22 + 1e-9
+    # odometry error bends the drawn triangle a little; the intended direction is kept
+    assert np.max(np.abs(e_theta)) < 4.0 and geometry.rmse(e_theta) < 2.5
+    # eq. 1 durations, within the acceleration ramps
+    assert np.max(np.abs(e_t)) < 0.25
+
+
+def test_noise_free_triangle_is_exact():
+    for th in np.radians([-150, -30, 0, 30, 120]):
+        path, _, _ = run_plan(plan_shape("triangle", th, 0.1))
+        theta, duration = drawn_theta_and_duration(path)
+        assert float(geometry.angle_errors_deg(theta, th)) == pytest.approx(0.0, abs=0.3)
+        assert duration == pytest.approx(24.0, abs=0.25)
+
+
+def test_triangle_turns_the_shorter_way():
+    for th_deg in range(-180, 180, 10):
+        plan = plan_shape("triangle", math.radians(th_deg), 0.1)
+        align = [s for s in plan.segments if s.phase == "align"]
+        assert not align or abs(align[0].amount) <= math.radians(150) + 1e-9
+    assert not [s for s in plan_shape("triangle", math.radians(30), 0.1).segments if s.phase == "align"]
+    assert plan_shape("triangle", math.radians(30), 0.1).ccw and not plan_shape("triangle", math.radians(-30), 0.1).ccw
+
+
+@pytest.mark.parametrize("shape", ["square", "circle"])
+def test_square_and_circle_are_closed_comparable_and_recognised(shape):
+    cfg = load_config()
+    for rot in (0.0, 0.7, -2.0):
+        path, _, _ = run_plan(plan_shape(shape, rot), NOISY, seed=3)
+        t, x, y = path[:, 0], path[:, 1], path[:, 2]
+        size = max(np.ptp(x), np.ptp(y))
+        assert 0.3 < size < 0.6
+        assert math.hypot(x[-1] - x[0], y[-1] - y[0]) < 0.05
+        assert classify(t, x, y, cfg).shape == shape
+
+
+def test_stop_aborts_at_once():
+    path, progress, ctl = run_plan(plan_shape("square", 0.0), abort_at=10.0)
+    after = path[path[:, 0] >= 10.0]
+    assert ctl.aborted and progress[-1].aborted and not progress[-1].done
+    assert np.all(after[:, 4] == 0.0) and np.all(after[:, 5] == 0.0)
+    cmd, prog = ctl.step(Odometry(stamp=12.0), 12.0)
+    assert (cmd.linear, cmd.angular, prog.phase) == (0.0, 0.0, "aborted")
+
+
+def test_approach_converges_head_on_from_detections():
+    params = ApproachParams(standoff_m=2.0)
+    sim = Unicycle(UnicycleParams(), seed=0, x=0.0, y=0.0, yaw=0.4)
+    target = (4.0, -1.0)
+    fx = fy = 500.0
+    cx = 320.0
+    ap = Approach(params)
+    while not ap.done and sim.t < 60:
+        dx, dy = target[0] - sim.x, target[1] - sim.y
+        fwd = math.cos(sim.yaw) * dx + math.sin(sim.yaw) * dy
+        left = -math.sin(sim.yaw) * dx + math.cos(sim.yaw) * dy
+        seen = fwd > 0.3 and abs(math.atan2(left, fwd)) < math.radians(30)
+        if seen:  # a box from a pinhole camera: centre at the bearing, height ~ 1/range
+            u = cx - fx * left / fwd
+            h = fy * params.target_height_m / math.hypot(fwd, left)
+            b, r = bearing_range_from_box(u - 20, 240 - h / 2, u + 20, 240 + h / 2, fx, fy, cx, params.target_height_m)
+        else:
+            b = r = None
+        sim.step(ap.step(b, r, sim.t), DT)
+    assert ap.done
+    dist = math.hypot(target[0] - sim.x, target[1] - sim.y)
+    bearing = geometry.wrap_angle(math.atan2(target[1] - sim.y, target[0] - sim.x) - sim.yaw)
+    assert dist == pytest.approx(2.0, abs=0.1) and abs(float(bearing)) < math.radians(2)
+
+
+def test_approach_searches_when_blind():
+    v, w, ok = approach_command(None, None)
+    assert v == 0.0 and w > 0 and not ok
+
+
+def test_target_in_package_frame_head_on():
+    # messenger at (3, 0) facing -x; package robot at the origin facing +x (head-on)
+    r, th = target_in_package_frame(-1.0, -1.0, (3.0, 0.0, math.pi), 3.0)
+    assert r == pytest.approx(math.sqrt(2)) and math.degrees(th) == pytest.approx(-135.0)
+
+
+def test_docstring_examples_run():
+    for module in (controller, unicycle):
+        result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+        assert result.attempted > 0 and result.failed == 0
+
+
+# --------------------------------------------------------------------------
+# the service
+# --------------------------------------------------------------------------
+
+
+def _drive(svc, feed, sim, seconds, cmd_inbox):
+    """Feed odometry, apply the last cmd_vel to the unicycle, for ``seconds`` of sim time."""
+    end = sim.t + seconds
+    last = CmdVel()
+    while sim.t < end:
+        feed.publish(keys.odom("messenger"), encode(sim.odometry()))
+        svc.step()
+        cmds = cmd_inbox.drain()
+        if cmds:
+            last = cmds[-1]
+        sim.step(last, DT)
+    return last
+
+
+def test_service_draws_on_command_and_stops_on_stop():
+    bus = InProcessBus()
+    code = GestureCode(name="full_range")
+    settings = dance_service.DanceServiceParams(approach=False, odom_origin=(2.5, 0.0, math.pi))  # standoff 2.5 m
+    svc = dance_service.DanceService(bus.transport(), "messenger", code, settings, worker="w0")
+    probe = Service(bus.transport(), "messenger", "probe", worker="p0")
+    cmd_inbox = probe.queue(keys.cmd_vel("messenger"), CmdVel, maxlen=10_000)
+    prog_inbox = probe.queue(keys.gesture_progress("messenger"), GestureProgress, maxlen=10_000)
+    feed = bus.transport()
+    sim = Unicycle(UnicycleParams(), seed=0)
+    feed.publish(keys.human_command("messenger"), b"junk")
+    # a go_to without target is refused
+    feed.publish(keys.human_command("messenger"), encode(HumanCommand(command="go_to", confidence=0.9)))
+    _drive(svc, feed, sim, 0.5, cmd_inbox)
+    assert svc.mode == "idle" and svc.rejects["go_to without target"] == 1 and svc.rejects["bad HumanCommand"] == 1
+    # go_to a map target 2 m left of the package robot, which stands at the origin facing +x
+    feed.publish(keys.human_command("messenger"),
+                 encode(HumanCommand(command="go_to", confidence=0.9, target_x=0.0, target_y=2.0)))
+    _drive(svc, feed, sim, 1.0, cmd_inbox)
+    assert svc.mode == "drawing"
+    plan = svc.controller.plan
+    assert math.degrees(plan.theta_rad) == pytest.approx(90.0, abs=1e-6)
+    assert plan.speed_m_s == pytest.approx(code.speed_for_distance(2.0))
+    _drive(svc, feed, sim, 15.0, cmd_inbox)
+    assert prog_inbox.drain()[-1].phase.startswith(("side", "corner", "align"))
+    feed.publish(keys.human_command("messenger"), encode(HumanCommand(command="stop", confidence=1.0)))
+    last = _drive(svc, feed, sim, 0.5, cmd_inbox)
+    assert (last.linear, last.angular) == (0.0, 0.0) and svc.mode == "idle"
+    assert any(p.aborted for p in prog_inbox.drain())
+    svc.close()
+    probe.close()
+
+
+def test_service_square_runs_to_done():
+    bus = InProcessBus()
+    settings = dance_service.DanceServiceParams(approach=False)
+    svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(), settings, worker="w0")
+    probe = Service(bus.transport(), "messenger", "probe", worker="p0")
+    cmd_inbox = probe.queue(keys.cmd_vel("messenger"), CmdVel, maxlen=10_000)
+    prog_inbox = probe.queue(keys.gesture_progress("messenger"), GestureProgress, maxlen=10_000)
+    feed = bus.transport()
+    sim = Unicycle(UnicycleParams(), seed=0)
+    feed.publish(keys.human_command("messenger"), encode(HumanCommand(command="follow_me", confidence=0.9)))
+    _drive(svc, feed, sim, 40.0, cmd_inbox)
+    progress = prog_inbox.drain()
+    assert progress[-1].done and progress[-1].shape == "square" and svc.mode == "idle"
+    svc.close()
+    probe.close()
