@@ -166,6 +166,7 @@ def test_compose_stacks_scale_and_talk_over_loopback(docker, tmp_path):
         (f"{tag}-package", "deploy/package.env", {**base, "WAGGLE_CONNECT": pkg}, ["--scale", "detect=2"]),
         (f"{tag}-messenger", "deploy/messenger.env", {**base, "WAGGLE_CONNECT": msg}, []),
     ]
+    ok = False
     try:
         for project, env_file, env, extra in projects:
             _compose(project, env_file, override, env, "up", "-d", *extra)
@@ -199,7 +200,10 @@ def test_compose_stacks_scale_and_talk_over_loopback(docker, tmp_path):
             return seen[-1] >= 1 and bool(_running(f"{tag}-package", "plan"))
 
         _wait_for(restarted, 60, "the killed plan container to restart (RestartCount)")
+        ok = True
     finally:
         for project, env_file, env, _ in reversed(projects):
+            if not ok:  # shown by pytest on failure
+                print(_compose(project, env_file, override, env, "logs", "--tail", "20").stdout[-4000:])
             _compose(project, env_file, override, env, "down", "-t", "5", "--remove-orphans", timeout=120)
     assert _run(["docker", "ps", "-aq", "--filter", f"label=com.docker.compose.project={tag}-package"]).stdout == ""
