@@ -533,6 +533,9 @@ class Supervisor:
     # -- processes ---------------------------------------------------------
     def _spawn(self, worker: _Worker) -> None:
         env = {**self.base_env, **worker.spec.environment}
+        if worker.spec.replicas > 1 and env.get("WAGGLE_WORKER"):
+            # One worker id for several replicas would make them one service to zenoh.
+            env["WAGGLE_WORKER"] = f"{env['WAGGLE_WORKER']}-{worker.index}"
         argv = worker.spec.argv(self.python)
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)

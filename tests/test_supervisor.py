@@ -200,7 +200,9 @@ def test_healthy_run_resets_the_backoff(tmp_path):
 def test_on_failure_and_no_policies_and_scale(tmp_path):
     compose = write_compose(tmp_path, f"""\
     ok:
-      entrypoint: [python3, -c, "import os, sys; open(sys.argv[1] + str(os.getpid()), 'w').close()", "{tmp_path}/ok-"]
+      entrypoint: [python3, -c, "import os, sys; open(sys.argv[1] + os.environ['WAGGLE_WORKER'], 'w').close()", "{tmp_path}/ok-"]
+      environment:
+        WAGGLE_WORKER:
       restart: on-failure
       profiles: [t]
     fail:
@@ -208,14 +210,15 @@ def test_on_failure_and_no_policies_and_scale(tmp_path):
       restart: "no"
       profiles: [t]
     """)
-    stack = load_stack(compose, profile="t", environ={}, scale={"ok": 2})
+    stack = load_stack(compose, profile="t", environ={"WAGGLE_WORKER": "w"}, scale={"ok": 2})
     sup = Supervisor(stack.services, backoff=BackoffPolicy(0.05), log_dir=tmp_path / "logs")
     t0 = time.monotonic()
     code = sup.run(poll_s=0.02)
     assert time.monotonic() - t0 < 15.0
     assert code == 1  # `fail` exited 4 and was (rightly) not restarted
     assert sup.events == []
-    assert len(list(tmp_path.glob("ok-*"))) == 2  # two replicas, each ran once
+    # two replicas, each ran once, each with its own worker id
+    assert sorted(p.name for p in tmp_path.glob("ok-*")) == ["ok-w-1", "ok-w-2"]
     assert {w.name: w.returncode for w in sup.workers} == {"ok-1": 0, "ok-2": 0, "fail-1": 4}
 
 
