@@ -8,8 +8,10 @@ binary heap (:mod:`heapq`) keyed on (f, h): among equal f it expands the
 cell nearest the goal first, which keeps open-floor searches narrow.
 
 Speed comes from working on flat cell indices of a grid padded with one ring
-of blocked cells (no bounds checks), with the heuristic for every cell
-computed at once by numpy, and plain Python lists in the inner loop.
+of blocked cells (no bounds checks), with the free mask as ``bytes``, costs
+and parents in C-filled ``array`` buffers and the heuristic computed only
+for the cells pushed, so a short search on a big map costs little more than
+its expansions.
 
 Examples
 --------
@@ -26,6 +28,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from array import array
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -119,27 +122,32 @@ def astar_grid(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int
     if s == t:
         return GridSearch(cells=[tuple(start)], cost_cells=0.0, expanded=0)
 
-    # Octile heuristic for every cell at once [cells].
-    rr, cc = np.indices(free_np.shape)
-    dr = np.abs(rr - (goal[0] + 1))
-    dc = np.abs(cc - (goal[1] + 1))
-    # Integer costs make equal-f ties exact, so the (f, h) tie-break really prefers cells near the goal.
-    h_list = (STRAIGHT * (dr + dc) + (DIAGONAL - 2 * STRAIGHT) * np.minimum(dr, dc)).ravel().tolist()
-    free = free_np.ravel().tolist()
+    # Plain bytes / C arrays in the inner loop: nothing proportional to the grid is built per search
+    # beyond the padded mask, so short searches on big maps stay cheap.
+    free = free_np.ravel().tobytes()  # 1 = free, per flat index
     n = len(free)
-
     w = width
-    # (offset, cost, orthogonal offsets that must be free for a diagonal; 0 = straight move)
+    gr, gc = goal[0] + 1, goal[1] + 1
     a, b = STRAIGHT, DIAGONAL
+    # (offset, cost, orthogonal offsets that must be free for a diagonal; 0 = straight move)
     moves = ((1, a, 0, 0), (-1, a, 0, 0), (w, a, 0, 0), (-w, a, 0, 0),
              (w + 1, b, w, 1), (w - 1, b, w, -1), (-w + 1, b, -w, 1), (-w - 1, b, -w, -1))
     inf = math.inf
     big = 1 << 62
-    g = [big] * n
-    parent = [-1] * n
-    closed = bytearray(n)
+    g = array("q", [big]) * n  # C-level fill: cheap even for big grids
+    parent = array("q", [-1]) * n
     g[s] = 0
-    heap = [(h_list[s], h_list[s], s)]
+    closed = bytearray(n)
+
+    def octile(v: int) -> int:
+        """Octile distance to the goal in integer cost units (exact on an empty grid)."""
+        r, c = divmod(v, w)
+        dr, dc = abs(r - gr), abs(c - gc)
+        return b * dc + a * (dr - dc) if dr > dc else b * dr + a * (dc - dr)
+
+    h0 = octile(s)
+    # Integer costs make equal-f ties exact, so the (f, h) tie-break really prefers cells near the goal.
+    heap = [(h0, h0, s)]
     push, pop = heapq.heappush, heapq.heappop
     expanded = 0
     limit_hit = False
@@ -167,7 +175,9 @@ def astar_grid(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int
             if ng < g[v]:
                 g[v] = ng
                 parent[v] = u
-                hv = h_list[v]
+                r, c = divmod(v, w)
+                dr, dc = abs(r - gr), abs(c - gc)
+                hv = b * dc + a * (dr - dc) if dr > dc else b * dr + a * (dc - dr)
                 push(heap, (ng + hv, hv, v))
     if not found:
         return GridSearch(cells=[], cost_cells=inf, expanded=expanded, limit_hit=limit_hit)
