@@ -292,3 +292,41 @@ def test_pipeline_segments_a_gesture_from_depth_frames():
     pts = np.c_[g.x, g.y]
     for vx, vy in poses[np.searchsorted(t, [t0, t0 + 6.0, t0 + 12.0]), :2]:
         assert np.min(np.hypot(pts[:, 0] - vx, pts[:, 1] - vy)) < 0.05
+
+
+def test_service_with_two_workers_out_of_order():
+    """Two detect workers: results of frames 0..5 arrive as 0, 2, 1, 4, 3, 5; estimates go out in frame order.
+
+    (The very first result is handled at once, whatever its number.)
+    """
+    bus = InProcessBus()
+    svc = TrackService(bus.transport(), ROBOT, worker="w0")
+    probe = Service(bus.transport(), ROBOT, "probe", worker="p0")
+    est = probe.queue(keys.track_estimate(ROBOT), TrackEstimate, maxlen=100)
+    probe.publish(keys.camera_info(ROBOT), INFO)
+    frames = [_frame(k, 2.0 + 0.01 * k) for k in range(6)]
+    for depth, _ in frames:
+        probe.publish(keys.depth(ROBOT), depth)
+        svc.step()
+    for k in (0, 2, 1, 4, 3, 5):
+        det = frames[k][1]
+        det.worker = "a" if k % 2 == 0 else "b"
+        probe.publish(keys.detections(ROBOT), det)
+        svc.step()
+    assert [round(e.stamp * 30) for e in est.drain()] == [0, 1, 2, 3, 4, 5]
+    assert svc.rejects["stale detections"] == 0
+    svc.close()
+    probe.close()
+
+
+def test_camera_restart_is_not_stale_forever():
+    pipe, rec = _pipeline()
+    for k in range(200, 205):
+        depth, det = _frame(k)
+        pipe.on_depth(depth)
+        pipe.on_detections(det, now_wall=0.0)
+    depth, det = _frame(0)  # the camera (or simulator) restarted: frame numbers and stamps begin again
+    pipe.on_depth(depth)
+    out = pipe.on_detections(det, now_wall=0.0)
+    assert [r.frame_seq for r in out] == [0] and out[0].estimate is not None
+    assert "camera restarted" in rec.rejects and "stale detections" not in rec.rejects

@@ -124,8 +124,10 @@ class TargetTracker:
         """True while a track exists."""
         return self.kf is not None
 
-    def reset(self) -> None:
-        """Forget the target."""
+    def reset(self, forget_time: bool = False) -> None:
+        """Forget the target (and, with ``forget_time``, the last stamp: a new time base)."""
+        if forget_time:
+            self.t = None
         self.kf = None
         self.last_update_t = None
         self.misses = 0

@@ -13,6 +13,8 @@ directly. Per camera frame it
    there, or ``reorder_lag_frames`` newer results have come (the missing
    frame was dropped upstream), or ``reorder_wait_s`` passed; a result for
    a frame older than one already handled is stale and dropped (counted);
+   one from far before (``restart_frames``) means the camera restarted, and
+   the pipeline starts over. The very first result is handled at once;
 3. picks the target's box (label, score), estimates its depth
    (:mod:`~services.track.depth`), puts it on the ground plane
    (:mod:`~services.track.ground`), and steps the Kalman filter
@@ -54,6 +56,7 @@ class TrackParams:
     reorder_wait_s: float = 0.15  # longest a detection waits for earlier frames [s, wall clock]
     reorder_lag_frames: int = 3  # a missing frame is given up once a detection this many frames newer is queued
     reorder_max: int = 16  # detections held at most; beyond, the oldest is processed
+    restart_frames: int = 90  # a result this many frames before the last handled one means the camera restarted
     odom_to_map: tuple[float, float, float] = (0.0, 0.0, 0.0)  # pose of the odom frame in the map (x, y, yaw)
     depth: DepthParams = field(default_factory=DepthParams)
     ground: GroundParams = field(default_factory=GroundParams)
@@ -91,6 +94,21 @@ class TrackPipeline:
         self.last_seq: int | None = None  # last frame handled
         self.last_stamp: float | None = None
 
+    def restart(self, frame_seq: int) -> None:
+        """Forget the frame order, the track and the gesture in progress: the camera stream began again at ``frame_seq``.
+
+        Depth frames of the old stream are dropped; those of the new one (numbers
+        near ``frame_seq``; the old ones were ``restart_frames`` higher) are kept.
+        """
+        self.tracker.reset(forget_time=True)
+        self.segmenter.reset()
+        self._pending.clear()
+        self._pending_seqs.clear()
+        self.last_seq = None
+        self.last_stamp = None
+        for seq in [q for q in self.depth if q > frame_seq + self.params.depth_buffer]:
+            del self.depth[seq]
+
     # ---- inputs ------------------------------------------------------------
     def on_camera_info(self, info: CameraInfo) -> None:
         self.info = info
@@ -109,6 +127,9 @@ class TrackPipeline:
 
     def on_detections(self, det: Detections, now_wall: float) -> list[FrameResult]:
         """Queue one detector result; returns the frames that became ready."""
+        if self.last_seq is not None and det.frame_seq < self.last_seq - self.params.restart_frames:
+            self.reject("camera restarted", f"frame {det.frame_seq} after frame {self.last_seq}: starting over")
+            self.restart(det.frame_seq)
         if self.last_seq is not None and det.frame_seq <= self.last_seq:
             self.reject("stale detections", f"frame {det.frame_seq} arrived after frame {self.last_seq}")
             return self.poll(now_wall)
