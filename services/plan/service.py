@@ -253,8 +253,8 @@ class PlanService(Service):
         return stop
 
     def step(self) -> None:
-        now = self.now()
-        stop = self._feed(now)
+        stop = self._feed(self.now())
+        now = self.now()  # the inputs just taken may have advanced the clock
         if stop or now - self._last_tick >= self.period_s - 1e-9:
             self.tick(now)
 
