@@ -30,7 +30,8 @@ What it does:
   ``stop_grace_period``, default 10 s) and kills whatever is left.
 
 The same machinery is a library (:func:`load_stack`, :class:`Supervisor`)
-for ``waggle demo`` and for tests.
+for ``waggle demo`` and for tests; :class:`ComposeLauncher` runs the same
+stacks as ``docker compose`` projects behind the same start/step/stop interface.
 
 Examples
 --------
@@ -675,6 +676,105 @@ class Supervisor:
         return 0 if all((w.returncode or 0) == 0 for w in self.workers) else 1
 
     def __enter__(self) -> Supervisor:
+        self.start()
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.stop()
+
+
+# --------------------------------------------------------------------------
+# The same stacks as docker compose projects
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ComposeProject:
+    """One compose project (one robot's stack, or the world): ``docker compose -p NAME --env-file FILE``.
+
+    ``environ`` overrides the env file (it is the shell environment of the
+    ``docker compose`` call); ``scale`` is ``--scale SERVICE=N``.
+    """
+
+    name: str
+    env_file: str
+    environ: dict[str, str] = field(default_factory=dict)
+    scale: dict[str, int] = field(default_factory=dict)
+
+
+class ComposeLauncher:
+    """Run projects with ``docker compose`` instead of local processes (the interface of :class:`Supervisor`).
+
+    Docker does the restarting (``restart: unless-stopped``), so :meth:`step`
+    has nothing to do; :meth:`stop` takes every project down, always.
+
+    Parameters
+    ----------
+    projects : sequence of ComposeProject
+        Started in order, taken down in reverse order.
+    compose_path : path, optional
+        The compose file (default: :func:`default_compose_path`); env files
+        are relative to its folder.
+    overrides : sequence of paths
+        Further compose files laid over it (``-f``), e.g. for tests.
+    docker : str
+        The docker CLI.
+    timeout_s : float
+        Limit for each ``docker compose`` call [s].
+    """
+
+    def __init__(self, projects: Sequence[ComposeProject], compose_path: str | os.PathLike[str] | None = None,
+                 overrides: Sequence[str | os.PathLike[str]] = (), docker: str = "docker",
+                 timeout_s: float = 180.0) -> None:
+        self.projects = list(projects)
+        self.compose_path = Path(compose_path) if compose_path else default_compose_path()
+        self.overrides = [Path(p) for p in overrides]
+        self.docker = docker
+        self.timeout_s = timeout_s
+        self._started: list[ComposeProject] = []
+
+    def command(self, project: ComposeProject, *args: str) -> list[str]:
+        """The ``docker compose`` command line for ``project``."""
+        env_file = Path(project.env_file)
+        if not env_file.is_absolute():
+            env_file = self.compose_path.parent / env_file
+        files = [arg for path in [self.compose_path, *self.overrides] for arg in ("-f", str(path))]
+        return [self.docker, "compose", "-p", project.name, "--env-file", str(env_file), *files, *args]
+
+    def run(self, project: ComposeProject, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+        """Run ``docker compose ... ARGS`` for ``project``; raise RuntimeError with its output if it fails."""
+        cmd = self.command(project, *args)
+        proc = subprocess.run(cmd, env={**os.environ, **project.environ}, capture_output=True, text=True,
+                              timeout=self.timeout_s, cwd=self.compose_path.parent)
+        if check and proc.returncode != 0:
+            raise RuntimeError(f"{shlex.join(cmd)} exited {proc.returncode}: {(proc.stderr or proc.stdout).strip()[-2000:]}")
+        return proc
+
+    def start(self) -> None:
+        """``docker compose up -d`` every project, in order."""
+        for project in self.projects:
+            scale = [arg for name, n in project.scale.items() for arg in ("--scale", f"{name}={n}")]
+            log.info("docker compose up: project %s (%s)", project.name, project.env_file)
+            self._started.append(project)
+            self.run(project, "up", "-d", *scale)
+
+    def step(self, now: float | None = None) -> None:
+        """Nothing to do: the engine restarts containers (restart: unless-stopped)."""
+
+    def logs(self, project: ComposeProject, tail: int = 50) -> str:
+        """The last ``tail`` log lines of each of the project's containers."""
+        return self.run(project, "logs", "--no-color", "--tail", str(tail), check=False).stdout
+
+    def stop(self, grace_s: float = 5.0) -> None:
+        """``docker compose down`` every started project, last first (errors are logged, not raised)."""
+        while self._started:
+            project = self._started.pop()
+            try:
+                self.run(project, "down", "-t", str(int(grace_s)), "--remove-orphans")
+            except (RuntimeError, subprocess.TimeoutExpired) as exc:
+                log.error("could not take down project %s: %s", project.name, exc)
+
+    def __enter__(self) -> ComposeLauncher:
         self.start()
         return self
 

@@ -27,6 +27,8 @@ from pathlib import Path
 
 import pytest
 
+from shared.supervisor import ComposeLauncher, ComposeProject
+
 REPO = Path(__file__).resolve().parent.parent
 IMAGE = os.environ.get("WAGGLE_IMAGE", "waggle:latest")
 PACKAGE = {"pose", "detect", "track", "classify", "decode", "plan"}
@@ -128,11 +130,6 @@ def _override(path: Path) -> Path:
     return path
 
 
-def _compose(project: str, env_file: str, override: Path, env: dict, *args: str, timeout: float = 120.0):
-    cmd = ["docker", "compose", "-p", project, "--env-file", env_file, "-f", "compose.yaml", "-f", str(override), *args]
-    return _run(cmd, timeout=timeout, env=env)
-
-
 def _running(project: str, service: str) -> list[str]:
     out = _run(["docker", "ps", "-q", "--filter", f"label=com.docker.compose.project={project}",
                 "--filter", f"label=com.docker.compose.service={service}", "--filter", "status=running"]).stdout
@@ -160,16 +157,15 @@ def test_compose_stacks_scale_and_talk_over_loopback(docker, tmp_path):
     pkg, msg = f"tcp/127.0.0.1:{base_port}", f"tcp/127.0.0.1:{base_port + 1}"
     tag = f"waggletest{os.getpid()}"
     override = _override(tmp_path / "override.yaml")
-    base = {**os.environ, "WAGGLE_IMAGE": IMAGE}
-    projects = [
-        (f"{tag}-sim", "deploy/sim.env", {**base, "WAGGLE_SIM_BASE_PORT": str(base_port)}, []),
-        (f"{tag}-package", "deploy/package.env", {**base, "WAGGLE_CONNECT": pkg}, ["--scale", "detect=2"]),
-        (f"{tag}-messenger", "deploy/messenger.env", {**base, "WAGGLE_CONNECT": msg}, []),
-    ]
+    base = {"WAGGLE_IMAGE": IMAGE}
+    launcher = ComposeLauncher([
+        ComposeProject(f"{tag}-sim", "deploy/sim.env", {**base, "WAGGLE_SIM_BASE_PORT": str(base_port)}),
+        ComposeProject(f"{tag}-package", "deploy/package.env", {**base, "WAGGLE_CONNECT": pkg}, {"detect": 2}),
+        ComposeProject(f"{tag}-messenger", "deploy/messenger.env", {**base, "WAGGLE_CONNECT": msg}),
+    ], compose_path=REPO / "compose.yaml", overrides=[override])
     ok = False
     try:
-        for project, env_file, env, extra in projects:
-            _compose(project, env_file, override, env, "up", "-d", *extra)
+        launcher.start()
 
         # --scale detect=2: two detect containers run.
         assert len(_running(f"{tag}-package", "detect")) == 2
@@ -202,8 +198,8 @@ def test_compose_stacks_scale_and_talk_over_loopback(docker, tmp_path):
         _wait_for(restarted, 60, "the killed plan container to restart (RestartCount)")
         ok = True
     finally:
-        for project, env_file, env, _ in reversed(projects):
-            if not ok:  # shown by pytest on failure
-                print(_compose(project, env_file, override, env, "logs", "--tail", "20").stdout[-4000:])
-            _compose(project, env_file, override, env, "down", "-t", "5", "--remove-orphans", timeout=120)
+        if not ok:  # shown by pytest on failure
+            for project in launcher.projects:
+                print(launcher.logs(project, tail=20)[-4000:])
+        launcher.stop()
     assert _run(["docker", "ps", "-aq", "--filter", f"label=com.docker.compose.project={tag}-package"]).stdout == ""

@@ -262,3 +262,35 @@ def test_sigterm_is_forwarded_and_shutdown_is_clean(tmp_path):
 def _yaml_str(text: str) -> str:
     """A YAML double-quoted scalar for ``text``."""
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+
+
+# ---------------------------------------------------------------- the compose launcher (fake docker CLI)
+
+
+def test_compose_launcher_runs_projects_in_order_and_always_takes_them_down(tmp_path):
+    calls = tmp_path / "calls.txt"
+    fake = tmp_path / "docker"
+    # Records argv and WAGGLE_TEST_MARK (set only by the pkg project); `up` of the project named "broken" fails.
+    fake.write_text(f"#!/bin/sh\necho \"$WAGGLE_TEST_MARK $*\" >> {calls}\n"
+                    "case \"$*\" in *'-p broken'*' up '*) echo nope >&2; exit 1;; esac\n")
+    fake.chmod(0o755)
+    from shared.supervisor import ComposeLauncher, ComposeProject
+
+    launcher = ComposeLauncher([
+        ComposeProject("world", "deploy/sim.env"),
+        ComposeProject("pkg", "deploy/package.env", {"WAGGLE_TEST_MARK": "m"}, {"detect": 2}),
+        ComposeProject("broken", "deploy/messenger.env"),
+    ], compose_path=COMPOSE, overrides=[tmp_path / "o.yaml"], docker=str(fake))
+    with pytest.raises(RuntimeError, match="nope"):
+        launcher.start()
+    launcher.stop()
+    lines = calls.read_text().splitlines()
+    files = f"-f {COMPOSE} -f {tmp_path / 'o.yaml'}"
+    assert lines == [
+        f" compose -p world --env-file {REPO / 'deploy/sim.env'} {files} up -d",
+        f"m compose -p pkg --env-file {REPO / 'deploy/package.env'} {files} up -d --scale detect=2",
+        f" compose -p broken --env-file {REPO / 'deploy/messenger.env'} {files} up -d",
+        f" compose -p broken --env-file {REPO / 'deploy/messenger.env'} {files} down -t 5 --remove-orphans",
+        f"m compose -p pkg --env-file {REPO / 'deploy/package.env'} {files} down -t 5 --remove-orphans",
+        f" compose -p world --env-file {REPO / 'deploy/sim.env'} {files} down -t 5 --remove-orphans",
+    ]
