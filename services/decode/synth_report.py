@@ -1,0 +1,142 @@
+"""Figures for the gesture notes, measured on simulated traces (:mod:`services.classify.synthetic`).
+
+``python -m services.decode.synth_report [--seed N] [--per-shape N]`` prints:
+
+1. the classifiers on perfect shapes at every 15° of rotation, three scales
+   and three start points (robust vs the paper's bands);
+2. the classifiers on simulated messenger traces at noise levels 0–1.5× the
+   default (drift, range² depth noise, dropouts, outliers);
+3. the robust features per class at the default noise (mean ± std);
+4. the decoder on the paper's 64-case grid (16 directions × 4 speeds) at
+   noise off / 0.5× / 1×: θ error of the paper's estimator (eqs. 8–9) vs the
+   trajectory fit, and r error of the motion-fit duration, as true RMSE and
+   in the paper's (1/N)·sqrt(Σe²) form.
+
+It is not the simulator evaluation (``waggle eval``): these traces come from
+the synthetic model, not from rendered RGB-D through detect and track.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+
+import numpy as np
+
+from services.classify.classifier import classify, classify_paper, load_config
+from services.classify.features import resample_closed, shape_features
+from services.classify.synthetic import NoiseModel, synth_trace
+from services.decode.decoder import DecodeError, decode_arrays, theta_paper
+from shared import geometry
+from shared.gesture_code import GestureCode
+
+SHAPES = ("triangle", "square", "circle")
+SPEEDS = (0.05, 0.08, 0.1, 0.2)
+
+
+def _perfect(shape: str, rot_deg: float, scale: float, start: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if shape == "triangle":
+        pts = resample_closed(np.array([[0, 0], [1, 0], [0.5, math.sqrt(3) / 2]]), 240)
+    elif shape == "square":
+        pts = resample_closed(np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float), 240)
+    else:
+        s = np.linspace(0, 2 * np.pi, 240, endpoint=False)
+        pts = 0.5 * np.column_stack([np.cos(s), np.sin(s)])
+    pts = np.roll(pts - pts.mean(axis=0), -int(start * 240), axis=0)
+    pts = np.vstack([pts, pts[:1]])
+    a = math.radians(rot_deg)
+    rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    pts = pts @ rot.T * scale + np.array([2.5, 0.0])
+    return np.linspace(0, 30, pts.shape[0]), pts[:, 0], pts[:, 1]
+
+
+def report(seed: int, per_shape: int, out=sys.stdout) -> None:
+    cfg = load_config()
+    w = out.write
+    w("== 1. perfect shapes, every 15 deg x scales 0.3/0.4/0.8 m x 3 start points ==\n")
+    for shape in SHAPES:
+        rob = pap = n = 0
+        ext = []
+        for rot in range(0, 360, 15):
+            for scale in (0.3, 0.4, 0.8):
+                for start in (0.0, 0.37, 0.81):
+                    t, x, y = _perfect(shape, rot, scale, start)
+                    rob += classify(t, x, y, cfg).shape == shape
+                    pap += classify_paper(t, x, y, cfg.paper).shape == shape
+                    ext.append(geometry.axis_aligned_extent(x, y))
+                    n += 1
+        w(f"{shape:9s} robust {rob / n:.3f}  paper {pap / n:.3f}  axis-aligned extent {min(ext):.3f}..{max(ext):.3f}\n")
+
+    w(f"\n== 2. simulated messenger traces ({per_shape} per shape and level, speeds 0.05-0.2, range 1.5-4 m) ==\n")
+    rng = np.random.default_rng(seed)
+    feats: dict[str, list] = {s: [] for s in SHAPES}
+    for level in (0.0, 0.5, 1.0, 1.5):
+        noise = NoiseModel().scaled(level) if level else NoiseModel.off()
+        rob = {s: 0 for s in SHAPES}
+        pap = {s: 0 for s in SHAPES}
+        unknown = wrong = 0
+        for shape in SHAPES:
+            for _ in range(per_shape):
+                tr = synth_trace(shape, rng, noise=noise, speed_m_s=float(rng.choice(SPEEDS)))
+                r = classify(tr.t, tr.x, tr.y, cfg)
+                rob[shape] += r.shape == shape
+                unknown += r.shape == "unknown"
+                wrong += r.shape not in (shape, "unknown")
+                pap[shape] += classify_paper(tr.t, tr.x, tr.y, cfg.paper).shape == shape
+                if level == 1.0 and r.features:
+                    feats[shape].append([r.features[k] for k in cfg.robust.features])
+        n = per_shape * len(SHAPES)
+        w(f"noise x{level:<3g} robust {sum(rob.values()) / n:.3f} (wrong {wrong / n:.3f}, unknown {unknown / n:.3f}) "
+          f"per shape {', '.join(f'{s} {rob[s] / per_shape:.2f}' for s in SHAPES)} | "
+          f"paper {sum(pap.values()) / n:.3f} per shape {', '.join(f'{s} {pap[s] / per_shape:.2f}' for s in SHAPES)}\n")
+
+    w("\n== 3. robust features at the default noise (mean +- std) ==\n")
+    w("          " + "  ".join(f"{k:>15s}" for k in cfg.robust.features) + "\n")
+    for shape in SHAPES:
+        a = np.array(feats[shape])
+        w(f"{shape:9s} " + "  ".join(f"{m:7.3f} +- {s:5.3f}" for m, s in zip(a.mean(0), a.std(0))) + "\n")
+    w("(perfect shapes: triangle 0.500/0.605/1.000, square 1.000/0.785/0.500, circle 0.785/1.000/0.413)\n")
+
+    w("\n== 4. decoder on the 64-case grid (16 directions in -150..150 deg x 4 speeds), paper code k = 0.278 ==\n")
+    code = GestureCode()
+    thetas = np.radians(np.linspace(-150, 150, 16))
+    for level in (0.0, 0.5, 1.0):
+        noise = NoiseModel().scaled(level) if level else NoiseModel.off()
+        rng = np.random.default_rng(seed + 17)
+        e_fit, e_pap, e_r, e_d, fails = [], [], [], [], 0
+        t0 = time.perf_counter()
+        for v in SPEEDS:
+            for th in thetas:
+                tr = synth_trace("triangle", rng, noise=noise, theta_rad=float(th), speed_m_s=v)
+                r_true = code.decode(tr.duration_s)
+                try:
+                    d = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], code, observer_x=0.0, observer_y=0.0,
+                                      observer_yaw=0.0)
+                except DecodeError:
+                    fails += 1
+                    continue
+                e_fit.append(float(geometry.angle_errors_deg(d.theta_rad, th)))
+                e_pap.append(float(geometry.angle_errors_deg(theta_paper(tr.x, tr.y), th)))
+                e_r.append(d.r_m - r_true)
+                gx, gy = geometry.polar_to_map(r_true, float(th), 0.0, 0.0, 0.0)
+                e_d.append(math.hypot(d.goal_x - gx, d.goal_y - gy))
+        per = (time.perf_counter() - t0) / max(1, len(e_fit))
+        w(f"noise x{level:<3g} theta RMSE: paper {geometry.rmse(e_pap):.3f} deg, fit {geometry.rmse(e_fit):.3f} deg | "
+          f"r RMSE {geometry.rmse(e_r):.3f} m | d RMSE {geometry.rmse(e_d):.3f} m | paper form (1/N)sqrt(sum e^2): "
+          f"theta fit {geometry.paper_form_error(e_fit):.3f} deg, r {geometry.paper_form_error(e_r):.4f} m, "
+          f"d {geometry.paper_form_error(e_d):.4f} m | failures {fails} | {per * 1000:.0f} ms/case incl. generation\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m services.decode.synth_report", description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--per-shape", type=int, default=60)
+    args = parser.parse_args(argv)
+    report(args.seed, args.per_shape)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
