@@ -530,6 +530,7 @@ class Supervisor:
         self._stopping = threading.Event()
         self._wake = threading.Event()
         self._out_lock = threading.Lock()
+        self._started = False
 
     # -- processes ---------------------------------------------------------
     def _spawn(self, worker: _Worker) -> None:
@@ -545,12 +546,17 @@ class Supervisor:
             out = worker.log_file
         else:
             out = subprocess.PIPE
-        # A session of its own: a terminal's Ctrl-C reaches only the supervisor,
-        # which forwards it, so shutdown happens in one place and in order.
-        worker.proc = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=out,
-                                       stderr=subprocess.STDOUT, start_new_session=True)
         worker.started_at = time.monotonic()
         worker.restart_at = None
+        try:
+            # A session of its own: a terminal's Ctrl-C reaches only the supervisor,
+            # which forwards it, so shutdown happens in one place and in order.
+            worker.proc = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=out,
+                                           stderr=subprocess.STDOUT, start_new_session=True)
+        except OSError as exc:  # e.g. the program does not exist: a failed start, retried with backoff
+            log.error("cannot start %s: %s: %s", worker.name, shlex.join(argv), exc)
+            self._exited(worker, 127, worker.started_at)
+            return
         log.info("started %s (pid %d): %s", worker.name, worker.proc.pid, shlex.join(argv))
         if out is subprocess.PIPE:
             worker.pump = threading.Thread(target=self._pump, args=(worker.name, worker.proc.stdout),
@@ -568,6 +574,7 @@ class Supervisor:
 
     def start(self) -> None:
         """Start every worker."""
+        self._started = True
         for worker in self.workers:
             self._spawn(worker)
 
@@ -581,27 +588,31 @@ class Supervisor:
                 code = worker.proc.poll()
                 if code is None:
                     continue
-                worker.returncode = code
-                ran_s = now - worker.started_at
-                worker.proc = None
-                if self._stopping.is_set():
-                    worker.done = True
-                    continue
-                if not should_restart(worker.spec.restart, code):
-                    log.info("%s exited with code %d after %.1f s; restart policy %r: not restarting",
-                             worker.name, code, ran_s, worker.spec.restart)
-                    worker.done = True
-                    continue
-                worker.attempt = 1 if ran_s >= self.backoff.reset_after_s else worker.attempt + 1
-                delay = self.backoff.delay_s(worker.attempt)
-                worker.restart_at = now + delay
-                self.events.append(RestartEvent(worker.name, code, ran_s, worker.attempt, delay))
-                log.warning("%s exited with code %d after %.1f s; restarting in %.1f s (restart %d in a row)",
-                            worker.name, code, ran_s, delay, worker.attempt)
+                self._exited(worker, code, now)
             elif worker.restart_at is not None and now >= worker.restart_at and not self._stopping.is_set():
                 worker.restarts += 1
                 log.warning("restarting %s (restart #%d)", worker.name, worker.restarts)
                 self._spawn(worker)
+
+    def _exited(self, worker: _Worker, code: int, now: float) -> None:
+        """Record that ``worker`` ended with ``code``; schedule its restart if its policy says so."""
+        worker.returncode = code
+        ran_s = now - worker.started_at
+        worker.proc = None
+        if self._stopping.is_set():
+            worker.done = True
+            return
+        if not should_restart(worker.spec.restart, code):
+            log.info("%s exited with code %d after %.1f s; restart policy %r: not restarting",
+                     worker.name, code, ran_s, worker.spec.restart)
+            worker.done = True
+            return
+        worker.attempt = 1 if ran_s >= self.backoff.reset_after_s else worker.attempt + 1
+        delay = self.backoff.delay_s(worker.attempt)
+        worker.restart_at = now + delay
+        self.events.append(RestartEvent(worker.name, code, ran_s, worker.attempt, delay))
+        log.warning("%s exited with code %d after %.1f s; restarting in %.1f s (restart %d in a row)",
+                    worker.name, code, ran_s, delay, worker.attempt)
 
     @property
     def finished(self) -> bool:
@@ -660,7 +671,7 @@ class Supervisor:
         else 1.
         """
         try:
-            if not any(w.proc for w in self.workers):
+            if not self._started:
                 self.start()
             while not self._stopping.is_set():
                 self.step()

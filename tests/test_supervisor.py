@@ -294,3 +294,25 @@ def test_compose_launcher_runs_projects_in_order_and_always_takes_them_down(tmp_
         f"m compose -p pkg --env-file {REPO / 'deploy/package.env'} {files} down -t 5 --remove-orphans",
         f" compose -p world --env-file {REPO / 'deploy/sim.env'} {files} down -t 5 --remove-orphans",
     ]
+
+
+def test_a_program_that_cannot_start_is_retried_with_backoff_not_fatal(tmp_path, caplog):
+    compose = write_compose(tmp_path, """\
+    ghost:
+      entrypoint: [/nonexistent/waggle-program]
+      restart: always
+      profiles: [t]
+    """)
+    sup = Supervisor(load_stack(compose, profile="t", environ={}).services,
+                     backoff=BackoffPolicy(0.05, 2.0, 0.2, reset_after_s=30.0), log_dir=tmp_path)
+    caplog.set_level(logging.ERROR, logger="waggle.up")
+    deadline = time.monotonic() + 10.0
+    sup.start()
+    try:
+        while len(sup.events) < 4 and time.monotonic() < deadline:
+            sup.step()
+            time.sleep(0.02)
+    finally:
+        sup.stop(grace_s=1.0)
+    assert [(e.returncode, e.delay_s) for e in sup.events[:4]] == [(127, 0.05), (127, 0.1), (127, 0.2), (127, 0.2)]
+    assert "cannot start ghost-1" in caplog.text
