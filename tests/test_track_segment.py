@@ -133,3 +133,25 @@ def test_picking_up_the_track_mid_gesture_gives_no_partial_gesture():
     late = t > t0 + 6.0  # first seen during the second side
     gestures = segment_track(t[late], est[late, 0], est[late, 1], measured_x=meas[late, 0], measured_y=meas[late, 1])
     assert gestures == []
+
+
+def test_acceleration_ramps_are_corrected_when_known():
+    """A messenger that accelerates at 1 m/s² and brakes at 0.8 m/s² (the simulator's TurtleBot3)."""
+    v, acc, dec = 0.2, 1.0, 0.8
+    t = np.arange(0.0, 40.0, 1 / 30)
+    # one straight side of 0.4 m with trapezoidal speed, still before and after; starts at 8 s
+    t_acc, t_dec = v / acc, v / dec
+    cruise = (0.4 - v * t_acc / 2 - v * t_dec / 2) / v
+    t0, t1 = 8.0, 8.0 + t_acc + cruise + t_dec
+    tau = t - t0
+    s = np.where(tau < 0, 0.0, np.where(tau < t_acc, 0.5 * acc * tau**2, 0.5 * v * t_acc + v * (tau - t_acc)))
+    after = t - (t0 + t_acc + cruise)
+    s = np.where(after > 0, 0.5 * v * t_acc + v * cruise + v * np.minimum(after, t_dec)
+                 - 0.5 * dec * np.minimum(after, t_dec) ** 2, s)
+    x, y = 2.0 - s, np.zeros_like(s)
+    plain = segment_track(t, x, y, params=SegmentParams(min_path_m=0.2, min_motion_s=1.0))
+    fixed = segment_track(t, x, y, params=SegmentParams(min_path_m=0.2, min_motion_s=1.0, accel_m_s2=acc, decel_m_s2=dec))
+    assert len(plain) == len(fixed) == 1
+    assert plain[0].t_start - t0 == pytest.approx(v / (2 * acc), abs=0.02)  # the hinge sits mid-ramp
+    assert fixed[0].t_start == pytest.approx(t0, abs=0.02)
+    assert fixed[0].t_motion_end == pytest.approx(t1, abs=0.02)

@@ -33,6 +33,11 @@ Convention (coordinated with the messenger, ``services/dance``)
   added, and ``t_motion_end`` is kept in :class:`Gesture` for anyone who
   needs the raw motion span.
 
+Finite acceleration: a hinge fitted to a speed ramp lands in the ramp's
+middle, v/(2a) after the motion began (or before it ended). With the
+target's ``accel_m_s2`` / ``decel_m_s2`` set, the start and stop are moved
+back to where the ramps begin and end, using the measured cruise speed.
+
 Timing precision
 ----------------
 Speed hysteresis finds motion robustly but late. The speed is the
@@ -84,6 +89,8 @@ class SegmentParams:
     fit_pre_s: float = 5.0  # hinge fit: still samples used before a coarse start / after a coarse end [s]
     fit_post_s: float = 4.0  # hinge fit: moving samples used after a coarse start / before a coarse end [s]
     fit_step_s: float = 0.002  # hinge fit: search resolution [s]
+    accel_m_s2: float = math.inf  # the target's linear acceleration, for the start correction (inf: instant) [m/s²]
+    decel_m_s2: float = math.inf  # its braking, for the stop correction (inf: instant) [m/s²]
     history_s: float = 10.0  # samples kept before a gesture starts [s]
 
 
@@ -403,6 +410,14 @@ class GestureSegmenter:
         self.hyst = _Hysteresis()
         self.history.clear()
 
+    def _cruise_speed(self, t: np.ndarray, x: np.ndarray, y: np.ndarray, run: tuple[float, float]) -> float:
+        """Speed [m/s] of one run between its fitted hinges: path length over duration (0 if unknown)."""
+        a, b = run
+        if not (math.isfinite(a) and math.isfinite(b)) or b - a <= 0.1:
+            return 0.0
+        inside = (t >= a) & (t <= b)
+        return path_length_m(t[inside], x[inside], y[inside], self.params.path_sample_s) / (b - a)
+
     def _ramp(self, t, mx, my, motion, lo: float, hi: float) -> tuple[float, float]:
         """Fit one run of motion (coarse ``motion`` = (on, off)) with :func:`fit_ramp` on samples in [lo, hi]."""
         on, off = motion
@@ -432,24 +447,27 @@ class GestureSegmenter:
         prev_t = t[0]
         # The coarse times lag the truth by up to about the speed window.
         lag = p.speed_window_s
-        if len(act.motions) >= 2:
-            # first and last runs are bounded by stills on both sides: fit each as a ramp
-            t_start = self._ramp(t, mx, my, act.motions[0], lo=max(prev_t, on0 - p.fit_pre_s),
-                                 hi=act.motions[1][0] - lag)[0]
-            t_stop = self._ramp(t, mx, my, act.motions[-1], lo=act.motions[-2][1],
-                                hi=off_n + p.fit_pre_s)[1]
-        else:  # one run (e.g. a circle): one-sided hinges near each end
-            t_start = fit_onset(t, mx, my, max(prev_t, on0 - p.fit_pre_s),
-                                max(on0 + 0.2, min(on0 + p.fit_post_s, off0 - lag)), p.fit_step_s)
-            t_stop = fit_stop(t, mx, my, min(off_n - lag - 0.2, max(on_n, off_n - lag - p.fit_post_s)),
-                              off_n + p.fit_pre_s, p.fit_step_s)
-        if not math.isfinite(t_start):
-            t_start = on0
-        if not math.isfinite(t_stop):
-            t_stop = off_n
-        moving = sum(e - b for b, e in act.motions)
         all_x = np.array([s.x for s in samples])
         all_y = np.array([s.y for s in samples])
+        if len(act.motions) >= 2:
+            # first and last runs are bounded by stills on both sides: fit each as a ramp
+            first = self._ramp(t, mx, my, act.motions[0], lo=max(prev_t, on0 - p.fit_pre_s),
+                               hi=act.motions[1][0] - lag)
+            last = self._ramp(t, mx, my, act.motions[-1], lo=act.motions[-2][1], hi=off_n + p.fit_pre_s)
+        else:  # one run (e.g. a circle): one-sided hinges near each end
+            a = fit_onset(t, mx, my, max(prev_t, on0 - p.fit_pre_s),
+                          max(on0 + 0.2, min(on0 + p.fit_post_s, off0 - lag)), p.fit_step_s)
+            b = fit_stop(t, mx, my, min(off_n - lag - 0.2, max(on_n, off_n - lag - p.fit_post_s)),
+                         off_n + p.fit_pre_s, p.fit_step_s)
+            first = last = (a, b)
+        t_start = first[0] if math.isfinite(first[0]) else on0
+        t_stop = last[1] if math.isfinite(last[1]) else off_n
+        # finite acceleration: a hinge sits mid-ramp; move it back to where the ramp began / ended
+        if math.isfinite(p.accel_m_s2):
+            t_start -= self._cruise_speed(t, all_x, all_y, first) / (2.0 * p.accel_m_s2)
+        if math.isfinite(p.decel_m_s2):
+            t_stop += self._cruise_speed(t, all_x, all_y, last) / (2.0 * p.decel_m_s2)
+        moving = sum(e - b for b, e in act.motions)
         keep = (t >= t_start) & (t <= t_stop + p.final_turn_s)
         inside = (t >= t_start) & (t <= t_stop)
         path = path_length_m(t[inside], all_x[inside], all_y[inside], p.path_sample_s)
