@@ -7,14 +7,17 @@ depot map, and prints the median and 90th percentile wall time per frame, then
 the cost of one physics step (1/200 s, with odometry integration) and of one
 ``world.odometry()`` call.
 
-Timings are wall-clock on whatever else the machine is running; run it on an
-idle machine for the figure in the README.
+It prints both wall-clock time and the rendering thread's CPU time (OpenCV
+single-threaded by default): wall time suffers from whatever else the machine
+runs, so the load average is printed too; run it on an idle machine for the
+figure in the README.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import sys
 import time
@@ -43,24 +46,36 @@ def _scene(map_ref: str):
     return World.from_scenario(sc)
 
 
-def time_render(world, robot: str, frames: int, warmup: int = 5) -> list[float]:
-    """Wall time [ms] of each of ``frames`` renders of ``robot``'s camera (after ``warmup`` frames)."""
-    out = []
+def time_render(world, robot: str, frames: int, warmup: int = 5) -> tuple[list[float], list[float], dict]:
+    """Wall and thread-CPU time [ms] of each of ``frames`` renders of ``robot``'s camera (after
+    ``warmup`` frames), and the renderer's per-section CPU times."""
+    wall, cpu = [], []
+    world.render_camera(robot)
+    rend = world._renderer(robot)
     for i in range(frames + warmup):
+        if i == warmup:
+            rend.profile = {}
         world.step(1.0 / 30.0)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         world.render_camera(robot)
-        dt = (time.perf_counter() - t0) * 1000.0
         if i >= warmup:
-            out.append(dt)
-    return out
+            wall.append((time.perf_counter() - t0) * 1000.0)
+            cpu.append((time.thread_time() - c0) * 1000.0)
+    sections = {k: statistics.median(v) for k, v in (rend.profile or {}).items()}
+    rend.profile = None
+    return wall, cpu, sections
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sim_bridge.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=200, help="frames to time (default 200)")
     parser.add_argument("--depot", action="store_true", help="also time the depot map (needs the team folder)")
+    parser.add_argument("--cv-threads", type=int, default=1,
+                        help="OpenCV threads (default 1, as `waggle sim` uses on a shared machine)")
     args = parser.parse_args(argv)
+    import cv2
+
+    cv2.setNumThreads(max(1, args.cv_threads))
     if args.frames < 1:
         print("bench: --frames must be >= 1", file=sys.stderr)
         return 2
@@ -72,10 +87,12 @@ def main(argv: list[str] | None = None) -> int:
             print(f"bench: cannot build {m}: {exc}", file=sys.stderr)
             return 2
         world.set_cmd_vel("package", 0.2, 0.3)
-        ms = time_render(world, "package", args.frames)
-        q = statistics.quantiles(ms, n=10)
-        print(f"render {m} 640x480 RGB-D: median {statistics.median(ms):.2f} ms/frame, p90 {q[-1]:.2f} ms "
-              f"({args.frames} frames)")
+        wall, cpu, sections = time_render(world, "package", args.frames)
+        q = statistics.quantiles(wall, n=10) if len(wall) > 1 else wall
+        print(f"render {m} 640x480 RGB-D: median {statistics.median(wall):.2f} ms/frame wall "
+              f"(p90 {q[-1]:.2f} ms), median {statistics.median(cpu):.2f} ms CPU; {args.frames} frames, "
+              f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}", flush=True)
+        print("  CPU ms by section (median): " + ", ".join(f"{k} {v:.2f}" for k, v in sections.items()), flush=True)
     world = _scene("testbed")
     n = 2000
     t0 = time.perf_counter()

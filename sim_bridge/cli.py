@@ -99,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    import cv2
+
+    cv2.setNumThreads(1)  # the render loop is one thread; don't fight the robot's services for the cores
     logging.basicConfig(level=getattr(logging, str(args.log_level).upper(), logging.INFO),
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     if args.dump_every < 1:

@@ -35,7 +35,7 @@ def package_robot_faces(radius: float = 0.177) -> FaceSet:
         prism(regular_polygon(radius - 0.004, 16), 0.085, 0.11, black),
     ]
     for z in (0.14, 0.28, 0.90, 1.20):
-        parts.append(prism(regular_polygon(radius - 0.01, 16), z, z + 0.015, white))
+        parts.append(prism(regular_polygon(radius - 0.01, 12), z, z + 0.015, white))
     parts.append(prism(rectangle(0.07, 0.07), 0.11, 1.20, grey))
     parts.append(prism(regular_polygon(0.055, 8), 0.50, 0.62, orange))
     for a in (np.pi / 4, 3 * np.pi / 4, 5 * np.pi / 4, 7 * np.pi / 4):  # thin posts between the plates

@@ -46,6 +46,7 @@ Examples
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import cv2
@@ -223,7 +224,11 @@ class Renderer:
         self._k3 = np.ones((3, 3), np.uint8)
         bank_shape = (self.H + self._pad, self.W + self._pad)
         self._gauss = rng.standard_normal(bank_shape, dtype=np.float32)
-        self._uniform = rng.random(bank_shape, dtype=np.float32)
+        self._gauss *= self.p.subpixel / (info.fx * self.p.baseline_m)  # D435: RMS(z) = z^2 * s / (f * b)
+        self._dropout = np.where(rng.random(bank_shape, dtype=np.float32) < self.p.edge_dropout, 255, 0).astype(np.uint8)
+        self._zeros = np.zeros((self.H, self.W), np.float32)
+        self._template = np.empty((self.H, self.W, 3), np.uint8)
+        self._template[:] = np.asarray(self.p.background_rgb, np.uint8)
         self._rgb_noise = np.clip(rng.normal(128.0, max(self.p.rgb_noise_std, 1e-6), bank_shape + (3,)), 0, 255).astype(np.uint8)
         # static geometry
         if static is not None:
@@ -244,6 +249,10 @@ class Renderer:
         if texture is None and static is not None:
             texture = floor_texture(static, seed=seed)
         self.texture = texture
+        self.profile: dict[str, list[float]] | None = None
+        self._cull: tuple[np.ndarray, int, int] | None = None
+        self._cull_steps = np.zeros(0, np.float32)
+        self._lap_t = 0.0
 
     # -- helpers ------------------------------------------------------------------------------
 
@@ -270,18 +279,22 @@ class Renderer:
         az = np.arctan2(rays[:, 1], rays[:, 0])
         rel = (az - pose[2] + np.pi) % (2 * np.pi) - np.pi
         lo, hi = rel.min() - 0.05, rel.max() + 0.05
-        angles = pose[2] + np.linspace(lo, hi, self.p.cull_rays)
-        r = np.arange(res * 0.5, self.p.cull_range_m, res * 0.7)
-        px = t[0] + np.cos(angles)[:, None] * r[None, :]
-        py = t[1] + np.sin(angles)[:, None] * r[None, :]
-        cols = np.floor((px - occ.origin_x) / res).astype(np.int64)
-        rows = np.floor((py - occ.origin_y) / res).astype(np.int64)
-        inside = (rows >= 0) & (rows < grid.shape[0]) & (cols >= 0) & (cols < grid.shape[1])
-        ids = np.where(inside, grid[np.clip(rows, 0, grid.shape[0] - 1), np.clip(cols, 0, grid.shape[1] - 1)], 0)
+        angles = (pose[2] + np.linspace(lo, hi, self.p.cull_rays)).astype(np.float32)
+        # march in cell units on a zero-padded copy of the grid (no bounds checks); the padding
+        # is as wide as the cull range, so every sample lands inside it
+        flat, wp, pad = self._cull_grid()
+        c0 = (t[0] - occ.origin_x) / res + pad
+        r0 = (t[1] - occ.origin_y) / res + pad
+        steps = self._cull_steps
+        cols = (np.cos(angles)[:, None] * steps[None, :] + np.float32(c0)).astype(np.int32)
+        rows = (np.sin(angles)[:, None] * steps[None, :] + np.float32(r0)).astype(np.int32)
+        rows *= wp
+        rows += cols
+        ids = np.take(flat, rows)
         hit = ids > 0
         first = np.argmax(hit, axis=1)
-        any_hit = hit[np.arange(len(angles)), first]
-        boxes = np.unique(ids[np.arange(len(angles)), first][any_hit])
+        pick = ids[np.arange(len(angles)), first]
+        boxes = np.unique(pick[pick > 0])
         if boxes.size == 0:
             return none
         starts, ends = self.wall_offsets[boxes - 1], self.wall_offsets[boxes]
@@ -291,7 +304,27 @@ class Renderer:
         w = self.walls
         return FaceSet(w.verts[idx], w.colours[idx], w.obj[idx], w.normals[idx]), grp
 
+    def _cull_grid(self) -> tuple[np.ndarray, int, int]:
+        if self._cull is None:
+            grid = self.static.box_index_grid
+            res = self.static.occupancy.resolution
+            pad = int(math.ceil(self.p.cull_range_m / res)) + 2
+            padded = np.zeros((grid.shape[0] + 2 * pad, grid.shape[1] + 2 * pad), np.int32)
+            padded[pad:pad + grid.shape[0], pad:pad + grid.shape[1]] = grid
+            self._cull = (padded.ravel(), padded.shape[1], pad)
+            self._cull_steps = np.arange(0.5, self.p.cull_range_m / res, 0.9, dtype=np.float32)
+        return self._cull
+
     # -- main ------------------------------------------------------------------------------
+
+    def _lap(self, name: str | None) -> None:
+        """Per-section timing when ``self.profile`` is a dict (the benchmark's breakdown) [ms of thread CPU]."""
+        if self.profile is None:
+            return
+        now = time.thread_time()
+        if name is not None:
+            self.profile.setdefault(name, []).append((now - self._lap_t) * 1000.0)
+        self._lap_t = now
 
     def render(self, pose: tuple[float, float, float], objects: list[DynamicObject],
                rng: np.random.Generator | None = None, want_truth_depth: bool = False,
@@ -311,25 +344,27 @@ class Renderer:
             gain = (1.0 + rng.normal(0.0, 0.15 * p.jitter)) * (1.0 + rng.normal(0.0, 0.05 * p.jitter, 3))
         light /= np.linalg.norm(light)
 
+        self._lap(None)
         # 1. floor (rows below the horizon; the camera has no roll, so the horizon is a row)
         inv = self.floor_inv.copy()
         h0 = self.horizon_row
-        rgb = np.empty((H, W, 3), np.uint8)
-        rgb[:h0] = np.asarray(p.background_rgb, np.uint8)
+        rgb = self._template.copy()  # background above the horizon
         if h0 < H:
             if self.texture is not None:
                 # warped at half resolution and scaled up: the floor is the blurriest part of a frame anyway
                 tex, (tx0, ty1, tres) = self.texture
                 fh, fw = (H - h0 + 1) // 2, (W + 1) // 2
+                sy = (H - h0) / fh  # ~2; half-res pixel j covers full-res rows h0 + sy*j ...
                 hmg = self._floor_homography(pose, tx0, ty1, tres) @ np.array(
-                    [[2.0, 0, 0.5], [0, 2.0, h0 + 0.5], [0, 0, 1]])
+                    [[W / fw, 0, 0.5 * (W / fw - 1)], [0, sy, h0 + 0.5 * (sy - 1)], [0, 0, 1]])
                 half = cv2.warpPerspective(tex, hmg, (fw, fh), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                            borderMode=cv2.BORDER_CONSTANT, borderValue=(120, 118, 112))
-                rgb[h0:] = cv2.resize(half, (W, 2 * fh), interpolation=cv2.INTER_LINEAR)[: H - h0]
+                cv2.resize(half, (W, H - h0), dst=rgb[h0:], interpolation=cv2.INTER_LINEAR)
             else:
                 rgb[h0:] = (150, 148, 140)
         ids = np.zeros((H, W), np.uint8)
 
+        self._lap("floor")
         # 2. faces
         labelled = [o for o in objects]
         dyn = []
@@ -345,6 +380,7 @@ class Renderer:
         if faces.count:
             self._draw_faces(faces, group, A, t, light, inv, rgb, ids, own, bbox)
 
+        self._lap("faces")
         # 3. depth
         with np.errstate(divide="ignore"):
             z = 1.0 / inv  # inf where nothing was hit
@@ -355,15 +391,15 @@ class Renderer:
             pass
         elif p.depth_noise:
             zn = z * z
-            zn *= self._gauss[oy:oy + H, ox:ox + W]
-            zn *= p.subpixel / (info.fx * p.baseline_m)  # RMS(z) = z^2 s / (f b)
+            zn *= self._gauss[oy:oy + H, ox:ox + W]  # the bank is pre-scaled: RMS(z) = z^2 s / (f b)
             zn += z
-            # dropouts where depth jumps (stereo occlusion shadows, mixed pixels)
+            # dropouts where depth jumps (stereo occlusion shadows, mixed pixels): the 3x3 min of the
+            # inverse depth is below (1 - jump) times its max
             hi = cv2.dilate(inv, self._k3)
-            lo = cv2.erode(inv, self._k3)
-            edge = (hi - lo) > p.edge_rel_jump * hi
-            edge &= self._uniform[oy:oy + H, ox:ox + W] < p.edge_dropout
-            zn[edge] = 0.0
+            hi *= 1.0 - p.edge_rel_jump
+            edge = cv2.compare(cv2.erode(inv, self._k3), hi, cv2.CMP_LT)
+            edge = cv2.bitwise_and(edge, self._dropout[oy:oy + H, ox:ox + W])
+            cv2.copyTo(self._zeros, edge, zn)
         else:
             zn = z
         if want_depth:
@@ -375,6 +411,7 @@ class Renderer:
         else:
             depth_mm = None
 
+        self._lap("depth")
         # 4. rgb post
         if p.blur:
             rgb = cv2.GaussianBlur(rgb, (3, 3), 0)
@@ -384,6 +421,7 @@ class Renderer:
             noise = self._rgb_noise[oy:oy + H, ox:ox + W]
             rgb = cv2.addWeighted(rgb, 1.0, noise, 1.0, -128.0)
 
+        self._lap("rgb")
         # 5. ground truth boxes
         boxes = []
         for k, o in enumerate(labelled, start=1):
@@ -402,6 +440,7 @@ class Renderer:
             c_opt = A @ (np.asarray(o.centre, float) - t)
             boxes.append(GroundTruthBox(o.label, o.name, float(x0 + cols[0]), float(y0 + rows[0]),
                                         float(x0 + cols[-1] + 1), float(y0 + rows[-1] + 1), frac, n, float(c_opt[2])))
+        self._lap("boxes")
         return CameraFrame(rgb=rgb, depth_mm=depth_mm, boxes=boxes, object_ids=ids, depth_true_m=z_true)
 
     def _floor_homography(self, pose, tx0: float, ty1: float, tres: float) -> np.ndarray:
@@ -476,40 +515,47 @@ class Renderer:
         bx1 = np.clip(np.ceil(umax) + 1, 0, W).astype(np.int64)
         by0 = np.clip(np.floor(vmin), 0, H).astype(np.int64)
         by1 = np.clip(np.ceil(vmax) + 1, 0, H).astype(np.int64)
+        # groups, cut into chunks of at most 255 faces (labels inside a chunk are uint8 for cv2.LUT)
         cuts = np.flatnonzero(np.diff(group)) + 1
-        starts = np.concatenate([[0], cuts])
-        ends = np.concatenate([cuts, [n]])
+        bounds = np.concatenate([[0], cuts, [n]]).tolist()
+        chunks = [(a, min(a + 255, b)) for a, b in zip(bounds[:-1], bounds[1:]) for a in range(a, b, 255)]
         uu, vv = self.u, self.v
-        for s0, s1 in zip(starts.tolist(), ends.tolist()):
+        loc_a, loc_b, loc_c = (np.zeros(256, np.float32) for _ in range(3))
+        loc_rgb = np.zeros((256, 1, 3), np.uint8)
+        for s0, s1 in chunks:
             x0, x1 = int(bx0[s0:s1].min()), int(bx1[s0:s1].max())
             y0, y1 = int(by0[s0:s1].min()), int(by1[s0:s1].max())
             if x1 <= x0 or y1 <= y0:
                 continue
-            lab = np.zeros((y1 - y0, x1 - x0), np.uint16)
+            h, w = y1 - y0, x1 - x0
+            lab = np.zeros((h, w), np.uint8)
             off = (-16 * x0, -16 * y0)
             for j in range(s0, s1):
                 if polys[j] is not None and bx1[j] > bx0[j] and by1[j] > by0[j]:
-                    cv2.fillPoly(lab, [polys[j]], j + 1, cv2.LINE_8, 4, off)
+                    cv2.fillPoly(lab, [polys[j]], j - s0 + 1, cv2.LINE_8, 4, off)
             sub = inv[y0:y1, x0:x1]
-            inside = lab > 0
-            if s1 - s0 == 1:  # one face: its plane and colour are scalars
-                iz = (lut_a[s0 + 1] * uu[x0:x1] + lut_c[s0 + 1]) + (lut_b[s0 + 1] * vv[y0:y1])[:, None]
-                win = iz > sub
-                win &= inside
-                np.copyto(sub, iz, where=win)
-                np.copyto(rgb[y0:y1, x0:x1], lut_rgb[s0 + 1], where=win[..., None])
+            rsub = rgb[y0:y1, x0:x1]
+            m = s1 - s0
+            if m == 1:  # one face: its plane and colour are scalars
+                i = s0 + 1
+                iz = (lut_a[i] * uu[x0:x1] + lut_c[i]) + (lut_b[i] * vv[y0:y1])[:, None]
+                colour = np.empty((h, w, 3), np.uint8)
+                colour[:] = lut_rgb[i]
             else:
-                iz = np.take(lut_a, lab) * uu[x0:x1] + np.take(lut_b, lab) * vv[y0:y1, None] + np.take(lut_c, lab)
-                win = iz > sub
-                win &= inside
-                np.copyto(sub, iz, where=win)
-                np.copyto(rgb[y0:y1, x0:x1], np.take(lut_rgb, lab, axis=0), where=win[..., None])
+                loc_a[1:m + 1], loc_b[1:m + 1], loc_c[1:m + 1] = lut_a[s0 + 1:s1 + 1], lut_b[s0 + 1:s1 + 1], lut_c[s0 + 1:s1 + 1]
+                loc_rgb[1:m + 1, 0] = lut_rgb[s0 + 1:s1 + 1]
+                iz = cv2.LUT(lab, loc_a) * uu[x0:x1] + cv2.LUT(lab, loc_b) * vv[y0:y1, None] + cv2.LUT(lab, loc_c)
+                colour = cv2.LUT(cv2.merge((lab, lab, lab)), loc_rgb)
+            # OpenCV's masked ops are much faster than numpy's where= (and write into the views in place)
+            win = cv2.bitwise_and(cv2.compare(iz, sub, cv2.CMP_GT), cv2.compare(lab, 0, cv2.CMP_GT))
+            cv2.copyTo(iz, win, sub)
+            cv2.copyTo(colour, win, rsub)
             k = int(obj[s0])
             if k:
-                np.copyto(ids[y0:y1, x0:x1], np.uint8(min(k, 255)), where=win)
-                own[k] += int(np.count_nonzero(inside))
-                b = bbox[k]
-                b[0], b[1], b[2], b[3] = min(b[0], x0), min(b[1], y0), max(b[2], x1), max(b[3], y1)
+                cv2.copyTo(np.full((h, w), min(k, 255), np.uint8), win, ids[y0:y1, x0:x1])
+                own[k] += int(cv2.countNonZero(lab))
+                bb = bbox[k]
+                bb[0], bb[1], bb[2], bb[3] = min(bb[0], x0), min(bb[1], y0), max(bb[2], x1), max(bb[3], y1)
 
 
 def _clip_near(poly: np.ndarray, near: float) -> np.ndarray | None:
