@@ -248,3 +248,12 @@ def test_service_follows_a_box_when_there_is_no_depth():
     h.send(keys.detections("pkg"), Detections(width=320, height=240, boxes=[person], stamp=0.25, frame_stamp=0.25))
     h.at(0.3)
     assert h.svc.rejects["bad Detections"] == 1
+
+
+def test_bench_script_runs(capsys, depot_path):
+    from services.plan import bench
+
+    assert bench.main(["--map", str(depot_path), "--runs", "1"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("A* corner to corner") == 2 and "status ok" in out and "DWA step" in out
+    assert bench.main(["--map", "/no/such.yaml"]) == 2

@@ -84,6 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     costmap = build_costmap(occupancy)
     print(f"map {path}: {occupancy.cols}x{occupancy.rows} cells at {occupancy.resolution} m, "
           f"robot radius {costmap.params.robot_radius_m} m", flush=True)
+    if hasattr(os, "getloadavg"):  # timings on a shared machine depend on what else runs
+        print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}", flush=True)
     print(f"costmap build: {_median_ms(lambda: build_costmap(occupancy), args.runs):.2f} ms (median of {args.runs})")
     path_for_dwa = None
     for start, goal in corner_cells(costmap.blocked):
