@@ -24,6 +24,7 @@ API (others depend on these names)
   model of :class:`OdometryParams`, in the robot's odom frame, which starts at
   (0, 0, 0) at its spawn pose.
 * ``world.pop_collisions(robot) -> list[Collision]`` -- contacts since the last call.
+* ``world.odom_to_map(robot, x, y, yaw)`` -- an odometry pose in the map frame via the true spawn pose.
 * ``world.camera_info(robot)``, ``world.render_camera(robot)`` -> ``render.CameraFrame``,
   ``world.landmarks(robot, frame)`` -> ``[(human, (33, 4) array)]``: the sensors (rendering
   is lazy: nothing is rendered unless asked).
@@ -588,6 +589,13 @@ class World:
         """Wheel odometry now, odom frame (starts at 0, 0, 0 at the spawn pose)."""
         r = self.robots[robot]
         return Odometry(x=float(r.ox), y=float(r.oy), yaw=float(r.oyaw), linear=r.odo_v, angular=r.odo_w, stamp=self.time)
+
+    def odom_to_map(self, robot: str, x: float, y: float, yaw: float) -> tuple[float, float, float]:
+        """An odom-frame pose of ``robot`` in the map frame, through its true spawn pose (evaluation,
+        top-view odometry trails: a robot itself only knows its start pose if it is told)."""
+        sx, sy, syaw = self.robots[robot].spawn
+        c, s = math.cos(syaw), math.sin(syaw)
+        return sx + c * x - s * y, sy + s * x + c * y, float(wrap_angle(syaw + yaw))
 
     def odometry_params(self, robot: str) -> OdometryParams:
         """The resolved error model of a robot (evaluation only: a robot cannot know it)."""
