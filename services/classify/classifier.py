@@ -22,16 +22,24 @@
     that are too short, too small or not closed are ``unknown`` with
     confidence 0.
 
-Why these features (measured, ``waggle classify calibrate --seed 0``): see
-/work/notes/gesture_readme.md and the ``calibration`` block of the shipped
-``classifier_config.json``, which records the held-out accuracy of each
-single feature and of the combination on the simulated traces. In short,
-circularity and rect_extent taken on the raw contour lost most of their
-separation under depth jitter (the perimeter doubles), while taken on the
-convex hull they stay separated by several standard deviations; tri_fill
-adds a third, independent view of "triangle vs not". The corner count
-(approxPolyDP) was tried and left as a diagnostic: under jitter it counts
-spurious corners on the circle and merges corners of the triangle.
+Why these features (measured)
+-----------------------------
+``waggle classify calibrate --seed 0 --trials 200`` (recorded in the
+shipped ``classifier_config.json``; held-out half, noise 0–1.5× the
+synthetic default, speeds 0.05–0.2 m/s, 1.5–4 m away): the combination is
+right on 0.990 of traces (0.003 wrong, 0.007 unknown); each feature alone
+(a 1-D Gaussian per class) gets rect_extent 0.978, circularity 0.980,
+tri_fill 0.938, solidity 0.532; the paper's bands 0.425.
+``python -m services.decode.synth_report --seed 0`` (section 3, default
+noise): taken on the convex hull, circularity is 0.68 ± 0.03 / 0.83 ± 0.02 /
+0.97 ± 0.02 for triangle / square / circle, but on the contour itself
+0.41 ± 0.11 / 0.63 ± 0.12 / 0.75 ± 0.13 — depth jitter inflates the
+perimeter — hence the hull. The corner count (approxPolyDP) alone gets only
+0.711: jitter adds corners to the triangle and square and cuts the circle
+into 7–8. Section 1: on perfect shapes at every 15°, three scales and
+three start points the robust classifier is right on all, the paper's bands
+on 0 % of triangles (their extent, 0.46–0.50, is above the 0.45 bound),
+50 % of squares and all circles.
 
 Examples
 --------

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 
 from services.classify.classifier import METHODS, ClassifierConfig, classify, load_config
@@ -109,7 +110,9 @@ def main(argv: list[str] | None = None) -> int:
 
         return calibrate_main(argv[1:])
     service_flags = ("--robot", "--connect", "--listen", "--zenoh-config", "--no-multicast", "--classifier-config")
-    if any(a.split("=")[0] in service_flags for a in argv):
+    positional = [a for a in argv if not a.startswith("-")]
+    if any(a.split("=")[0] in service_flags for a in argv) or (not positional and os.environ.get("WAGGLE_ROBOT")
+                                                                and not {"-h", "--help"} & set(argv)):
         return _service_main(argv)
     return _file_main(argv)
 
