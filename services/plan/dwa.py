@@ -56,7 +56,7 @@ class RobotLimits:
     min_linear_m_s: float = 0.0  # [m/s] most negative (reverse) speed; 0 = never reverse (camera faces forward)
     max_angular_rad_s: float = 2.0  # [rad/s]
     linear_accel_m_s2: float = 1.0  # [m/s^2] normal acceleration and braking
-    angular_accel_rad_s2: float = 4.0  # [rad/s^2]
+    angular_accel_rad_s2: float = 3.0  # [rad/s^2] (the package robot, a TurtleBot 2, as simulated)
     estop_decel_m_s2: float = 4.0  # [m/s^2] emergency braking (stop command)
     estop_angular_decel_rad_s2: float = 12.0  # [rad/s^2]
     radius_m: float = 0.18  # [m] footprint circle
