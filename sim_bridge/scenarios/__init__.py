@@ -1,0 +1,1 @@
+"""Shipped scenario files (a package only so that the wheel carries the YAML files)."""
