@@ -187,3 +187,53 @@ def test_following_a_walking_human_in_the_simulator():
     assert loop.last.state.state == "following_human"
     assert errors.max() <= 0.2, f"max distance error {errors.max():.3f} m"
     assert loop.collisions == []
+
+
+def test_service_e_stop_through_the_bus_within_0_2_s():
+    """The PlanService (not just the state machine) driving the World over the in-process bus.
+
+    A stand-in bridge publishes the World's clock and odometry and applies
+    cmd_vel as the simulator bridge would; a human's stop arrives on the bus
+    while the robot drives at full speed.
+    """
+    from services.plan.service import PlanService
+    from shared import keys
+    from shared.messages import Clock, CmdVel
+    from shared.service import InProcessBus
+
+    world = World.from_scenario({"robots": [{"name": "package", "kind": "package", "pose": [1.0, 3.0, 0],
+                                             "odometry": PERFECT_ODOMETRY}]}, seed=2)
+    bus = InProcessBus()
+    svc = PlanService(bus.transport(), "package", builtin_testbed_map(),
+                      BehaviourParams(start_pose=world.spawn_pose("package")), worker="t")
+    bridge = bus.transport()
+    applied = []
+
+    def on_cmd(_key, payload):
+        cmd = decode(payload, CmdVel)
+        applied.append((world.time, cmd))
+        world.set_cmd_vel("package", cmd.linear, cmd.angular, stamp=cmd.stamp, emergency=cmd.emergency)
+
+    bridge.subscribe(keys.cmd_vel("package"), on_cmd)
+
+    def publish_sensors():
+        bridge.publish(keys.clock("package"), encode(Clock(stamp=world.time)))
+        bridge.publish(keys.odom("package"), encode(world.odometry("package")))
+
+    publish_sensors()
+    bridge.publish(keys.goal("package"), encode(Goal(x=13.5, y=3.0, stamp=world.time)))
+    while world.true_velocity("package")[0] < 0.7 - 1e-6:
+        publish_sensors()
+        svc.step()
+        world.step(0.02)  # sensors at 50 Hz; the service ticks at its 10 Hz of sim time
+        assert world.time < 10.0, "never reached full speed"
+    t_stop = world.time
+    bridge.publish(keys.human_command("package"), encode(HumanCommand(command="stop", confidence=0.9, stamp=t_stop)))
+    publish_sensors()
+    svc.step()
+    assert applied[-1][1].emergency and applied[-1][0] == t_stop  # sent in the same step, not at the next tick
+    while abs(world.true_velocity("package")[0]) > 1e-6:
+        world.step()
+        assert world.time - t_stop < 1.0
+    assert world.time - t_stop <= 0.2 + 1e-9
+    svc.close()
