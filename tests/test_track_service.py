@@ -224,6 +224,9 @@ def test_cli_rejects_bad_arguments():
     with pytest.raises(SystemExit) as exc:
         main(["--robot", "r1", "--depth-method", "median"])
     assert exc.value.code == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["--robot", "r1", "--min-score", "3"])
+    assert exc.value.code == 2
 
 
 def test_zenoh_process_end_to_end(free_port):

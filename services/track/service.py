@@ -70,18 +70,26 @@ class TrackService(Service):
                 self.publish(self.gesture_key, res.gesture)
 
 
+def _score(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = service_parser("track", "Track the watched robot on the ground plane and cut its motion into gestures.")
     parser.add_argument("--label", default="messenger", help="detection class to track (default messenger)")
     parser.add_argument("--depth-method", choices=METHODS, default="robust",
                         help="box depth estimator: robust (default) or the paper's mean")
-    parser.add_argument("--min-score", type=float, default=0.3, help="ignore boxes below this score (default 0.3)")
+    parser.add_argument("--min-score", type=_score, default=0.3, help="ignore boxes below this score (default 0.3)")
     return parser
 
 
 def params_from_args(args: argparse.Namespace) -> TrackParams:
-    if not 0.0 <= args.min_score <= 1.0:
-        raise ValueError(f"--min-score must be in [0, 1], got {args.min_score}")
     return TrackParams(label=args.label, min_score=args.min_score, depth=DepthParams(method=args.depth_method))
 
 
