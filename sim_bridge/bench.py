@@ -2,8 +2,8 @@
 
 Run ``python -m sim_bridge.bench`` (or ``waggle bench render``). It renders the
 package robot's 640x480 RGB-D camera in the testbed scenario (messenger, a
-second package robot and two people in view) and, with ``--depot``, in the
-depot map, and prints the median and 90th percentile wall time per frame, then
+second package robot and two people in view) and in the depot map (when the
+team folder is present), and prints the median and 90th percentile wall time per frame, then
 the cost of one physics step (1/200 s, with odometry integration) and of one
 ``world.odometry()`` call.
 
@@ -69,7 +69,8 @@ def time_render(world, robot: str, frames: int, warmup: int = 5) -> tuple[list[f
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sim_bridge.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=200, help="frames to time (default 200)")
-    parser.add_argument("--depot", action="store_true", help="also time the depot map (needs the team folder)")
+    parser.add_argument("--no-depot", action="store_true",
+                        help="skip the depot map (timed by default when the team folder is present)")
     parser.add_argument("--cv-threads", type=int, default=1,
                         help="OpenCV threads (default 1, as `waggle sim` uses on a shared machine)")
     args = parser.parse_args(argv)
@@ -79,7 +80,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.frames < 1:
         print("bench: --frames must be >= 1", file=sys.stderr)
         return 2
-    maps = ["testbed"] + (["depot"] if args.depot else [])
+    from sim_bridge.scenario import team_shared_dir
+
+    maps = ["testbed"]
+    if not args.no_depot:
+        if team_shared_dir() is not None:
+            maps.append("depot")
+        else:
+            print("render depot: skipped (team folder with maps/ not found; set WAGGLE_TEAM_SHARED)")
     for m in maps:
         try:
             world = _scene(m)

@@ -32,7 +32,7 @@ import numpy as np
 from shared.camera import intrinsics_from_fov
 from sim_bridge.faces import prism, rectangle
 from sim_bridge.humans import POSES
-from sim_bridge.models import MESSENGER_HEIGHT_M, PACKAGE_HEIGHT_M, human_faces, robot_faces
+from sim_bridge.models import MESSENGER_HEIGHT_M, PACKAGE_HEIGHT_M, human_faces, robot_faces, shadow_faces
 from sim_bridge.render import DynamicObject, GroundTruthBox, Renderer, RenderParams
 from sim_bridge.static import StaticWorld, testbed_world
 
@@ -134,6 +134,8 @@ def random_scene_frames(n: int, seed: int, width: int = 640, height: int = 480, 
             else:
                 continue
             placed.append((ox, oy))
+            objects.append(DynamicObject("", f"shadow{len(objects)}", shadow_faces(ox, oy, 0.22 if label == "messenger" else 0.3),
+                                         (ox, oy, 0.0)))
             yaw = rng.uniform(-math.pi, math.pi)
             oid = len(objects) + 1
             if label == "person":

@@ -105,6 +105,14 @@ def human_faces(pose: str | PoseAngles | dict, x: float, y: float, heading: floa
     return FaceSet(verts, body.colours, body.obj, body.normals @ rot.T)
 
 
+def shadow_faces(x: float, y: float, radius: float, colour=(85, 84, 80)) -> FaceSet:
+    """A soft-looking contact shadow: a dark disc just above the floor under a robot or person."""
+    from sim_bridge.faces import _fan
+
+    ring = regular_polygon(radius, 12, x, y)
+    return FaceSet.build(_fan(np.column_stack([ring, np.full(len(ring), 0.003)])), colour, 0)
+
+
 def package_box_faces(x: float, y: float, z0: float = 0.0, size: float = 0.3, yaw: float = 0.0,
                       colour=(165, 120, 75)) -> FaceSet:
     """A cardboard package as static faces."""
@@ -112,5 +120,5 @@ def package_box_faces(x: float, y: float, z0: float = 0.0, size: float = 0.3, ya
                  top_colour=tuple(min(255, int(c * 1.1)) for c in colour))
 
 
-__all__ = ["package_robot_faces", "messenger_faces", "robot_faces", "human_faces", "package_box_faces",
+__all__ = ["package_robot_faces", "messenger_faces", "robot_faces", "human_faces", "package_box_faces", "shadow_faces",
            "oriented_box", "PACKAGE_HEIGHT_M", "MESSENGER_HEIGHT_M"]

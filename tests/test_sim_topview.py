@@ -61,3 +61,12 @@ def test_camera_frames_dump_as_png(tmp_path):
     assert [f.name for f in files] == ["messenger_000001_rgb.png"]  # RGB-only camera
     d = depth_colour(np.array([[0, 1000], [4000, 9000]], np.uint16))
     assert tuple(d[0, 0]) == (0, 0, 0) and d[0, 1].any()
+
+
+def test_the_render_benchmark_runs_and_prints_its_figures(capsys):
+    from sim_bridge.bench import main
+
+    assert main(["--frames", "3", "--no-depot"]) == 0
+    out = capsys.readouterr().out
+    assert "render testbed 640x480 RGB-D: median" in out and "physics step" in out
+    assert main(["--frames", "0"]) == 2
