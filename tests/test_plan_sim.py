@@ -237,3 +237,29 @@ def test_service_e_stop_through_the_bus_within_0_2_s():
         assert world.time - t_stop < 1.0
     assert world.time - t_stop <= 0.2 + 1e-9
     svc.close()
+
+
+def test_depot_map_between_the_shelves():
+    """The team's real map (Nav2 depot): down the aisle between two rows of shelves, then across the hall."""
+    import yaml
+
+    from services.plan.bench import default_map_path
+    from sim_bridge.scenario import example_path
+
+    depot = default_map_path()
+    if depot is None:
+        pytest.skip("team map depot.yaml not found (set WAGGLE_TEAM_SHARED or put the team folder at ../shared)")
+    scenario = yaml.safe_load(example_path("depot").read_text())
+    scenario["map"] = str(depot)
+    scenario["robots"][0]["odometry"] = PERFECT_ODOMETRY
+    world = World.from_scenario(scenario, seed=1)
+    b = Behaviour(load_map(depot), BehaviourParams(start_pose=world.spawn_pose("package")))
+    loop = SimLoop(world, b)
+    loop.control()
+    for goal in [(22.0, 4.1), (26.0, 12.0)]:
+        assert b.on_goal(Goal(x=goal[0], y=goal[1]), world.time), b.detail
+        out = loop.run(90.0, until=lambda o: o.state.state != "going_to_goal")
+        x, y, _ = world.true_pose("package")
+        assert "reached" in out.state.detail, out.state.detail
+        assert math.hypot(x - goal[0], y - goal[1]) < 0.15
+    assert loop.collisions == [], loop.collisions[:3]
