@@ -32,7 +32,7 @@ DT = 1.0 / 30.0
 STANDOFF = 2.5  # [m] messenger in front of the observer, facing it
 
 
-def run_plan(plan, params=UnicycleParams(), seed=0, abort_at=None):
+def run_plan(plan, params=None, seed=0, abort_at=None):
     """Drive a plan on the unicycle. Rows: (time the command was issued, observer-frame x, y after the
     step, true speed, commanded linear, commanded angular); the observer is at the origin facing +x."""
     ctl = DanceController(plan)

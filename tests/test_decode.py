@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from services.classify.synthetic import NoiseModel, synth_trace
-from services.decode import decoder, service as decode_service
+from services.decode import decoder
+from services.decode import service as decode_service
 from services.decode.decoder import DecodeError, DecodeParams, decode_arrays
 from shared import geometry, gesture_code, keys
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code, triangle_plan, vertex_direction
@@ -122,7 +123,7 @@ def test_noise_free_decoding_is_exact_for_both_estimators():
 def test_with_noise_the_fit_beats_the_papers_estimator():
     noise = NoiseModel().scaled(0.7)
     e_fit, e_paper, e_r, e_seg = [], [], [], []
-    for v, th, tr in _grid(noise, seed=11, thetas=THETAS[::2]):
+    for _v, th, tr in _grid(noise, seed=11, thetas=THETAS[::2]):
         d = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], PAPER)
         e_fit.append(float(geometry.angle_errors_deg(d.theta_rad, th)))
         e_paper.append(float(geometry.angle_errors_deg(decoder.theta_paper(tr.x, tr.y), th)))

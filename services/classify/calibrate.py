@@ -21,7 +21,6 @@ True
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -79,7 +78,7 @@ def simulate_features(seed: int, trials: int, params: CalibrationParams, prep: P
     rng = np.random.default_rng(seed)
     out = []
     total = trials * len(SHAPES)
-    for i in range(trials):
+    for _ in range(trials):
         for shape in SHAPES:
             trace, scale = _draw(rng, shape, params)
             try:

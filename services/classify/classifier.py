@@ -67,7 +67,14 @@ from typing import Any
 
 import numpy as np
 
-from services.classify.features import PrepParams, ShapeFeatures, TraceRejected, clean_trace, prepare_contour, shape_features
+from services.classify.features import (
+    PrepParams,
+    ShapeFeatures,
+    TraceRejected,
+    clean_trace,
+    prepare_contour,
+    shape_features,
+)
 from shared import geometry
 
 SHAPES = ("triangle", "square", "circle")

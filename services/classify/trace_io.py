@@ -147,5 +147,5 @@ def write_trace_csv(path: str | Path, t, x, y) -> None:
     """Write a trace as CSV with the ``t,x,y`` header."""
     with open(path, "w", encoding="utf-8", newline="") as handle:
         handle.write("t,x,y\n")
-        for a, b, c in zip(t, x, y):
+        for a, b, c in zip(t, x, y, strict=True):
             handle.write(f"{float(a):.4f},{float(b):.5f},{float(c):.5f}\n")

@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from services.classify.classifier import classify, classify_paper, load_config
-from services.classify.features import resample_closed, shape_features
+from services.classify.features import prepare_contour, resample_closed
 from services.classify.synthetic import NoiseModel, synth_trace
 from services.decode.decoder import DecodeError, decode_arrays, theta_paper
 from shared import geometry
@@ -86,18 +86,29 @@ def report(seed: int, per_shape: int, out=sys.stdout) -> None:
                 wrong += r.shape not in (shape, "unknown")
                 pap[shape] += classify_paper(tr.t, tr.x, tr.y, cfg.paper).shape == shape
                 if level == 1.0 and r.features:
-                    feats[shape].append([r.features[k] for k in cfg.robust.features])
+                    contour = prepare_contour(tr.t, tr.x, tr.y, cfg.robust.prep)
+                    area = geometry.shoelace_area(contour[:, 0], contour[:, 1])
+                    perim = float(np.sum(np.hypot(*np.diff(np.vstack([contour, contour[:1]]), axis=0).T)))
+                    feats[shape].append([r.features[k] for k in cfg.robust.features]
+                                        + [4 * math.pi * area / perim**2, r.features["corners"]])
         n = per_shape * len(SHAPES)
         w(f"noise x{level:<3g} robust {sum(rob.values()) / n:.3f} (wrong {wrong / n:.3f}, unknown {unknown / n:.3f}) "
           f"per shape {', '.join(f'{s} {rob[s] / per_shape:.2f}' for s in SHAPES)} | "
           f"paper {sum(pap.values()) / n:.3f} per shape {', '.join(f'{s} {pap[s] / per_shape:.2f}' for s in SHAPES)}\n")
 
-    w("\n== 3. robust features at the default noise (mean +- std) ==\n")
-    w("          " + "  ".join(f"{k:>15s}" for k in cfg.robust.features) + "\n")
+    w("\n== 3. robust features at the default noise (mean +- std; hull-based, plus two rejected variants) ==\n")
+    names = [*cfg.robust.features, "raw circularity", "corners"]
+    w("          " + "  ".join(f"{k:>15s}" for k in names) + "\n")
+    corner_right = 0
     for shape in SHAPES:
         a = np.array(feats[shape])
-        w(f"{shape:9s} " + "  ".join(f"{m:7.3f} +- {s:5.3f}" for m, s in zip(a.mean(0), a.std(0))) + "\n")
-    w("(perfect shapes: triangle 0.500/0.605/1.000, square 1.000/0.785/0.500, circle 0.785/1.000/0.413)\n")
+        w(f"{shape:9s} " + "  ".join(f"{m:7.3f} +- {s:5.3f}" for m, s in zip(a.mean(0), a.std(0), strict=True)) + "\n")
+        guess = np.where(a[:, -1] == 3, "triangle", np.where(a[:, -1] == 4, "square", "circle"))
+        corner_right += int(np.sum(guess == shape))
+    w("(perfect shapes: triangle 0.500/0.605/1.000, square 1.000/0.785/0.500, circle 0.785/1.000/0.413; "
+      "raw circularity is 4piA/P^2 of the contour itself, not its hull)\n")
+    w(f"corner count alone (3 -> triangle, 4 -> square, else circle): accuracy "
+      f"{corner_right / max(1, sum(len(v) for v in feats.values())):.3f}\n")
 
     w("\n== 4. decoder on the 64-case grid (16 directions in -150..150 deg x 4 speeds), paper code k = 0.278 ==\n")
     code = GestureCode()
