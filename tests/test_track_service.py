@@ -333,3 +333,25 @@ def test_camera_restart_is_not_stale_forever():
     out = pipe.on_detections(det, now_wall=0.0)
     assert [r.frame_seq for r in out] == [0] and out[0].estimate is not None
     assert "camera restarted" in rec.rejects and "stale detections" not in rec.rejects
+
+
+def test_observer_turning_in_place_is_not_target_motion():
+    """The observer turns at 0.5 rad/s (odometry) while the messenger stands still: no speed, no gating."""
+    from shared.camera import map_to_robot
+
+    pipe, rec = _pipeline()
+    rng = np.random.default_rng(0)
+    ests = []
+    for k in range(30):
+        yaw = 0.5 * k / 30
+        pipe.on_odom(Odometry(x=0.0, y=0.0, yaw=yaw, angular=0.5, stamp=k / 30))
+        tx, ty = map_to_robot(2.0, 0.0, 0.0, 0.0, yaw)  # the still target, seen from the turning observer
+        depth, det = _frame(k, float(tx), float(ty), rng)
+        pipe.on_depth(depth)
+        ests += [r.estimate for r in pipe.on_detections(det, now_wall=0.0)]
+    last = ests[-1]
+    tx, ty = map_to_robot(2.0, 0.0, 0.0, 0.0, 0.5 * 29 / 30)
+    assert (last.x, last.y) == pytest.approx((float(tx), float(ty)), abs=0.05)  # in the observer's frame
+    assert (last.map_x, last.map_y) == pytest.approx((2.0, 0.0), abs=0.05)
+    assert math.hypot(last.vx, last.vy) < 0.1
+    assert "gated measurement" not in rec.rejects

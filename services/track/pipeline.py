@@ -19,7 +19,10 @@ directly. Per camera frame it
    (:mod:`~services.track.depth`), puts it on the ground plane
    (:mod:`~services.track.ground`), and steps the Kalman filter
    (:mod:`~services.track.kalman`) -- predict-only when the frame gave no
-   usable measurement;
+   usable measurement. With odometry, the filter runs in the observer's
+   (world-fixed) odom frame, so the observer's own turning and driving is not
+   mistaken for target motion; estimates are published back in the
+   observer's frame at that frame's odometry pose;
 4. feeds the gesture segmenter (:mod:`~services.track.segment`).
 
 Every input is checked; bad input never raises, it calls ``reject(reason,
@@ -29,6 +32,7 @@ detail)`` and the frame yields no measurement.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import heapq
 import math
 from collections.abc import Callable
@@ -40,7 +44,7 @@ from services.track.depth import DepthParams, DepthUnavailable, box_depth
 from services.track.ground import GroundParams, ground_measurement, to_map
 from services.track.kalman import KalmanParams, TargetTracker
 from services.track.segment import GestureSegmenter, SegmentParams
-from shared.camera import robot_to_map
+from shared.camera import map_to_robot, robot_to_map
 from shared.messages import CameraInfo, Detections, GestureTrace, Image, Odometry, TrackEstimate
 
 Reject = Callable[[str, str], None]
@@ -78,6 +82,18 @@ def _ignore(reason: str, detail: str) -> None:
     pass
 
 
+def _into_observer(state, ego: tuple[float, float, float]) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """A filter state in the odom frame -> observer-frame position, velocity (world velocity in the
+    observer's axes) and 4x4 covariance, for the observer at odom pose ``ego``."""
+    x, y = map_to_robot(state.x, state.y, *ego)
+    c, s = math.cos(ego[2]), math.sin(ego[2])
+    rot_t = np.array([[c, s], [-s, c]])  # odom axes -> observer axes
+    big = np.zeros((4, 4))
+    big[:2, :2] = big[2:, 2:] = rot_t
+    v = rot_t @ np.array([state.vx, state.vy])
+    return float(x), float(y), v, big @ state.covariance @ big.T
+
+
 class TrackPipeline:
     """Stateful per-target tracking pipeline; see the module docstring."""
 
@@ -91,6 +107,7 @@ class TrackPipeline:
         self.depth: collections.OrderedDict[int, Image] = collections.OrderedDict()
         self._pending: list[tuple[int, float, Detections]] = []  # heap of (frame_seq, arrival wall time, msg)
         self._pending_seqs: set[int] = set()
+        self._filter_in_odom = False  # the filter runs in the odom frame once odometry is known
         self.last_seq: int | None = None  # last frame handled
         self.last_stamp: float | None = None
 
@@ -216,10 +233,43 @@ class TrackPipeline:
             return result
         depth_img = self.depth.get(det.frame_seq)
         m = self._measure(det, depth_img, info) if self._frame_ok(det, depth_img, info) else None
-        z = None if m is None else np.array([m.x_m, m.y_m])
-        state = self.tracker.step(stamp, z, None if m is None else m.covariance)
+        if (self.odom is not None) != self._filter_in_odom:
+            # odometry appeared (or went): the filter's frame changes, start the track over
+            self._filter_in_odom = self.odom is not None
+            self.tracker.reset()
+            self.segmenter.reset()
+        # The filter and the segmenter work in the odom frame (world-fixed), so the observer's own
+        # motion does not look like target motion; without odometry the odom frame is the observer's.
+        ego = (self.odom.x, self.odom.y, self.odom.yaw) if self.odom is not None else (0.0, 0.0, 0.0)
+        z = r = None
+        if m is not None:
+            zx, zy, r = to_map(m.x_m, m.y_m, *ego, covariance=m.covariance)
+            z = np.array([float(zx), float(zy)])
+        state = self.tracker.step(stamp, z, r)
         if state is None:
             return result
+        self.last_stamp = stamp
+        result.measured = state.updated
+        if state.gated:
+            self.reject("gated measurement", f"frame {det.frame_seq}: measurement far from the prediction")
+        x_obs, y_obs, v_obs, cov_obs = _into_observer(state, ego)
+        pose = self._observer_map_pose()
+        map_x = map_y = math.nan
+        if pose is not None:
+            map_x, map_y = (float(v) for v in to_map(x_obs, y_obs, *pose))
+        result.estimate = TrackEstimate(
+            label=self.params.label, x=x_obs, y=y_obs, vx=float(v_obs[0]), vy=float(v_obs[1]),
+            covariance=[float(v) for v in cov_obs.ravel()], map_x=map_x, map_y=map_y,
+            range_m=0.0 if m is None else m.range_m, valid=state.valid, stamp=stamp)
+        gesture = self.segmenter.feed(stamp, state.x, state.y, state.valid and state.updated,
+                                      None if z is None else (float(z[0]), float(z[1])), r)
+        if gesture is not None:
+            # the trace goes out in the observer's frame at the gesture's end (it stands still while watching)
+            gx, gy = map_to_robot(gesture.x, gesture.y, *ego)
+            gesture = dataclasses.replace(gesture, x=np.asarray(gx), y=np.asarray(gy))
+            ox, oy, oyaw = pose if pose is not None else (math.nan, math.nan, math.nan)
+            result.gesture = gesture.to_message(ox, oy, oyaw)
+        return result
         self.last_stamp = stamp
         result.measured = state.updated
         if state.gated:
