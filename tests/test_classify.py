@@ -221,3 +221,18 @@ def test_synthetic_noise_off_is_exact():
 def test_docstring_examples_run(module):
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_calibrate_from_labelled_trace_files(tmp_path, capsys):
+    rng = np.random.default_rng(9)
+    for i in range(12):
+        for shape in ("triangle", "square", "circle"):
+            tr = synth_trace(shape, rng, noise=NoiseModel().scaled(0.5), speed_m_s=0.1)
+            trace_io.write_trace_csv(tmp_path / f"{shape}_{i:02d}.csv", tr.t, tr.x, tr.y)
+    out = tmp_path / "cfg.json"
+    assert calibrate.main(["--traces", str(tmp_path), "--out", str(out), "--quiet"]) == 0
+    cfg = load_config(out)
+    assert cfg.calibration["source"] == "files" and cfg.calibration["held_out"]["accuracy"] >= 0.9
+    (tmp_path / "hexagon_01.csv").write_text("t,x,y\n0,0,0\n")
+    assert calibrate.main(["--traces", str(tmp_path), "--out", str(out), "--quiet"]) == 2
+    assert "must start with" in capsys.readouterr().err

@@ -114,10 +114,37 @@ def _evaluate(samples, params: RobustParams) -> dict[str, float]:
     return {"accuracy": right / n, "wrong": wrong / n, "unknown": unknown / n}
 
 
+def features_from_files(paths, prep: PrepParams) -> list[tuple[str, ShapeFeatures | None, float, object]]:
+    """Samples from labelled trace files: the shape is the file name's first word (``square_07.csv``).
+
+    For calibrating on traces recorded from the simulator pipeline (or a robot)
+    instead of the synthetic model. Noise level is reported as -1 (unknown).
+    """
+    from types import SimpleNamespace
+
+    from services.classify.trace_io import read_trace
+
+    out = []
+    for path in paths:
+        shape = path.name.split("_")[0].split(".")[0].lower()
+        if shape not in SHAPES:
+            raise ValueError(f"{path.name}: file name must start with one of {SHAPES}")
+        t, x, y = read_trace(path)
+        try:
+            feats = robust_features(t, x, y, prep)
+        except (TraceRejected, ValueError):
+            feats = None
+        out.append((shape, feats, -1.0, SimpleNamespace(t=t, x=x, y=y)))
+    return out
+
+
 def calibrate(seed: int = 0, trials: int = 200, params: CalibrationParams | None = None,
-              base: ClassifierConfig | None = None, progress: Callable[[int, int], None] | None = None
-              ) -> tuple[ClassifierConfig, dict]:
-    """Fit the robust classifier's models, gate and threshold; return the config and a report."""
+              base: ClassifierConfig | None = None, progress: Callable[[int, int], None] | None = None,
+              samples: tuple[list, list] | None = None) -> tuple[ClassifierConfig, dict]:
+    """Fit the robust classifier's models, gate and threshold; return the config and a report.
+
+    ``samples`` = (fit, held-out) lists as from :func:`features_from_files` replaces the simulation.
+    """
     params = dataclasses.replace(params or CalibrationParams(), trials=trials)
     base = base or ClassifierConfig()
     prep = base.robust.prep
@@ -131,8 +158,11 @@ def calibrate(seed: int = 0, trials: int = 200, params: CalibrationParams | None
         if progress:
             progress(trials * len(SHAPES) + done, total)
 
-    fit_set = simulate_features(seed, trials, params, prep, fit_progress)
-    held_set = simulate_features(seed + 1_000_003, trials, params, prep, held_progress)
+    if samples is not None:
+        fit_set, held_set = samples
+    else:
+        fit_set = simulate_features(seed, trials, params, prep, fit_progress)
+        held_set = simulate_features(seed + 1_000_003, trials, params, prep, held_progress)
     models = fit_models(fit_set, FEATURES)
     # gate: the distance that 99.5 % of the fit set's correct-class traces stay within
     probe = dataclasses.replace(base.robust, classes=models, features=FEATURES, threshold=0.0, gate=1e9)
@@ -154,7 +184,8 @@ def calibrate(seed: int = 0, trials: int = 200, params: CalibrationParams | None
     report = {
         "seed": seed,
         "trials_per_shape": trials,
-        "noise_scales": list(params.noise_scales),
+        "source": "files" if samples is not None else "synthetic",
+        "noise_scales": list(params.noise_scales) if samples is None else [],
         "gate": round(gate, 4),
         "threshold": best_t,
         "held_out": _evaluate(held_set, robust),
@@ -207,6 +238,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--trials", type=int, default=200, help="traces per shape in each half (default 200)")
     parser.add_argument("--base", default=None, help="config whose prep/paper settings to keep (default: shipped)")
+    parser.add_argument("--traces", default=None, metavar="DIR",
+                        help="calibrate from labelled trace files DIR/<shape>_*.csv|jsonl (e.g. recorded from the "
+                             "simulator) instead of the synthetic model; alternate files fit / hold out")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     if args.trials < 5:
@@ -218,8 +252,25 @@ def main(argv: list[str]) -> int:
         print(f"waggle classify calibrate: {exc}", file=sys.stderr)
         return 2
     base = ClassifierConfig(robust=dataclasses.replace(RobustParams(), prep=base.robust.prep), paper=base.paper)
+    samples = None
+    if args.traces:
+        from pathlib import Path
+
+        from services.classify.trace_io import TraceFileError
+
+        files = sorted(p for p in Path(args.traces).glob("*") if p.suffix.lower() in (".csv", ".jsonl"))
+        try:
+            rows = features_from_files(files, base.robust.prep)
+        except (TraceFileError, ValueError) as exc:
+            print(f"waggle classify calibrate: {exc}", file=sys.stderr)
+            return 2
+        if len(rows) < 10:
+            print(f"waggle classify calibrate: {args.traces}: too few trace files ({len(rows)})", file=sys.stderr)
+            return 2
+        samples = (rows[0::2], rows[1::2])
     try:
-        config, report = calibrate(args.seed, args.trials, base=base, progress=None if args.quiet else _bar)
+        config, report = calibrate(args.seed, args.trials, base=base, progress=None if args.quiet else _bar,
+                                   samples=samples)
     except ValueError as exc:
         print(f"waggle classify calibrate: {exc}", file=sys.stderr)
         return 2
