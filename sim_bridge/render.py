@@ -298,9 +298,10 @@ class Renderer:
         if boxes.size == 0:
             return none
         starts, ends = self.wall_offsets[boxes - 1], self.wall_offsets[boxes]
-        idx = np.concatenate([np.arange(a, b) for a, b in zip(starts, ends)])
-        grp = np.concatenate([np.full(b - a, 1_000_000 + self.wall_tile[k - 1], np.int64)
-                              for k, a, b in zip(boxes, starts, ends)])
+        counts = ends - starts
+        first_out = np.cumsum(counts) - counts  # where each box's faces start in the output
+        idx = np.arange(int(counts.sum())) + np.repeat(starts - first_out, counts)
+        grp = np.repeat(1_000_000 + self.wall_tile[boxes - 1], counts)
         w = self.walls
         return FaceSet(w.verts[idx], w.colours[idx], w.obj[idx], w.normals[idx]), grp
 
@@ -372,6 +373,7 @@ class Renderer:
             f = o.faces
             dyn.append(FaceSet(f.verts, f.colours, np.full(f.count, min(k, 255), np.int32), f.normals))
         walls, wall_groups = self._visible_walls(pose, A, t)
+        self._lap("cull")
         faces = concat([self.props, walls] + dyn)
         group = np.concatenate([self.prop_groups, wall_groups] +
                                [np.full(f.count, 10_000_000 + k, np.int64) for k, f in enumerate(dyn)])
@@ -380,7 +382,7 @@ class Renderer:
         if faces.count:
             self._draw_faces(faces, group, A, t, light, inv, rgb, ids, own, bbox)
 
-        self._lap("faces")
+        self._lap("raster")
         # 3. depth
         with np.errstate(divide="ignore"):
             z = 1.0 / inv  # inf where nothing was hit
@@ -515,11 +517,13 @@ class Renderer:
         bx1 = np.clip(np.ceil(umax) + 1, 0, W).astype(np.int64)
         by0 = np.clip(np.floor(vmin), 0, H).astype(np.int64)
         by1 = np.clip(np.ceil(vmax) + 1, 0, H).astype(np.int64)
+        drawable = [q is not None and ok for q, ok in zip(polys, ((bx1 > bx0) & (by1 > by0)).tolist())]
         # groups, cut into chunks of at most 255 faces (labels inside a chunk are uint8 for cv2.LUT)
         cuts = np.flatnonzero(np.diff(group)) + 1
         bounds = np.concatenate([[0], cuts, [n]]).tolist()
         chunks = [(a, min(a + 255, b)) for a, b in zip(bounds[:-1], bounds[1:]) for a in range(a, b, 255)]
         uu, vv = self.u, self.v
+        self._lap("setup")
         loc_a, loc_b, loc_c = (np.zeros(256, np.float32) for _ in range(3))
         loc_rgb = np.zeros((256, 1, 3), np.uint8)
         for s0, s1 in chunks:
@@ -531,7 +535,7 @@ class Renderer:
             lab = np.zeros((h, w), np.uint8)
             off = (-16 * x0, -16 * y0)
             for j in range(s0, s1):
-                if polys[j] is not None and bx1[j] > bx0[j] and by1[j] > by0[j]:
+                if drawable[j]:
                     cv2.fillPoly(lab, [polys[j]], j - s0 + 1, cv2.LINE_8, 4, off)
             sub = inv[y0:y1, x0:x1]
             rsub = rgb[y0:y1, x0:x1]
