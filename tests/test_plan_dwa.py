@@ -158,3 +158,18 @@ def test_e_stop_from_full_speed_within_0_2_s():
     for _ in range(20):
         state = unicycle_step(state, 0.0, 0.0, dt, limits)
     assert state.v > 0.1
+
+
+def test_person_next_to_the_goal_is_never_touched(world):
+    # The goal is free on the map, but a person stands 0.35 m from it: the robot cannot get within 0.1 m.
+    limits = RobotLimits()
+    nav = Navigator(world, NavParams(limits=limits, give_up_blocked_s=4.0))
+
+    def people(t):
+        return [(3.0, 4.85, 0.25, 0.0, 0.0)]
+
+    traj, statuses, worst_map, worst_people, t = drive(nav, DWAState(1.0, 1.0, 0.0), (3.0, 4.5), people, limits,
+                                                       t_max=40.0)
+    assert worst_people > 0.0 and worst_map > 0.0
+    assert "blocked" in statuses
+    assert statuses[-1] == "unreachable"

@@ -34,7 +34,7 @@ from shared.maps import OccupancyMap
 
 from .astar import AStarParams, PlanResult, plan_path
 from .costmap import Costmap, CostmapParams, Disc, build_costmap
-from .dwa import DWAParams, DWAState, RobotLimits, dwa_step
+from .dwa import DWAParams, DWAState, RobotLimits, dwa_step, safe_command
 from .follow import ApproachParams, approach_command
 
 
@@ -128,11 +128,12 @@ class Navigator:
 
     def _plan(self, goal_xy, pose: DWAState, now: float, discs) -> PlanResult:
         result = plan_path(self.costmap_with(discs), (pose.x, pose.y), goal_xy, self.params.astar)
-        if result.status == "unreachable" and discs:
-            # Blocked only by people or robots? Plan on the static map and let DWA wait for them.
+        if not result.ok and discs:
+            # Blocked (or the goal covered) only by people or robots? Plan on the static map and let DWA and
+            # the stall timer deal with them: they move.
             static = plan_path(self.static, (pose.x, pose.y), goal_xy, self.params.astar)
             if static.ok:
-                static.reason = (static.reason + "; " if static.reason else "") + "route blocked by tracked obstacles"
+                static.reason = (static.reason + "; " if static.reason else "") + "route or goal blocked by tracked obstacles"
                 result = static
         self.last_plan = result
         self._planned_at = now
@@ -160,23 +161,26 @@ class Navigator:
         if dist < p.approach.tolerance_m:
             self.clear()
             return NavOutput(0.0, 0.0, "arrived", f"goal ({gx:.2f}, {gy:.2f}) reached")
-        if dist < p.approach_radius_m:
-            v, w, arrived = approach_command(pose.x, pose.y, pose.yaw, gx, gy, p.approach, p.limits)
-            return NavOutput(v, w, "approach", f"{dist:.2f} m to go")
-        if self.path is None or now - self._planned_at >= p.replan_period_s:
-            result = self._plan(self.goal, pose, now, discs)
-            if not result.ok:
-                goal = self.goal
-                self.clear()
-                return NavOutput(0.0, 0.0, "unreachable",
-                                 f"goal ({goal[0]:.2f}, {goal[1]:.2f}) {result.status}: {result.reason}")
-        out = dwa_step(pose, self.goal, self.path, self.static, dynamic, p.limits, p.dwa)
-        remaining = self.remaining_m(pose.x, pose.y)
+        approach = dist < p.approach_radius_m
+        if approach:  # the last half metre: P-controller, checked against obstacles like a DWA sample
+            v, w, _ = approach_command(pose.x, pose.y, pose.yaw, gx, gy, p.approach, p.limits)
+            v, w, safe = safe_command(pose, v, w, self.static, dynamic, p.limits, p.dwa)
+            status, remaining = ("ok" if safe else "blocked"), dist
+        else:
+            if self.path is None or now - self._planned_at >= p.replan_period_s:
+                result = self._plan(self.goal, pose, now, discs)
+                if not result.ok:
+                    goal = self.goal
+                    self.clear()
+                    return NavOutput(0.0, 0.0, "unreachable",
+                                     f"goal ({goal[0]:.2f}, {goal[1]:.2f}) {result.status}: {result.reason}")
+            out = dwa_step(pose, self.goal, self.path, self.static, dynamic, p.limits, p.dwa)
+            v, w, status, remaining = out.v, out.w, out.status, self.remaining_m(pose.x, pose.y)
         if remaining < self._best_remaining - p.progress_m:
             self._best_remaining = remaining
             self._progress_at = now
         stalled = now - self._progress_at >= p.stall_s
-        if out.status == "blocked" or stalled:
+        if status == "blocked" or stalled:
             if self._blocked_since is None:
                 self._blocked_since = now
             self._blocked_total += dt
@@ -188,8 +192,12 @@ class Navigator:
             if now - self._blocked_since >= p.blocked_replan_s:
                 self._blocked_since = now
                 self._planned_at = -math.inf  # replan on the next step, with the obstacles as they are then
-            why = "no admissible velocity: braking" if out.status == "blocked" else \
-                f"no progress for {now - self._progress_at:.1f} s: waiting for the way to clear"
-            return NavOutput(out.v, out.w, "blocked", why, brake=out.status == "blocked")
+            if status == "blocked":
+                why = "obstacle at the goal: holding" if approach else "no admissible velocity: braking"
+            else:
+                why = f"no progress for {now - self._progress_at:.1f} s: waiting for the way to clear"
+            return NavOutput(v, w, "blocked", why, brake=status == "blocked" and not approach)
+        if approach:
+            return NavOutput(v, w, "approach", f"{dist:.2f} m to go")
         self._blocked_since = None
-        return NavOutput(out.v, out.w, "driving", f"{dist:.2f} m to go")
+        return NavOutput(v, w, "driving", f"{dist:.2f} m to go")
