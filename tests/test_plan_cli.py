@@ -179,6 +179,9 @@ def test_service_survives_bad_input():
     h.send(keys.track_estimate("pkg"), TrackEstimate(label="person", x=1.0, map_x=math.nan, stamp=0.05))
     h.at(0.1)
     assert sum(h.svc.rejects.values()) == 5
+    h.send(keys.human_command("pkg"), HumanCommand(command="go_to", confidence=0.9, target_x=math.nan, stamp=0.1))
+    h.svc.step()
+    assert h.svc.rejects["bad HumanCommand"] == 2 and h.cmds[-1].linear == 0.0
     h.io.publish(keys.odom("pkg"), b"\x93garbage")  # odometry is a latest-value slot: bad newest sample
     h.svc.step()
     assert h.svc.rejects["bad Odometry"] == 1

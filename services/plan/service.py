@@ -222,6 +222,8 @@ class PlanService(Service):
         b = self.behaviour
         stop = False
         for cmd in self.commands.drain():  # first: a stop must win over whatever else arrived
+            if cmd.command == "go_to" and not (math.isfinite(cmd.target_x) and math.isfinite(cmd.target_y)):
+                self.reject("bad HumanCommand", "go_to without a finite target")
             if b.on_command(cmd, now) and cmd.command == "stop":
                 stop = True
                 self.log.warning("emergency stop (%s, confidence %.2f)", cmd.human or "human", cmd.confidence)
