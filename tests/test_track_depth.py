@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from shared.camera import intrinsics_from_fov
 from services.track.depth import DepthParams, DepthUnavailable, box_depth, clip_box, d435_depth_rms_m, nearest_mode_m
 from services.track.ground import ground_measurement
 from services.track.simulate import Scene, render_cylinder_depth
+from shared.camera import intrinsics_from_fov
 
 INFO = intrinsics_from_fov(640, 480, 69.0, mount_height_m=0.9, tilt_down_rad=math.radians(15.0), has_depth=True)
 RADIUS, HEIGHT = 0.075, 0.2

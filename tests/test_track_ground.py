@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from shared.camera import intrinsics_from_fov, project
 from services.track.depth import d435_depth_rms_m
 from services.track.ground import GroundParams, ground_measurement, target_ground_xy, to_map
+from shared.camera import intrinsics_from_fov, project
 
 
 @pytest.mark.parametrize("tilt_deg", [0.0, 15.0, 25.0])

@@ -39,9 +39,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from services.track.depth import D435Noise, d435_depth_rms_m
 from shared.camera import camera_origin, deproject, robot_to_map
 from shared.messages import CameraInfo
-from services.track.depth import D435Noise, d435_depth_rms_m
 
 
 def _default_radii() -> dict[str, float]:
