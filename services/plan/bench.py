@@ -97,6 +97,13 @@ def main(argv: list[str] | None = None) -> int:
               f"length {result.length_m:.2f} m, {result.cells_expanded} cells expanded", flush=True)
         if path_for_dwa is None and result.ok:
             path_for_dwa = result.path_xy
+    if args.map is None:  # a harder query on the depot: into the aisle between the shelf rows (many expansions)
+        sxy, gxy = (4.0, 7.5), (24.5, 4.1)
+        result = plan_path(costmap, sxy, gxy)
+        ms = _median_ms(lambda: plan_path(costmap, sxy, gxy), args.runs)
+        print(f"A* dock to shelf aisle ({sxy[0]:.2f}, {sxy[1]:.2f}) -> ({gxy[0]:.2f}, {gxy[1]:.2f}): "
+              f"{ms:.1f} ms (median of {args.runs}), status {result.status}, "
+              f"length {result.length_m:.2f} m, {result.cells_expanded} cells expanded", flush=True)
     if path_for_dwa is None:
         print("bench: no corner-to-corner path; skipping DWA", file=sys.stderr)
         return 1
