@@ -407,9 +407,7 @@ class Renderer:
         if want_depth:
             zn = cv2.threshold(zn, p.max_range_m, 0.0, cv2.THRESH_TOZERO_INV)[1]
             zn = cv2.threshold(zn, p.min_range_m, 0.0, cv2.THRESH_TOZERO)[1]
-            zn *= 1000.0
-            zn += 0.5
-            depth_mm = zn.astype(np.uint16)
+            depth_mm = cv2.multiply(zn, 1000.0, dtype=cv2.CV_16U)  # [mm], rounded
         else:
             depth_mm = None
 

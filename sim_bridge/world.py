@@ -672,7 +672,7 @@ class World:
 
     def dynamic_objects(self, exclude: str | None = None) -> list:
         """What cameras see moving: robots (but ``exclude``) and humans, as render.DynamicObject."""
-        from sim_bridge.models import MESSENGER_HEIGHT_M, PACKAGE_HEIGHT_M, human_faces, robot_faces, shadow_faces
+        from sim_bridge.models import MESSENGER_HEIGHT_M, PACKAGE_HEIGHT_M, human_faces, robot_faces
         from sim_bridge.render import DynamicObject
 
         cache = getattr(self, "_robot_faces", None)
@@ -685,8 +685,8 @@ class World:
             x, y, yaw = self.true_pose(name)
             h = PACKAGE_HEIGHT_M if r.spec.kind == "package" else MESSENGER_HEIGHT_M
             out.append(DynamicObject(r.spec.label, name, cache[r.spec.kind].transformed(x, y, yaw), (x, y, h / 2)))
-            out.append(DynamicObject("", f"{name}/shadow", shadow_faces(x, y, max(r.spec.radius_m, r.spec.width_m / 2) + 0.03),
-                                     (x, y, 0.0)))
+            shadow = self._shadow(max(r.spec.radius_m, r.spec.width_m / 2) + 0.03)
+            out.append(DynamicObject("", f"{name}/shadow", shadow.transformed(x, y, 0.0), (x, y, 0.0)))
         for name, hm in self.humans.items():
             x, y, hd, angles = self.human_state(name)
             key = (round(x, 4), round(y, 4), round(hd, 4), angles)
@@ -695,8 +695,16 @@ class World:
                 faces = human_faces(angles, x, y, hd, 0, shirt=hm.entry.shirt, trousers=hm.entry.trousers, dims=hm.dims)
                 self._human_face_cache[name] = cached = (key, faces)
             out.append(DynamicObject("person", name, cached[1], (x, y, hm.dims.hip_z)))
-            out.append(DynamicObject("", f"{name}/shadow", shadow_faces(x, y, 0.3), (x, y, 0.0)))
+            out.append(DynamicObject("", f"{name}/shadow", self._shadow(0.3).transformed(x, y, 0.0), (x, y, 0.0)))
         return out
+
+    def _shadow(self, radius: float):
+        from sim_bridge.models import shadow_faces
+
+        cache = self.__dict__.setdefault("_shadows", {})
+        if radius not in cache:
+            cache[radius] = shadow_faces(0.0, 0.0, radius)
+        return cache[radius]
 
     def render_camera(self, robot: str, want_truth_depth: bool = False):
         """Render ``robot``'s camera now -> ``sim_bridge.render.CameraFrame`` (deterministic per seed and frame)."""
