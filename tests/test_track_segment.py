@@ -155,3 +155,14 @@ def test_acceleration_ramps_are_corrected_when_known():
     assert plain[0].t_start - t0 == pytest.approx(v / (2 * acc), abs=0.02)  # the hinge sits mid-ramp
     assert fixed[0].t_start == pytest.approx(t0, abs=0.02)
     assert fixed[0].t_motion_end == pytest.approx(t1, abs=0.02)
+
+
+def test_driving_somewhere_and_stopping_is_not_a_gesture():
+    """An approach (or a departure): still, 1.5 m straight, still. It is not closed, so not a gesture."""
+    rng = np.random.default_rng(9)
+    phases = [Phase(7.0, 0.0, 0.0), Phase(10.0, 0.15, 0.0), Phase(8.0, 0.0, 0.0)]
+    t, truth, meas, est = _track(phases, 3.0, rng)
+    seg = GestureSegmenter()
+    out = [seg.feed(ti, x, y, True, (mx, my)) for ti, (x, y), (mx, my) in zip(t, est, meas, strict=True)]
+    assert not any(out)
+    assert seg.dropped["not a closed shape"] == 1

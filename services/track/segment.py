@@ -18,6 +18,9 @@ Convention (coordinated with the messenger, ``services/dance``)
 * A gesture starts with motion after the robot was seen still for at least
   ``min_lead_still_s`` (4.5 s: longer than a corner pause, so a track
   picked up mid-gesture does not yield a partial gesture).
+* Every shape (triangle, square, circle) ends where it began: a run whose
+  end is more than ``max_closure_m`` from its start (an approach, a
+  departure) is not a gesture.
 * A gesture is a run of motion whose pauses are all shorter than
   ``end_still_s`` (5 s, longer than any corner turn: 4 s for the triangle's
   120°, 3 s for a square's 90°). It ends when the robot has been still for
@@ -83,6 +86,7 @@ class SegmentParams:
     max_lost_s: float = 3.0  # a gesture is abandoned when the target is lost this long [s]
     min_lead_still_s: float = 4.5  # a gesture must start after this long seen still (a corner pause is shorter) [s]
     min_path_m: float = 0.3  # shorter paths are not gestures [m]
+    max_closure_m: float = 0.25  # gestures (triangle, square, circle) end where they began; farther apart: not one [m]
     path_sample_s: float = 0.5  # path length is measured on points this far apart, so jitter does not add up [s]
     min_motion_s: float = 1.5  # gestures with less motion than this are dropped [s]
     max_gesture_s: float = 180.0  # longer runs are not gestures (the robot is just driving) [s]
@@ -477,6 +481,16 @@ class GestureSegmenter:
         if moving < p.min_motion_s:
             self.dropped["too little motion"] += 1
             return None
+        raw_x = np.array([s.mx for s in samples])
+        raw_y = np.array([s.my for s in samples])
+        before = (t >= t_start - 1.0) & (t <= t_start)
+        after = (t >= t_stop) & (t <= t_stop + 1.0)
+        if before.any() and after.any():
+            gap = math.hypot(float(np.median(raw_x[after]) - np.median(raw_x[before])),
+                             float(np.median(raw_y[after]) - np.median(raw_y[before])))
+            if gap > p.max_closure_m:
+                self.dropped["not a closed shape"] += 1
+                return None
         return Gesture(t=t[keep], x=all_x[keep], y=all_y[keep], t_start=t_start, t_motion_end=t_stop, t_end=t_stop + p.final_turn_s,
                        path_m=path, motions=tuple((float(b), float(e)) for b, e in act.motions))
 
