@@ -86,9 +86,15 @@ class DanceParams:
     max_linear_m_s, max_angular_rad_s : float
         Command limits (TurtleBot3 Burger: 0.22 m/s, 2.84 rad/s).
     angle_tol_rad, along_tol_m : float
-        A segment is finished when its time is up and its error is below these.
+        A segment is finished when its time is up and its error is below these;
+        what is left is corrected by the next segment, which is planned from
+        the planned (not the measured) heading.
     grace_s : float
         Longest a segment may run past its time to reach its tolerance [s].
+    resync_s : float
+        A segment that ends at most this late [s] (control-tick quantisation,
+        a lagging base) hands over at its *planned* end time, so the next one
+        catches up and the lateness does not add up over the gesture.
     observer_yaw_offset_rad : float
         The messenger's heading in the package robot's frame is π + this [rad].
     """
@@ -108,9 +114,10 @@ class DanceParams:
     k_heading: float = 2.0  # [1/s]
     max_linear_m_s: float = 0.22  # [m/s]
     max_angular_rad_s: float = 2.84  # [rad/s]
-    angle_tol_rad: float = math.radians(1.0)  # [rad]
-    along_tol_m: float = 0.01  # [m]
+    angle_tol_rad: float = math.radians(3.0)  # [rad]
+    along_tol_m: float = 0.02  # [m]
     grace_s: float = 1.5  # [s]
+    resync_s: float = 0.3  # [s]
     observer_yaw_offset_rad: float = 0.0  # [rad]
 
 
@@ -308,6 +315,7 @@ class DanceController:
     index: int = 0
     aborted: bool = False
     _state: _SegState | None = None
+    _next_t0: float | None = None
     _planned_yaw: float | None = None
     _elapsed_before: float = 0.0
     _t_start: float | None = None
@@ -344,13 +352,16 @@ class DanceController:
             if self._state is None:
                 if self._planned_yaw is None:
                     self._planned_yaw = odom.yaw
-                self._state = _SegState(t, odom.x, odom.y, self._planned_yaw, 0.0, odom.yaw)
+                t0 = t if self._next_t0 is None else self._next_t0
+                self._state = _SegState(t0, odom.x, odom.y, self._planned_yaw, 0.0, odom.yaw)
             cmd = self._run(seg, odom, t)
             if cmd is not None:
                 return CmdVel(linear=cmd[0], angular=cmd[1], stamp=max(0.0, float(t))), self.progress(t)
             # segment finished: the next plans from the *planned* heading, so errors do not accumulate
             if seg.kind in ("turn", "arc"):
                 self._planned_yaw = self._state.yaw0 + seg.amount
+            planned_end = self._state.t0 + seg.duration_s
+            self._next_t0 = planned_end if t - planned_end <= self.params.resync_s else t
             self._elapsed_before += seg.duration_s
             self.index += 1
             self._state = None
