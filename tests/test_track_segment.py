@@ -149,8 +149,9 @@ def test_acceleration_ramps_are_corrected_when_known():
     s = np.where(after > 0, 0.5 * v * t_acc + v * cruise + v * np.minimum(after, t_dec)
                  - 0.5 * dec * np.minimum(after, t_dec) ** 2, s)
     x, y = 2.0 - s, np.zeros_like(s)
-    plain = segment_track(t, x, y, params=SegmentParams(min_path_m=0.2, min_motion_s=1.0))
-    fixed = segment_track(t, x, y, params=SegmentParams(min_path_m=0.2, min_motion_s=1.0, accel_m_s2=acc, decel_m_s2=dec))
+    open_side = {"min_path_m": 0.2, "min_motion_s": 1.0, "max_closure_m": math.inf}
+    plain = segment_track(t, x, y, params=SegmentParams(**open_side))
+    fixed = segment_track(t, x, y, params=SegmentParams(**open_side, accel_m_s2=acc, decel_m_s2=dec))
     assert len(plain) == len(fixed) == 1
     assert plain[0].t_start - t0 == pytest.approx(v / (2 * acc), abs=0.02)  # the hinge sits mid-ramp
     assert fixed[0].t_start == pytest.approx(t0, abs=0.02)
