@@ -154,7 +154,7 @@ class Harness:
 def test_service_goal_to_cmd_vel_and_emergency_stop():
     h = Harness()
     h.at(0.0)
-    assert h.states[-1].state == "idle" and h.cmds[-1].linear == 0.0
+    assert h.states[-1].state == "idle" and h.cmds == []  # idle: the base is left alone
     h.send(keys.goal("pkg"), Goal(x=10.0, y=3.0, stamp=0.05))
     h.at(0.1)
     assert h.states[-1].state == "going_to_goal" and h.cmds[-1].linear > 0.0
@@ -178,18 +178,18 @@ def test_service_survives_bad_input():
     h.io.publish(keys.goal("pkg"), encode(Classification(shape="circle", confidence=0.9)))  # wrong type
     h.send(keys.track_estimate("pkg"), TrackEstimate(label="person", x=1.0, map_x=math.nan, stamp=0.05))
     h.at(0.1)
+    assert h.states[-1].state == "idle" and h.cmds == []  # nothing moved
     assert sum(h.svc.rejects.values()) == 5
     h.send(keys.human_command("pkg"), HumanCommand(command="go_to", confidence=0.9, target_x=math.nan, stamp=0.1))
     h.svc.step()
-    assert h.svc.rejects["bad HumanCommand"] == 2 and h.cmds[-1].linear == 0.0
+    assert h.svc.rejects["bad HumanCommand"] == 2
     h.io.publish(keys.odom("pkg"), b"\x93garbage")  # odometry is a latest-value slot: bad newest sample
     h.svc.step()
     assert h.svc.rejects["bad Odometry"] == 1
-    assert h.states[-1].state == "idle" and h.cmds[-1].linear == 0.0
     # An unreachable/invalid goal: no motion, clear status.
     h.send(keys.goal("pkg"), Goal(x=7.5, y=5.3, stamp=0.15))  # on the conveyor
     h.at(0.2)
-    assert h.cmds[-1].linear == 0.0 and "inside an obstacle" in h.states[-1].detail
+    assert h.cmds == [] and "inside an obstacle" in h.states[-1].detail
     h.svc.close()
 
 
@@ -260,3 +260,53 @@ def test_bench_script_runs(capsys, depot_path):
     out = capsys.readouterr().out
     assert out.count("A* corner to corner") == 2 and "status ok" in out and "DWA step" in out
     assert bench.main(["--map", "/no/such.yaml"]) == 2
+
+
+def test_service_sends_one_zero_command_when_it_lets_go():
+    h = Harness()
+    h.at(0.0)
+    h.send(keys.human_command("pkg"), HumanCommand(command="follow_me", confidence=0.9, stamp=0.05))
+    h.at(0.1)
+    h.at(0.2)
+    assert h.states[-1].state == "following_human" and len(h.cmds) == 2  # in control: a command every tick
+    h.svc.behaviour._enter("idle", "test: let go", 0.25)
+    h.at(0.3)
+    h.at(0.4)
+    h.at(0.5)
+    assert len(h.cmds) == 3 and (h.cmds[-1].linear, h.cmds[-1].angular) == (0.0, 0.0)  # one zero, then silence
+
+
+def test_messenger_role_never_drives_but_enforces_the_stop():
+    from shared.messages import GestureProgress
+
+    bus = InProcessBus()
+    svc = PlanService(bus.transport(), "messenger", plan_service.builtin_testbed_map(), role="messenger", worker="w")
+    io = bus.transport()
+    cmds, states = [], []
+    io.subscribe(keys.cmd_vel("messenger"), lambda k, p: cmds.append(decode(p, CmdVel)))
+    io.subscribe(keys.behaviour_state("messenger"), lambda k, p: states.append(decode(p, BehaviourState)))
+
+    def at(t, *msgs):
+        for key, msg in msgs:
+            io.publish(key, encode(msg))
+        io.publish(keys.clock("messenger"), encode(Clock(stamp=t)))
+        svc.step()
+
+    at(0.0)
+    at(0.1, (keys.human_command("messenger"), HumanCommand(command="go_to", confidence=0.9, target_x=8.0,
+                                                           target_y=2.0, stamp=0.1)))
+    assert states[-1].state == "approaching"
+    at(0.2, (keys.gesture_progress("messenger"), GestureProgress(shape="triangle", phase="side1", fraction=0.2)))
+    assert states[-1].state == "drawing" and cmds == []  # the dance service drives, not plan
+    at(0.3, (keys.human_command("messenger"), HumanCommand(command="stop", confidence=0.9, stamp=0.3)))
+    at(0.4)
+    assert states[-1].state == "stopped" and len(cmds) == 2 and all(c.emergency for c in cmds)
+    at(0.5, (keys.gesture_progress("messenger"), GestureProgress(shape="triangle", phase="aborted", aborted=True)))
+    assert states[-1].state == "stopped"
+    at(0.6, (keys.human_command("messenger"), HumanCommand(command="follow_me", confidence=0.9, stamp=0.6)))
+    n = len(cmds)
+    at(0.7)
+    assert states[-1].state == "approaching" and len(cmds) == n  # back to the dance service
+    svc.close()
+    assert plan_service.default_role("messenger") == "messenger"
+    assert plan_service.default_role("package") == "package"

@@ -53,7 +53,8 @@ class SimLoop:
             self.b.on_track(track, now)
         out = self.b.tick(now)
         cmd = out.cmd
-        assert self.w.set_cmd_vel(self.robot, cmd.linear, cmd.angular, stamp=cmd.stamp, emergency=cmd.emergency)
+        if out.in_control:  # as the service publishes (see Decision); otherwise the base times out by itself
+            assert self.w.set_cmd_vel(self.robot, cmd.linear, cmd.angular, stamp=cmd.stamp, emergency=cmd.emergency)
         self.last = out
         return out
 

@@ -139,10 +139,20 @@ class BehaviourParams:
 
 @dataclass
 class Decision:
-    """What one tick produces."""
+    """What one tick produces.
+
+    ``cmd`` is only to be published when ``in_control``: while the robot
+    drives (going to a goal, following), is stopped (the emergency stop is
+    repeated every tick), or on the first tick after either (one zero
+    command). In the other states this service leaves the base alone, so it
+    never fights another publisher of the same robot's cmd_vel (the
+    messenger's dance service); the base stops by itself 0.5 s after the
+    last command anyway.
+    """
 
     cmd: CmdVel
     state: BehaviourState
+    in_control: bool = True
 
 
 @dataclass
@@ -176,6 +186,7 @@ class Behaviour:
         self._boxes: dict[str, _BoxTarget] = {}  # per label: the best box of the latest frame (no-depth fallback)
         self._expect_goal_until = -math.inf
         self._last_target_seen = -math.inf
+        self._was_controlling = False
 
     # ------------------------------------------------------------------ state
     def _enter(self, state: str, detail: str, now: float) -> None:
@@ -379,8 +390,12 @@ class Behaviour:
         v, w, emergency = self._decide(now)
         if not (math.isfinite(v) and math.isfinite(w)):  # never publish garbage
             v, w = 0.0, 0.0
+        controlling = self.state in (GOING, FOLLOW_MESSENGER, FOLLOW_HUMAN, STOPPED)
+        in_control = controlling or self._was_controlling
+        self._was_controlling = controlling
         cmd = CmdVel(linear=float(v), angular=float(w), emergency=emergency, stamp=max(now, 0.0))
-        return Decision(cmd=cmd, state=BehaviourState(state=self.state, detail=self.detail[:200], stamp=max(now, 0.0)))
+        return Decision(cmd=cmd, state=BehaviourState(state=self.state, detail=self.detail[:200], stamp=max(now, 0.0)),
+                        in_control=in_control)
 
     def _decide(self, now: float) -> tuple[float, float, bool]:
         p = self.params
@@ -467,3 +482,68 @@ class Behaviour:
         self.detail = f"following the {who} at {rng:.2f} m ({source}; set {fparams.set_distance_m:.2f} m)" + \
             ("" if ok else "; obstacle ahead, slowed")
         return v, w, False
+
+
+MESSENGER_COMMANDS = ("go_to", "follow_messenger", "follow_me")
+
+
+class MessengerBehaviour:
+    """The plan service's part on the messenger robot: emergency stop and state, never driving.
+
+    On the messenger the human's go_to / follow commands are the dance
+    service's job (approach the package robot, draw the shape). This machine
+    only mirrors what happens, with the messenger-side states of
+    :attr:`~shared.messages.BehaviourState.STATES`: ``approaching`` after
+    such a command, ``drawing`` while the dance service reports gesture
+    progress, ``idle`` when it is done; and it enforces the emergency stop:
+    ``stopped`` from any state, with an emergency CmdVel every tick, until a
+    new human command (which the dance service then carries out).
+
+    >>> from shared.messages import GestureProgress
+    >>> m = MessengerBehaviour()
+    >>> m.on_command(HumanCommand(command="follow_me", confidence=0.9), 0.0); m.state
+    True
+    'approaching'
+    >>> m.on_progress(GestureProgress(shape="square", phase="side1"), 1.0); m.state
+    True
+    'drawing'
+    >>> m.tick(1.1).in_control
+    False
+    """
+
+    def __init__(self, params: BehaviourParams | None = None) -> None:
+        self.params = params or BehaviourParams()
+        self.state = IDLE
+        self.detail = "waiting for a human command"
+
+    def on_command(self, command: HumanCommand, now: float) -> bool:
+        p = self.params
+        if command.command == "stop":
+            if command.confidence < p.min_stop_confidence:
+                return False
+            self.state, self.detail = STOPPED, f"emergency stop by {command.human or 'a human'}"
+            return True
+        if command.command in MESSENGER_COMMANDS and command.confidence >= p.min_command_confidence:
+            self.state, self.detail = "approaching", f"{command.command}: the dance service approaches the package robot"
+            return True
+        return False
+
+    def on_progress(self, progress, now: float) -> bool:
+        """GestureProgress from the dance service."""
+        if self.state == STOPPED:
+            return False
+        if progress.done or progress.aborted:
+            self.state = IDLE
+            self.detail = f"{progress.shape} {'aborted' if progress.aborted else 'drawn'}"
+        else:
+            self.state = "drawing"
+            self.detail = f"drawing a {progress.shape}: {progress.phase} ({100 * progress.fraction:.0f} %)"
+        return True
+
+    def tick(self, now: float) -> Decision:
+        """The state; a command (an emergency stop) only while stopped."""
+        stopped = self.state == STOPPED
+        stamp = max(now, 0.0)
+        return Decision(cmd=CmdVel(emergency=stopped, stamp=stamp),
+                        state=BehaviourState(state=self.state, detail=self.detail[:200], stamp=stamp),
+                        in_control=stopped)

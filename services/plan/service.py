@@ -37,11 +37,20 @@ import numpy as np
 
 from shared import keys
 from shared.maps import MapError, OccupancyMap, load_map
-from shared.messages import CameraInfo, Classification, Detections, Goal, HumanCommand, Odometry, TrackEstimate
+from shared.messages import (
+    CameraInfo,
+    Classification,
+    Detections,
+    GestureProgress,
+    Goal,
+    HumanCommand,
+    Odometry,
+    TrackEstimate,
+)
 from shared.service import Service, Transport, run_service, service_parser
 
 from .astar import PlanResult, plan_path
-from .behaviour import Behaviour, BehaviourParams
+from .behaviour import Behaviour, BehaviourParams, MessengerBehaviour
 from .costmap import Costmap, CostmapParams, build_costmap, occupancy_from_polygons
 from .dwa import RobotLimits
 from .navigate import NavParams
@@ -197,22 +206,42 @@ def _cli_main(argv: list[str]) -> int:
 # --------------------------------------------------------------------------
 
 
+ROLES = ("package", "messenger")
+
+
+def default_role(robot: str) -> str:
+    """``messenger`` for robot ids starting with "messenger", else ``package`` (override with --role)."""
+    return "messenger" if robot.startswith("messenger") else "package"
+
+
 class PlanService(Service):
-    """Feeds the behaviour state machine and publishes its commands (see the module docstring)."""
+    """Feeds the behaviour state machine and publishes its commands (see the module docstring).
+
+    ``role="package"``: the full :class:`~services.plan.behaviour.Behaviour`.
+    ``role="messenger"``: :class:`~services.plan.behaviour.MessengerBehaviour`
+    (state and emergency stop only; the dance service drives the messenger).
+    """
 
     def __init__(self, transport: Transport, robot: str, occupancy: OccupancyMap | None = None,
-                 params: BehaviourParams | None = None, rate_hz: float = 10.0, worker: str | None = None) -> None:
+                 params: BehaviourParams | None = None, rate_hz: float = 10.0, worker: str | None = None,
+                 role: str = "package") -> None:
         super().__init__(transport, robot, NAME, worker)
-        self.behaviour = Behaviour(occupancy, params)
+        if role not in ROLES:
+            raise ValueError(f"role {role!r} not one of {ROLES}")
+        self.role = role
+        self.behaviour = Behaviour(occupancy, params) if role == "package" else MessengerBehaviour(params)
         self.period_s = 1.0 / rate_hz
-        self.odom = self.latest(keys.odom(robot), Odometry, drives_clock=True)
-        self.tracks = self.queue(keys.track_estimate(robot), TrackEstimate, maxlen=64, drives_clock=True)
-        self.shapes = self.queue(keys.shape(robot), Classification, maxlen=8)
-        self.goals = self.queue(keys.goal(robot), Goal, maxlen=8)
         self.commands = self.queue(keys.human_command(robot), HumanCommand, maxlen=16)
-        # Boxes for following without depth (box-size ranging); sensor streams, newest only.
-        self.detections = self.latest(keys.detections(robot), Detections)
-        self.camera_info = self.latest(keys.camera_info(robot), CameraInfo)
+        self.odom = self.latest(keys.odom(robot), Odometry, drives_clock=True)
+        if role == "package":
+            self.tracks = self.queue(keys.track_estimate(robot), TrackEstimate, maxlen=64, drives_clock=True)
+            self.shapes = self.queue(keys.shape(robot), Classification, maxlen=8)
+            self.goals = self.queue(keys.goal(robot), Goal, maxlen=8)
+            # Boxes for following without depth (box-size ranging); sensor streams, newest only.
+            self.detections = self.latest(keys.detections(robot), Detections)
+            self.camera_info = self.latest(keys.camera_info(robot), CameraInfo)
+        else:
+            self.progress = self.queue(keys.gesture_progress(robot), GestureProgress, maxlen=32)
         self._info: CameraInfo | None = None
         self._last_tick = -math.inf
         self.ticks = 0
@@ -227,7 +256,15 @@ class PlanService(Service):
             if b.on_command(cmd, now) and cmd.command == "stop":
                 stop = True
                 self.log.warning("emergency stop (%s, confidence %.2f)", cmd.human or "human", cmd.confidence)
-        odom = self.odom.take()
+        odom = self.odom.take()  # drives the clock in both roles
+        if self.role == "messenger":
+            for progress in self.progress.drain():
+                b.on_progress(progress, now)
+            return stop
+        self._feed_package(b, now, odom)
+        return stop
+
+    def _feed_package(self, b: Behaviour, now: float, odom: Odometry | None) -> None:
         if odom is not None and not b.on_odometry(odom, now):
             self.reject("bad Odometry", "non-finite values")
         for track in self.tracks.drain():
@@ -252,7 +289,6 @@ class PlanService(Service):
                 continue
             b.on_goal(goal, now)
             self.log.info("goal (%.2f, %.2f): %s", goal.x, goal.y, b.detail)
-        return stop
 
     def step(self) -> None:
         stop = self._feed(self.now())
@@ -265,7 +301,8 @@ class PlanService(Service):
         self._last_tick = now
         self.ticks += 1
         self.processed += 1
-        self.publish(keys.cmd_vel(self.robot), decision.cmd)
+        if decision.in_control:  # otherwise leave the base to whoever drives it (see Decision)
+            self.publish(keys.cmd_vel(self.robot), decision.cmd)
         self.publish(keys.behaviour_state(self.robot), decision.state)
 
 
@@ -276,6 +313,9 @@ def _service_parser() -> argparse.ArgumentParser:
     parser.add_argument("--map", default=None, help="map_server YAML or 'testbed' (without a map: no goals, following only)")
     parser.add_argument("--pose", default="0,0,0", help="map pose of the odometry origin X,Y,YAW [m, m, rad]")
     parser.add_argument("--rate", type=float, default=10.0, help="control rate [Hz of sim time] (default 10)")
+    parser.add_argument("--role", choices=ROLES, default=None,
+                        help="package: full behaviour; messenger: state + emergency stop only, the dance service "
+                             "drives (default: messenger for robot ids starting with 'messenger', else package)")
     return parser
 
 
@@ -293,7 +333,8 @@ def _service_main(argv: list[str]) -> int:
     params = BehaviourParams(nav=NavParams(), start_pose=start)
 
     def factory(transport: Transport, ns: argparse.Namespace) -> PlanService:
-        return PlanService(transport, ns.robot, occupancy, params, rate_hz=args.rate, worker=ns.worker)
+        role = ns.role or default_role(ns.robot)
+        return PlanService(transport, ns.robot, occupancy, params, rate_hz=args.rate, worker=ns.worker, role=role)
 
     return run_service(argv, parser, factory)
 
