@@ -17,11 +17,19 @@ is printed too).
 **Service.** A thin shell over :class:`services.plan.behaviour.Behaviour`:
 it subscribes the robot's odometry, detections and camera info (latest
 values), track estimates, classified shapes, decoded goals and human
-commands (bounded queues: none may be skipped), feeds them to the state machine, and at ``--rate`` Hz of sim (or
-sensor) time publishes a :class:`~shared.messages.CmdVel` on
-``waggle/<robot>/base/cmd_vel`` and the :class:`~shared.messages.BehaviourState`
-on ``waggle/<robot>/plan/state``. A ``stop`` command is acted on in the same
-step it arrives, without waiting for the next tick.
+commands (bounded queues: none may be skipped), feeds them to the state
+machine, and at ``--rate`` Hz of sim (or sensor) time publishes the
+:class:`~shared.messages.BehaviourState` on ``waggle/<robot>/plan/state`` and,
+while it is in control of the base (driving, following, stopped; see
+:class:`~services.plan.behaviour.Decision`), a :class:`~shared.messages.CmdVel`
+on ``waggle/<robot>/base/cmd_vel``. A ``stop`` command is acted on in the
+same step it arrives, without waiting for the next tick.
+
+With ``--role messenger`` (the default for robot ids starting with
+"messenger") it runs :class:`~services.plan.behaviour.MessengerBehaviour`
+instead: the messenger's state (approaching, drawing, from the human's
+commands and the dance service's GestureProgress) and the emergency stop;
+the dance service does the driving.
 """
 
 from __future__ import annotations
