@@ -22,7 +22,9 @@ Rules:
   :meth:`Behaviour.tick` (and every one after) outputs a zero
   :class:`~shared.messages.CmdVel` with ``emergency=True``, which the base
   brakes at its emergency deceleration (:class:`RobotLimits`
-  ``estop_decel_m_s2`` = 4 m/s^2: 0.7 m/s to rest in 0.175 s). Only a new
+  ``estop_decel_m_s2`` documents 4 m/s^2: 0.7 m/s to rest in 0.175 s; the
+  requirement, 0.2 s, needs at least 3.5 m/s^2, which is what the
+  simulator's base applies). Only a new
   explicit human command (``go_to``, ``follow_me``, ``follow_messenger``)
   leaves ``stopped``; gestures and decoded goals are ignored while stopped.
 * **Gestures.** circle -> follow the messenger; square -> follow the human;
@@ -33,7 +35,15 @@ Rules:
 * **Never act on stale or bad data.** No fresh odometry: no motion. A follow
   target not seen for ``track_timeout_s``: no motion (``target lost``), and
   after ``follow_lost_s`` back to watching. Every command is checked against
-  the map and the tracked obstacles before it is sent (DWA's check).
+  the map and the tracked obstacles before it is sent (DWA's check); when
+  DWA finds no admissible velocity the robot brakes at the emergency rate.
+* **Following** uses the depth track (TrackEstimate) when there is one, and
+  otherwise the detection box (:meth:`Behaviour.on_detections`, box-size
+  ranging as in the paper).
+* **Commands only while in control** (see :class:`Decision`).
+
+:class:`MessengerBehaviour` is the messenger robot's counterpart: state and
+emergency stop only.
 
 The machine is pure logic over messages and the caller's clock (sim or
 sensor time); :mod:`services.plan.service` wires it to zenoh.
