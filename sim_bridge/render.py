@@ -85,6 +85,31 @@ class RenderParams:
     min_box_pixels: int = 30  # ground-truth boxes with fewer visible pixels are dropped
     min_visible_fraction: float = 0.05
 
+    def __post_init__(self) -> None:
+        _check_numbers(self, "render", skip=("depth_noise", "blur", "light_dir", "background_rgb"))
+        if not 0 < self.min_range_m < self.max_range_m <= 65.0:
+            raise ValueError("render: need 0 < min_range_m < max_range_m <= 65")
+        if not 0.0 <= self.edge_dropout <= 1.0 or not 0.0 <= self.jitter <= 1.0:
+            raise ValueError("render: edge_dropout and jitter must lie in [0, 1]")
+        if self.subpixel < 0 or self.baseline_m <= 0 or self.rgb_noise_std < 0 or self.near_m <= 0:
+            raise ValueError("render: subpixel, rgb_noise_std >= 0 and baseline_m, near_m > 0 needed")
+        if len(tuple(self.light_dir)) != 3 or len(tuple(self.background_rgb)) != 3:
+            raise ValueError("render: light_dir and background_rgb need 3 values")
+        if int(self.cull_rays) < 8:
+            raise ValueError("render: cull_rays must be >= 8")
+
+
+def _check_numbers(obj, what: str, skip: tuple[str, ...] = ()) -> None:
+    """Every field of a parameter dataclass (but ``skip``) must be a finite number."""
+    import dataclasses
+
+    for f in dataclasses.fields(obj):
+        if f.name in skip:
+            continue
+        v = getattr(obj, f.name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ValueError(f"{what}: {f.name} must be a finite number, not {v!r}")
+
 
 @dataclass
 class GroundTruthBox:
@@ -588,6 +613,11 @@ class LandmarkNoise:
     z_std: float = 0.02  # [normalised units] depth noise
     dropout: float = 0.02  # probability that a landmark is reported with low visibility at a random spot
     occlusion_tolerance_m: float = 0.12  # a landmark behind the rendered depth by more than this is occluded
+
+    def __post_init__(self) -> None:
+        _check_numbers(self, "landmark_noise")
+        if min(self.pixel_std, self.z_std, self.occlusion_tolerance_m) < 0 or not 0.0 <= self.dropout <= 1.0:
+            raise ValueError("landmark_noise: stds and tolerance must be >= 0, dropout in [0, 1]")
 
 
 def project_landmarks(points_map: np.ndarray, pose: tuple[float, float, float], info: CameraInfo,

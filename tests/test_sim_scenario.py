@@ -55,6 +55,8 @@ def with_change(path: list, value):
     (["map"], "builtin:mars", "map"),
     (["seed"], -1, "seed"),
     (["render"], {"jiter": 0.3}, "render.jiter"),
+    (["render"], {"jitter": "lots"}, "render"),
+    (["landmark_noise"], {"pixel_std": -1}, "landmark_noise"),
     (["colour"], "red", "colour"),
 ])
 def test_a_bad_scenario_names_the_field(path, value, field):
