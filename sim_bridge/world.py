@@ -109,6 +109,14 @@ class CameraSpec:
     rate_hz: float = 30.0  # [Hz] of sim time
 
     def __post_init__(self) -> None:
+        for name in ("width", "height", "hfov_deg", "mount_height_m", "tilt_down_deg", "mount_x_m", "rate_hz"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"camera {name} must be a finite number, not {v!r}")
+        if not isinstance(self.has_depth, bool):
+            raise ValueError("camera has_depth must be true or false")
+        if abs(self.mount_x_m) > 2.0:
+            raise ValueError("camera mount_x_m must lie in [-2, 2]")
         if not (16 <= int(self.width) <= 4096 and 16 <= int(self.height) <= 4096):
             raise ValueError("camera width/height must lie in [16, 4096]")
         if not 10.0 <= float(self.hfov_deg) <= 150.0:
