@@ -32,7 +32,7 @@ def box_of(x: float, y: float, height: float, half: float) -> Box:
 
 
 @pytest.mark.parametrize("x, y, height, half, method", [
-    (1.0, 0.0, 0.26, 0.07, "top"),  # a messenger close by: its bottom is below the image
+    (1.0, 0.0, 0.26, 0.07, "top"),  # a messenger close by: bottom below the image; flat top: off by <= a radius
     (2.0, 0.3, 0.26, 0.07, "floor"),
     (3.5, -0.8, 0.26, 0.07, "floor"),
     (3.0, -0.5, 1.45, 0.177, "height"),  # a package robot (taller than the camera), all in view
@@ -43,7 +43,8 @@ def box_of(x: float, y: float, height: float, half: float) -> Box:
 def test_box_ranging_recovers_the_position(x, y, height, half, method):
     got = box_range_bearing(box_of(x, y, height, half), INFO, height, near_surface_m=half)
     assert got.method == method
-    assert got.range_m == pytest.approx(math.hypot(x, y), rel=0.03)
+    tolerance = half + 0.01 if method == "top" else 0.03 * math.hypot(x, y)
+    assert got.range_m == pytest.approx(math.hypot(x, y), abs=tolerance)
     assert got.bearing_rad == pytest.approx(math.atan2(y, x), abs=0.03)
 
 

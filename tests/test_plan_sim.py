@@ -264,3 +264,37 @@ def test_depot_map_between_the_shelves():
         assert "reached" in out.state.detail, out.state.detail
         assert math.hypot(x - goal[0], y - goal[1]) < 0.15
     assert loop.collisions == [], loop.collisions[:3]
+
+
+@pytest.mark.parametrize("kind, distance_m, lateral_m, method", [
+    ("messenger", 1.0, 0.0, "top"),  # at its following distance the messenger's bottom is below the image
+    ("messenger", 1.5, 0.5, "floor"),
+    ("messenger", 3.0, 0.0, "floor"),
+    ("package", 2.0, 0.5, "floor"),
+    ("package", 4.0, 0.0, "height"),
+    ("person", 1.5, 0.0, "floor"),  # the human following distance: head cut, feet visible
+    ("person", 3.0, 0.5, "floor"),
+    ("person", 5.0, 0.5, "height"),  # whole body in view: box size
+])
+def test_box_ranging_on_rendered_boxes(kind, distance_m, lateral_m, method):
+    """Box-only ranging (no depth) against the simulator's rendered models and their ground-truth boxes."""
+    from services.plan.follow import box_range_bearing
+    from shared.messages import Box
+
+    scenario = {"robots": [{"name": "observer", "kind": "package", "pose": [2.0, 3.0, 0]}], "humans": []}
+    where = [2.0 + distance_m, 3.0 + lateral_m, 180]
+    if kind == "person":
+        scenario["humans"].append({"name": "alice", "pose": where, "body": "neutral"})
+        label = "person"
+    else:
+        scenario["robots"].append({"name": "target", "kind": kind, "pose": where})
+        label = world_mod.ROBOT_KINDS[kind].label
+    world = World.from_scenario(scenario, seed=1)
+    frame = world.render_camera("observer")
+    (gt,) = [b for b in frame.boxes if b.label == label]
+    p = BehaviourParams()
+    got = box_range_bearing(Box(label=label, x1=gt.x1, y1=gt.y1, x2=gt.x2, y2=gt.y2), world.camera_info("observer"),
+                            p.target_height_m[label], p.near_surface_m[label], p.target_width_m[label])
+    assert got.method == method
+    assert got.range_m == pytest.approx(math.hypot(distance_m, lateral_m), abs=0.06)
+    assert math.degrees(got.bearing_rad) == pytest.approx(math.degrees(math.atan2(lateral_m, distance_m)), abs=2.5)

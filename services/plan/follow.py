@@ -131,8 +131,8 @@ def box_range_bearing(box: Box, info: CameraInfo, target_height_m: float, near_s
     The bottom edge (and the top edge of a target taller than the camera)
     is the target's near surface, so ``near_surface_m`` [m] (its radius) is
     added along the ray to reach the centre; the top edge of a lower target
-    is its far edge, so it is subtracted there. Range and bearing are from
-    the robot's centre, on the ground plane.
+    is taken as its centre. Range and bearing are from the robot's centre,
+    on the ground plane.
     """
     u = 0.5 * (box.x1 + box.x2)
     v = 0.5 * (box.y1 + box.y2)
@@ -155,13 +155,15 @@ def box_range_bearing(box: Box, info: CameraInfo, target_height_m: float, near_s
             point = origin + dist * np.array([centre_ray[0] / horiz, centre_ray[1] / horiz, 0.0])
             method = "height"
     taller = target_height_m > origin[2]
-    sign = 1.0  # + near surface to centre, - far edge to centre
+    sign = 1.0  # 1: the edge is the near surface (add the radius); 0: the edge is over the centre
     if point is None and not cut_bottom:
         point, method = floor_intersection(_vertical_line_u(u, v, box.y2, info), box.y2, info), "floor"
     if point is None and not cut_top:
         point = floor_intersection(_vertical_line_u(u, v, box.y1, info), box.y1, info, height_m=target_height_m)
         method = "top"
-        sign = 1.0 if taller else -1.0
+        # A taller target's top edge is its near surface; a lower one's is the highest thing on it seen from
+        # above (the far edge of a flat top, a mast near the centre): take its centre, off by at most a radius.
+        sign = 1.0 if taller else 0.0
     cut_side = box.x1 <= border_px or box.x2 >= info.width - 1 - border_px
     if point is None and math.isfinite(target_width_m) and target_width_m > 0 and box.x2 > box.x1 and not cut_side:
         z = info.fx * target_width_m / (box.x2 - box.x1)  # optical depth ~ horizontal distance for a small tilt
