@@ -62,8 +62,8 @@ from shared.messages import (
     Detections,
     Image,
     Message,
-    PoseLandmarks,
     Pose2D,
+    PoseLandmarks,
     SimPoses,
 )
 from sim_bridge.world import World

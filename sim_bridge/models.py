@@ -71,8 +71,9 @@ def robot_faces(kind: str) -> FaceSet:
 
 
 def human_faces(pose: str | PoseAngles | dict, x: float, y: float, heading: float, obj: int,
-                shirt=(60, 90, 160), trousers=(50, 50, 70), skin=(200, 160, 130), dims: BodyDims = BodyDims()) -> FaceSet:
+                shirt=(60, 90, 160), trousers=(50, 50, 70), skin=(200, 160, 130), dims: BodyDims | None = None) -> FaceSet:
     """Map-frame faces of a person in ``pose`` at (x, y) facing ``heading`` [rad]."""
+    dims = dims or BodyDims()
     j = skeleton_body(pose, dims)
     fwd = np.array([1.0, 0.0, 0.0])
     parts = []

@@ -294,7 +294,6 @@ class Renderer:
         if st is None or st.box_index_grid is None or self.walls.count == 0:
             return none
         occ = st.occupancy
-        grid = st.box_index_grid
         res = occ.resolution
         # azimuth span of the image in the map frame (the corners of a tilted camera reach widest)
         info = self.info
@@ -540,11 +539,11 @@ class Renderer:
         bx1 = np.clip(np.ceil(umax) + 1, 0, W).astype(np.int64)
         by0 = np.clip(np.floor(vmin), 0, H).astype(np.int64)
         by1 = np.clip(np.ceil(vmax) + 1, 0, H).astype(np.int64)
-        drawable = [q is not None and ok for q, ok in zip(polys, ((bx1 > bx0) & (by1 > by0)).tolist())]
+        drawable = [q is not None and ok for q, ok in zip(polys, ((bx1 > bx0) & (by1 > by0)).tolist(), strict=True)]
         # groups, cut into chunks of at most 255 faces (labels inside a chunk are uint8 for cv2.LUT)
         cuts = np.flatnonzero(np.diff(group)) + 1
         bounds = np.concatenate([[0], cuts, [n]]).tolist()
-        chunks = [(a, min(a + 255, b)) for a, b in zip(bounds[:-1], bounds[1:]) for a in range(a, b, 255)]
+        chunks = [(c, min(c + 255, e)) for b0, e in zip(bounds[:-1], bounds[1:], strict=True) for c in range(b0, e, 255)]
         uu, vv = self.u, self.v
         self._lap("setup")
         loc_a, loc_b, loc_c = (np.zeros(256, np.float32) for _ in range(3))

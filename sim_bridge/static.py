@@ -170,7 +170,7 @@ def merged_rectangles(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
         d = np.diff(padded[r])
         starts = np.flatnonzero(d == 1)
         ends = np.flatnonzero(d == -1)
-        runs = set(zip(starts.tolist(), ends.tolist()))
+        runs = set(zip(starts.tolist(), ends.tolist(), strict=True))
         for run in list(open_runs):
             if run not in runs:
                 r0 = open_runs.pop(run)

@@ -76,7 +76,7 @@ class TopView:
             colour = (70, 70, 70) if b.is_solid and b.name.startswith(("map:", "wall:")) else tuple(
                 int(c * (1.0 if b.is_solid else 0.6) + (0 if b.is_solid else 100)) for c in b.colour)
             cv2.fillConvexPoly(img, pts, colour, cv2.LINE_AA, 4)
-        for name, (x, y, yaw) in st.stations.items():
+        for name, (x, y, _yaw) in st.stations.items():
             c = self._ipx(x, y)
             cv2.drawMarker(img, c, (150, 60, 150), cv2.MARKER_DIAMOND, 10, 2)
             cv2.putText(img, name, (c[0] + 6, c[1] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (120, 40, 120), 1, cv2.LINE_AA)
@@ -98,7 +98,7 @@ class TopView:
                     colour = ROBOT_COLOURS.get(world.robot_kind(name), (0, 0, 0)) if name in world.robot_names else HUMAN_COLOUR
                     pts = np.round(self.px([t[0] for t in tr], [t[1] for t in tr]) * 16).astype(np.int32)
                     cv2.polylines(img, [pts], False, tuple(int(c * 0.6 + 100) for c in colour), 2, cv2.LINE_AA, 4)
-        for name, tr in (odom_trails or {}).items():
+        for tr in (odom_trails or {}).values():
             if len(tr) > 1:
                 pts = np.round(self.px([t[0] for t in tr], [t[1] for t in tr]) * 16).astype(np.int32)
                 cv2.polylines(img, [pts], False, (200, 60, 200), 1, cv2.LINE_AA, 4)

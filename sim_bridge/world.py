@@ -71,7 +71,7 @@ import collections
 import math
 import os
 import weakref
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -82,7 +82,8 @@ from shared.geometry import wrap_angle
 from shared.messages import CameraInfo, Collision, Odometry
 from sim_bridge.humans import BodyDims, PoseAngles, gait_angles, human_landmarks_3d
 from sim_bridge.scenario import BUILTIN_TESTBED, Scenario, load_scenario, parse_scenario
-from sim_bridge.static import StaticWorld, map_world, testbed_world
+from sim_bridge.static import StaticWorld, map_world
+from sim_bridge.static import testbed_world as _testbed_world
 
 CMD_TIMEOUT_S = 0.5  # [s] of sim time: a robot without a fresh command stops
 MAX_PLAUSIBLE_LINEAR = 10.0  # [m/s] beyond: garbage, rejected (as CmdVel.validate)
@@ -295,7 +296,7 @@ class World:
         self._steps = 0
         self._ss = np.random.SeedSequence(self.seed)
         if scenario.map == BUILTIN_TESTBED:
-            self.static: StaticWorld = testbed_world()
+            self.static: StaticWorld = _testbed_world()
         else:
             from shared.maps import load_map
 
@@ -651,8 +652,8 @@ class World:
     # ------------------------------------------------------------------ sensors
 
     def _renderer(self, robot: str):
-        from sim_bridge.models import package_box_faces
         from sim_bridge.faces import concat
+        from sim_bridge.models import package_box_faces
         from sim_bridge.render import Renderer, RenderParams
 
         rend = self._renderers.get(robot)

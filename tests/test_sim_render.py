@@ -67,7 +67,7 @@ def test_depth_at_a_box_centre_matches_the_distance_within_the_noise_model():
     uc, vc = int((b.x1 + b.x2) / 2), int((b.y1 + b.y2) / 2)
     # expected optical depth at that pixel: the ray through (uc, vc) meets the plane x_robot = 3.1
     c, s = math.cos(TILT), math.sin(TILT)
-    a, bb = (uc - INFO.cx) / INFO.fx, (vc - INFO.cy) / INFO.fy
+    bb = (vc - INFO.cy) / INFO.fy
     # robot-frame x of the ray point at optical depth z: 0.1 + z * (c - s * bb)  (optical y down, z fwd)
     z_expected = (3.1 - 0.1) / (c - s * bb)
     assert frame.depth_true_m[vc, uc] == pytest.approx(z_expected, abs=1e-3)
@@ -164,7 +164,7 @@ def test_world_cameras_are_deterministic_and_the_messenger_has_no_depth():
 def test_random_scene_frames_are_seeded_and_labelled():
     a = list(random_scene_frames(4, seed=9, width=320, height=240))
     b = list(random_scene_frames(4, seed=9, width=320, height=240))
-    assert all(np.array_equal(x[0], y[0]) for x, y in zip(a, b))
+    assert all(np.array_equal(x[0], y[0]) for x, y in zip(a, b, strict=True))
     labels = [box.label for _, _, boxes in a for box in boxes]
     assert labels and set(labels) <= {"messenger", "package_robot", "person"}
     for rgb, depth, boxes in a:
