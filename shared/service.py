@@ -38,6 +38,7 @@ import collections
 import logging
 import os
 import re
+import secrets
 import signal
 import socket
 import threading
@@ -301,7 +302,8 @@ class Inbox(Generic[M]):
 
 
 def default_worker_id() -> str:
-    raw = f"{socket.gethostname()}-{os.getpid()}".lower()
+    """host-pid-random: containers on the host network share the hostname and are all PID 1."""
+    raw = f"{socket.gethostname()}-{os.getpid()}-{secrets.token_hex(3)}".lower()
     return re.sub(r"[^a-z0-9_-]", "-", raw)[:64]
 
 
