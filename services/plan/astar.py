@@ -147,13 +147,15 @@ def astar_grid(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int
 
     h0 = octile(s)
     # Integer costs make equal-f ties exact, so the (f, h) tie-break really prefers cells near the goal.
-    heap = [(h0, h0, s)]
+    # The heap holds plain ints (f, h, cell) packed as ((f * hspan) + h) * n + cell: cheaper than tuples.
+    hspan = octile(0) + octile(n - 1) + 1  # > any h on this grid
+    heap = [(h0 * hspan + h0) * n + s]
     push, pop = heapq.heappush, heapq.heappop
     expanded = 0
     limit_hit = False
     found = False
     while heap:
-        _, _, u = pop(heap)
+        u = pop(heap) % n
         if closed[u]:
             continue
         if u == t:
@@ -178,7 +180,7 @@ def astar_grid(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int
                 r, c = divmod(v, w)
                 dr, dc = abs(r - gr), abs(c - gc)
                 hv = b * dc + a * (dr - dc) if dr > dc else b * dr + a * (dc - dr)
-                push(heap, (ng + hv, hv, v))
+                push(heap, ((ng + hv) * hspan + hv) * n + v)
     if not found:
         return GridSearch(cells=[], cost_cells=inf, expanded=expanded, limit_hit=limit_hit)
     cells = []
