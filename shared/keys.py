@@ -150,6 +150,11 @@ def sim_truth_boxes(robot: str) -> str:
     return f"{SIM_ROOT}/truth/boxes/{validate_robot_id(robot)}"
 
 
+def sim_human_control(human: str = "*") -> str:
+    """Sim only: a scripted human's orders (the demo plays the human through it)."""
+    return f"{SIM_ROOT}/control/human/{human if human == '*' else _chunk(human, 'human')}"
+
+
 def matches(pattern: str, key: str) -> bool:
     """True if ``key`` is matched by the key expression ``pattern``.
 

@@ -413,6 +413,30 @@ class Collision(Message):
 
 
 @message
+class HumanControl(Message):
+    """Sim only: move or re-pose a simulated human now (the demo acts as the human through it).
+
+    Empty ``body`` keeps the pose; NaN ``x``/``y``/``heading_rad`` keep those.
+    """
+
+    human: str = ""
+    body: str = ""
+    x: float = math.nan  # [m] map frame: walk there at ``walk_speed_m_s``
+    y: float = math.nan
+    heading_rad: float = math.nan
+    walk_speed_m_s: float = 0.8  # [m/s]
+
+    nan_ok: ClassVar[frozenset[str]] = frozenset({"x", "y", "heading_rad"})
+
+    def validate(self) -> None:
+        super().validate()
+        _require(bool(self.human), "HumanControl", "human must be named")
+        _require(0.0 < self.walk_speed_m_s <= 3.0, "HumanControl", "walk speed out of range")
+        for v in (self.x, self.y):
+            _require(math.isnan(v) or abs(v) < MAX_ABS_POSITION_M, "HumanControl", "position out of range")
+
+
+@message
 class ServiceStatus(Message):
     """Periodic health of one running service."""
 

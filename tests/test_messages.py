@@ -35,6 +35,7 @@ def example(cls):
         "BehaviourState": m.BehaviourState(state="going_to_goal", detail="x"),
         "GestureProgress": m.GestureProgress(shape="triangle", phase="side 2", fraction=0.5),
         "Collision": m.Collision(a="package", b="wall", impulse=0.3),
+        "HumanControl": m.HumanControl(human="alice", body="stop", x=1.0, y=2.0),
         "ServiceStatus": m.ServiceStatus(robot="r1", service="classify", worker="w", rejected={"bad": 2}),
     }
     msg = samples.get(cls.__name__, cls())
