@@ -536,6 +536,7 @@ class World:
         # executed in the next step, which turns from angle + omega*dt: aim at that step's mid heading
         mid = body.angle + body.angular_velocity * dt + 0.5 * w_true * dt
         c, sn = math.cos(mid), math.sin(mid)
+        r.control.position = body.position  # (the joints only match velocities; keep the two together)
         r.control.velocity = (v_true * c, v_true * sn)
         r.control.angular_velocity = w_true
 
