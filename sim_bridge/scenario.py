@@ -11,6 +11,7 @@ map frame. Relative paths are relative to the scenario file.
     map: builtin:testbed          # builtin:testbed | path to a ROS map_server YAML | team:maps/depot.yaml
                                   #   ("team:" = the team folder: $WAGGLE_TEAM_SHARED, else <repo>/../shared)
     wall_height_m: 2.0            # map walls' height (maps only)
+    unknown_is_occupied: true     # maps only: unknown cells are walls too (default true)
     physics_hz: 200               # fixed physics rate
     stations:                     # extra named poses [x, y, yaw_deg] (the testbed has its own)
       dock: [2.0, 3.0, 0]
@@ -130,6 +131,7 @@ class Scenario:
     seed: int = 0
     map: str = BUILTIN_TESTBED  # builtin:testbed or an absolute path to a map YAML
     wall_height_m: float = 2.0
+    unknown_is_occupied: bool = True
     physics_hz: float = 200.0
     stations: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     odometry: dict[str, Any] = field(default_factory=dict)
@@ -209,7 +211,7 @@ class _Ctx:
         return dict(data)
 
 
-_TOP = {"name", "seed", "map", "wall_height_m", "physics_hz", "stations", "odometry", "render", "landmark_noise",
+_TOP = {"name", "seed", "map", "wall_height_m", "unknown_is_occupied", "physics_hz", "stations", "odometry", "render", "landmark_noise",
         "robots", "humans", "packages"}
 
 
@@ -249,6 +251,9 @@ def parse_scenario(data: Any, source: str = "<scenario>", base_dir: str | os.Pat
         map_ref = str(path.resolve())
     wall_h = ctx.number(data.get("wall_height_m", 2.0), "wall_height_m", 0.1, 20.0)
     physics_hz = ctx.number(data.get("physics_hz", 200.0), "physics_hz", 20.0, 2000.0)
+    unknown_occ = data.get("unknown_is_occupied", True)
+    if not isinstance(unknown_occ, bool):
+        raise ctx.fail("unknown_is_occupied", f"must be true or false, not {unknown_occ!r}")
 
     stations = dict(builtin_stations if builtin_stations is not None else (TESTBED_STATIONS if map_ref == BUILTIN_TESTBED else {}))
     for key, val in ctx.mapping(data.get("stations", {}), "stations").items():
@@ -344,7 +349,7 @@ def parse_scenario(data: Any, source: str = "<scenario>", base_dir: str | os.Pat
                                      size=ctx.number(pk.get("size", 0.3), f"{w}.size", 0.05, 2.0)))
 
     return Scenario(robots=robots, humans=humans, packages=packages, name=sc_name, seed=seed, map=map_ref,
-                    wall_height_m=wall_h, physics_hz=physics_hz, stations=stations, odometry=odom, render=render,
+                    wall_height_m=wall_h, unknown_is_occupied=unknown_occ, physics_hz=physics_hz, stations=stations, odometry=odom, render=render,
                     landmark_noise=lmk, source=source)
 
 

@@ -300,7 +300,8 @@ class World:
         else:
             from shared.maps import load_map
 
-            self.static = map_world(load_map(scenario.map), height_m=scenario.wall_height_m)
+            self.static = map_world(load_map(scenario.map), height_m=scenario.wall_height_m,
+                                    unknown_is_occupied=scenario.unknown_is_occupied)
         self.stations = dict(self.static.stations) | dict(scenario.stations)
         self.packages = [dict(name=p.name, x=p.x, y=p.y, z=p.z, size=p.size) for p in scenario.packages]
         self.space = pymunk.Space()
@@ -357,6 +358,14 @@ class World:
             shape.friction, shape.elasticity, shape.collision_type = 0.6, 0.0, _CT_STATIC
             self.space.add(shape)
             self._shape_names[shape] = b.name.split(":")[0] if b.name.startswith("map:") else b.name
+        # an invisible fence round the world's extent: nothing drives off the map
+        st = self.static
+        corners = [(st.x_min, st.y_min), (st.x_max, st.y_min), (st.x_max, st.y_max), (st.x_min, st.y_max)]
+        for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
+            seg = pymunk.Segment(body, a, b, 0.02)
+            seg.friction, seg.collision_type = 0.6, _CT_STATIC
+            self.space.add(seg)
+            self._shape_names[seg] = "boundary"
         for p in self.packages:
             if p["z"] <= 0.01:
                 h = p["size"] / 2

@@ -58,6 +58,7 @@ def with_change(path: list, value):
     (["render"], {"jitter": "lots"}, "render"),
     (["landmark_noise"], {"pixel_std": -1}, "landmark_noise"),
     (["colour"], "red", "colour"),
+    (["unknown_is_occupied"], "yes", "unknown_is_occupied"),
 ])
 def test_a_bad_scenario_names_the_field(path, value, field):
     with pytest.raises(ScenarioError) as err:
@@ -119,6 +120,25 @@ def test_depot_scenario_robots_stop_at_walls(team_shared):
     x, y, _ = world.true_pose("package")
     assert 0.1 + 0.17 < x < 0.6 and abs(y - y0) < 0.3
     assert any(c.b == "map" for c in world.pop_collisions("package"))
+
+
+def test_unknown_map_cells_are_walls_by_default(tmp_path):
+    import cv2
+
+    img = np.full((40, 60), 254, np.uint8)  # free 3 m x 2 m room at 0.05 m ...
+    img[:, 40:] = 205  # ... whose east third is unknown (trinary with the default ROS thresholds)
+    cv2.imwrite(str(tmp_path / "m.pgm"), img)
+    (tmp_path / "m.yaml").write_text("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+                                     "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    robots = [{"name": "package", "kind": "package", "pose": [1.0, 1.0, 0]}]
+    walled = World.from_scenario({"map": str(tmp_path / "m.yaml"), "robots": robots})
+    opened = World.from_scenario({"map": str(tmp_path / "m.yaml"), "unknown_is_occupied": False, "robots": robots})
+    for w in (walled, opened):
+        for _ in range(40):
+            w.set_cmd_vel("package", 0.7, 0.0)
+            w.step(0.1)
+    assert walled.true_pose("package")[0] < 2.0 - 0.17 + 0.02  # stopped at the unknown region (x = 2 m)
+    assert 2.5 < opened.true_pose("package")[0] < 3.0  # on to the map's edge, where an invisible fence stops it
 
 
 def test_merged_rectangles_cover_a_mask_exactly():
