@@ -43,8 +43,15 @@ Cases
   stand-off distance U(1.5, 4) m.
 
 ``--quick`` runs 8 direction cases and 4 trials per shape with the camera at
-424x240 (a D435 mode) and 15 Hz (see :func:`build_cases`). The messenger's
-controller always runs at ``control_hz`` (60 Hz), whatever the camera rate.
+15 Hz (see :func:`build_cases`). The messenger's controller always runs at
+``control_hz`` (60 Hz), whatever the camera rate.
+
+Camera: 424x240 at 30 Hz by default, a RealSense D435 mode (the depth
+noise model uses that mode's focal length, so it is noisier per pixel than
+640x480). The builtin detector's input is 320x256, so a 640x480 frame would
+be shrunk further than a 424x240 one before detection; 424x240 costs about
+half the CPU of 640x480 per frame and gave the same errors on a 6-case check
+(``--camera 640x480`` to rerun it).
 """
 
 from __future__ import annotations
@@ -68,6 +75,11 @@ from shared.gesture_code import GestureCode
 SPEEDS = (0.05, 0.08, 0.1, 0.2)  # [m/s] the paper's
 DIRECTIONS_DEG = tuple(float(d) for d in np.linspace(-150.0, 150.0, 16))  # 20° apart: includes ±30°
 SHAPES = ("triangle", "square", "circle")
+#: direction/distance estimators scored: the decoder's default, the paper's eqs. 8-9 + segmenter T, and a candidate
+ESTIMATORS = ("fit", "paper", "vertices")
+ESTIMATOR_TEXT = {"fit": "decoder default: triangle fit (ends median, area centroid) and motion-timed T",
+                  "paper": "paper: eqs. 8-9 (5+5 end points, point mean) and the segmenter's T",
+                  "vertices": "candidate: theta from the three fitted corners, T as the default"}
 PAPER_TABLE2 = {  # constants quoted from the paper (Table 2, simulation column): NOT results
     "per_speed": {"0.05": (5.295, 0.391), "0.08": (6.378, 0.371), "0.1": (7.621, 0.343), "0.2": (8.542, 0.292)},
     "average": (6.959, 0.349),
@@ -86,8 +98,8 @@ class EvalParams:
     detector: str = "builtin"  # "builtin" (ONNX) | "truth" (renderer ground-truth boxes; diagnosis only)
     rate_hz: float = 30.0  # [Hz] camera rate, sim time
     control_hz: float = 60.0  # [Hz] messenger control rate (a multiple of rate_hz is best), sim time
-    width: int = 640  # [px] package robot camera
-    height: int = 480  # [px]
+    width: int = 424  # [px] package robot camera: a D435 mode, and the builtin detector's input is 320x256
+    height: int = 240  # [px]
     code: str = "paper"  # gesture distance code
     standoff_m: float = 2.5  # [m] direction cases
     max_wait_s: float = 15.0  # [s] after the drawing ends, wait this long for a gesture
@@ -217,6 +229,23 @@ def _drawn_truth(path: np.ndarray, shape: str) -> dict[str, float]:
     return {"drawn_theta_deg": math.degrees(fit.theta_rad), "drawn_side_m": fit.side_m}
 
 
+def theta_from_vertices(t, x, y) -> float:
+    """Candidate direction estimator [rad]: start corner minus the mean of the three *fitted* corners.
+
+    :func:`services.decode.decoder.fit_triangle` fits a line through the
+    middle of each side and intersects them; its default θ then uses the
+    median of the trace's ends (partly samples already driving away along
+    the first side) and the contour's area centroid. Here both ends of the
+    vector come from the side-line fits, which average hundreds of samples.
+    Raises DecodeError like fit_triangle.
+    """
+    from services.decode.decoder import fit_triangle
+
+    v = fit_triangle(t, x, y).vertices
+    c = v.mean(axis=0)
+    return math.atan2(v[0, 1] - c[1], v[0, 0] - c[0])
+
+
 def run_case(case: Case, params: EvalParams, detector=None) -> dict[str, Any]:
     """Run one trial end to end; returns a JSON-able record (deterministic for the case's seed)."""
     from collections import Counter
@@ -301,13 +330,22 @@ def run_case(case: Case, params: EvalParams, detector=None) -> dict[str, Any]:
                     continue
                 record[f"decoded_{name}"] = {"r_m": d.r_m, "theta_deg": math.degrees(d.theta_rad), "T_s": d.duration_s,
                                              "goal_x": d.goal_x, "goal_y": d.goal_y, "duration_method": d.duration_method}
+            fit = record.get("decoded_fit")
+            if fit is not None:  # candidate estimator: θ from the fitted corners, r as the default decoder's
+                try:
+                    th = theta_from_vertices(trace.t, trace.x, trace.y)
+                except DecodeError as exc:
+                    record["decode_vertices_error"] = str(exc)
+                else:
+                    gxv, gyv = geometry.polar_to_map(fit["r_m"], th, trace.observer_x, trace.observer_y, trace.observer_yaw)
+                    record["decoded_vertices"] = dict(fit, theta_deg=math.degrees(th), goal_x=gxv, goal_y=gyv)
     else:
         record["shape_robust"] = record["shape_paper"] = "unknown"
     if case.kind == "direction":
         r_int, th_int = intended(case, code)
         gx, gy = geometry.polar_to_map(r_int, th_int, ox, oy, oyaw)
         record.update(intended_r_m=r_int, intended_goal_x=gx, intended_goal_y=gy)
-        for name in ("fit", "paper"):
+        for name in ESTIMATORS:
             d = record.get(f"decoded_{name}")
             if d is not None:
                 record[f"errors_{name}"] = {
@@ -400,12 +438,11 @@ def summarize(records: list[dict[str, Any]], noise: str, estimator: str = "fit")
         rm, pf = _errors_block(ev)
         out["per_speed"][f"{v:g}"] = {"rmse": rm, "paper_form": pf, "decoded": len(ev),
                                       "cases": sum(r["speed_m_s"] == v for r in directions)}
-    other = "paper" if estimator == "fit" else "fit"
-    errs_o = [r[f"errors_{other}"] for r in directions if f"errors_{other}" in r]
-    rm, pf = _errors_block(errs_o)
-    out[f"estimator_{other}"] = {"rmse": rm, "paper_form": pf, "decoded": len(errs_o),
-                                 "what": "paper: eqs. 8-9 (5+5 end points) and the segmenter's T" if other == "paper"
-                                 else "fit: triangle fit and motion-timed T"}
+    out["estimators"] = {}
+    for name in ESTIMATORS:
+        errs_o = [r[f"errors_{name}"] for r in directions if f"errors_{name}" in r]
+        rm, pf = _errors_block(errs_o)
+        out["estimators"][name] = {"rmse": rm, "paper_form": pf, "decoded": len(errs_o), "what": ESTIMATOR_TEXT[name]}
     out["estimator"] = estimator
     # diagnostics: how much of e_theta the messenger drew (odometry) vs the observation
     drawn = [(r["drawn_theta_deg"], r) for r in directions if "drawn_theta_deg" in r and f"decoded_{estimator}" in r]
@@ -457,11 +494,11 @@ def format_table(summary: dict[str, Any], params: EvalParams) -> str:
                  f"shape accuracy {PAPER_TABLE2['shape_accuracy_sim']:.0%} sim, {PAPER_TABLE2['shape_accuracy_exp']:.1%} exp")
     lines.append("(the paper's Table 2 rows are per-speed averages over its 16 cases; its printed form (1/N)sqrt(sum e^2) "
                  "is not an RMSE -- compare our true RMSE with its numbers only knowing that)")
-    alt = summary.get("estimator_paper") or summary.get("estimator_fit")
-    if alt:
+    for name, alt in summary.get("estimators", {}).items():
         a = alt["rmse"]
-        lines.append(f"other estimator ({alt['what']}): true RMSE e_theta {a['theta_deg']:.3f} deg, e_r {a['r_m']:.3f} m, "
-                     f"e_d {a['d_m']:.3f} m ({alt['decoded']} decoded)")
+        mark = "*" if name == summary["estimator"] else " "
+        lines.append(f" {mark}estimator {name:<8} true RMSE e_theta {a['theta_deg']:6.3f} deg, e_r {a['r_m']:6.3f} m, "
+                     f"e_d {a['d_m']:6.3f} m ({alt['decoded']} decoded) -- {alt['what']}")
     lines.append("")
     acc = summary["shape_accuracy"]
     lines.append(f"shape accuracy ({summary['shape_trials']} trials): robust {acc['robust']:.3f}, paper bands {acc['paper']:.3f}")
@@ -504,7 +541,8 @@ def write_plots(records: list[dict[str, Any]], summary: dict[str, Any], out_dir:
         ax.imshow(m, cmap="Blues")
         for i in range(m.shape[0]):
             for j in range(m.shape[1]):
-                ax.text(j, i, str(m[i, j]), ha="center", va="center", color="black")
+                ax.text(j, i, str(m[i, j]), ha="center", va="center",
+                        color="white" if m[i, j] > 0.5 * max(1, m.max()) else "black")
         ax.set_xticks(range(len(labels)), labels)
         ax.set_yticks(range(len(SHAPES)), SHAPES)
         ax.set_xlabel("predicted")
@@ -527,7 +565,7 @@ def write_plots(records: list[dict[str, Any]], summary: dict[str, Any], out_dir:
         ax.set_xlabel("intended direction theta [deg]")
         ax.set_ylabel(f"{'e_theta' if key == 'theta_deg' else 'e_r'} [{unit}]")
         ax.set_title(f"{'Direction' if key == 'theta_deg' else 'Distance'} error per case (noise {summary['noise']}, "
-                     f"true RMSE {summary['rmse'][key]:.3f} {unit}) -- cf. paper fig. {fig_no}")
+                     f"estimator {est}, true RMSE {summary['rmse'][key]:.3f} {unit}) -- cf. paper fig. {fig_no}")
         ax.legend()
         ax.grid(alpha=0.3)
         fig.tight_layout()
@@ -544,7 +582,7 @@ def write_plots(records: list[dict[str, Any]], summary: dict[str, Any], out_dir:
                        label=f"intended, v = {v:g}")[0]
         ax.plot(np.radians([r[f"decoded_{est}"]["theta_deg"] for r in rs]), [r[f"decoded_{est}"]["r_m"] for r in rs],
                 "x", color=line.get_color(), label=f"decoded, v = {v:g}")
-    ax.set_title(f"Intended (o) vs decoded (x) goals, observer frame (noise {summary['noise']}) -- cf. paper fig. 13")
+    ax.set_title(f"Intended (o) vs decoded (x) goals [m], observer frame\n(noise {summary['noise']}) -- cf. paper fig. 13")
     ax.legend(loc="lower left", fontsize=7, bbox_to_anchor=(-0.1, -0.12), ncol=2)
     fig.tight_layout()
     p = os.path.join(out_dir, f"polar_goals{suffix}.png")
@@ -574,7 +612,7 @@ def _json_safe(obj: Any) -> Any:
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="waggle eval", description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true",
-                   help="reduced grid: 8 cases + 3x4 shape trials, camera 424x240 at 15 Hz")
+                   help="reduced grid: 8 cases + 3x4 shape trials, camera at 15 Hz")
     p.add_argument("--json", metavar="PATH", help="write the results object here")
     p.add_argument("--plots", metavar="DIR", help="write PNG plots (figs. 9, 11, 12, 13) here")
     p.add_argument("--seed", type=int, default=0)
@@ -584,12 +622,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="builtin ONNX detector (default) or the renderer's ground-truth boxes (diagnosis only)")
     p.add_argument("--rate", type=float, default=None, help="camera/control rate [Hz] (default 30, quick 15)")
     p.add_argument("--camera", default=None, metavar="WxH",
-                   help="package camera size (default 640x480; quick 424x240, a D435 mode)")
+                   help="package camera size (default 424x240, a D435 mode near the detector's 320x256 input)")
     p.add_argument("--code", choices=("paper", "full_range"), default="paper")
     p.add_argument("--shape-trials", type=int, default=None, help="trials per shape (default 30, quick 4)")
     p.add_argument("--directions", default=None, help="comma-separated directions [deg] (default: the 16)")
     p.add_argument("--speeds", default=None, help="comma-separated speeds [m/s] (default: the paper's 4)")
-    p.add_argument("--estimator", choices=("fit", "paper"), default="fit",
+    p.add_argument("--estimator", choices=ESTIMATORS, default="fit",
                    help="decoder whose errors fill the main fields (the other is reported beside it)")
     p.add_argument("--records", metavar="PATH", help="also write every case's record (JSON lines)")
     p.add_argument("--model", default=None, help="builtin detector .onnx override")
@@ -611,7 +649,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         rate = args.rate if args.rate is not None else (15.0 if args.quick else 30.0)
-        width, height = (424, 240) if args.quick else (640, 480)
+        width, height = 424, 240
         if args.camera:
             try:
                 width, height = (int(v) for v in args.camera.lower().split("x"))
