@@ -532,7 +532,8 @@ class Renderer:
                 continue
             pu = info.fx * poly[:, 0] / poly[:, 2] + info.cx
             pv = info.fy * poly[:, 1] / poly[:, 2] + info.cy
-            pu, pv = np.clip(pu, -4 * W, 5 * W), np.clip(pv, -4 * H, 5 * H)
+            # (no clamping near the image: that would bend edges; just keep the fixed-point coordinates in range)
+            pu, pv = np.clip(pu, -2e5, 2e5), np.clip(pv, -2e5, 2e5)
             polys[i] = np.round(np.stack([pu, pv], axis=1) * 16.0).astype(np.int32)
             umin[i], umax[i], vmin[i], vmax[i] = pu.min(), pu.max(), pv.min(), pv.max()
         bx0 = np.clip(np.floor(umin), 0, W).astype(np.int64)
