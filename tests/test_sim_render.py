@@ -171,3 +171,23 @@ def test_random_scene_frames_are_seeded_and_labelled():
         assert rgb.shape == (240, 320, 3) and depth.shape == (240, 320)
         for box in boxes:
             assert 0 <= box.x1 < box.x2 <= 320 and 0 <= box.y1 < box.y2 <= 240
+
+
+def test_a_face_crossing_the_near_plane_keeps_exact_depth():
+    from shared.camera import optical_axes
+
+    # a wall along the robot's left, from behind the camera to 6 m ahead: its inner face (y = 0.3) is clipped
+    wall = box_object("", "wall", 2.0, 0.325, 8.0, 0.05, 0.0, 2.5)
+    frame = Renderer(INFO, QUIET).render((0.0, 0.0, 0.0), [wall], want_truth_depth=True)
+    axes = optical_axes(TILT)
+    checked = 0
+    for u, v in ((5, 240), (40, 100), (80, 400), (150, 300)):
+        d = axes.T @ np.array([(u - INFO.cx) / INFO.fx, (v - INFO.cy) / INFO.fy, 1.0])  # robot frame, optical z = 1
+        if d[1] <= 0:
+            continue
+        z = 0.3 / d[1]  # optical depth where the ray meets the plane y = 0.3
+        height = 0.9 + z * d[2]
+        if 0.0 < height < 2.5 and z * d[0] + 0.1 < 6.0:
+            assert frame.depth_true_m[v, u] == pytest.approx(z, rel=1e-3)
+            checked += 1
+    assert checked >= 3
