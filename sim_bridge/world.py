@@ -33,12 +33,12 @@ API (others depend on these names)
 
 Robots (:data:`ROBOT_KINDS`)
 ----------------------------
-======== ===================== ============= =========== =================== ==================
-kind     like                  footprint     max speed   max turn rate       accel lin / ang
-======== ===================== ============= =========== =================== ==================
-package  TurtleBot 2 (Kobuki)  0.354 m disc  0.7 m/s     180 deg/s (pi)      1.0 m/s2, 3.0 rad/s2
-messenger TurtleBot 3 Burger   0.138 x 0.178 0.22 m/s    2.84 rad/s          1.0 m/s2, 4.0 rad/s2
-======== ===================== ============= =========== =================== ==================
+========= ===================== ============== ========= ============== =====================
+kind      like                  footprint      max speed max turn rate  accel lin / ang
+========= ===================== ============== ========= ============== =====================
+package   TurtleBot 2 (Kobuki)  0.354 m disc   0.7 m/s   180 deg/s (pi) 1.0 m/s2, 3.0 rad/s2
+messenger TurtleBot 3 Burger    0.138 x 0.178  0.22 m/s  2.84 rad/s     1.0 m/s2, 4.0 rad/s2
+========= ===================== ============== ========= ============== =====================
 
 Odometry error model (defaults, :class:`OdometryParams`)
 --------------------------------------------------------
