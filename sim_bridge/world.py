@@ -18,7 +18,7 @@ API (others depend on these names)
   rejected, counted and **stop** the robot. ``stamp`` [s, sim time] defaults to now; a
   command whose stamp is more than ``CMD_TIMEOUT_S`` = 0.5 s old is stale, and the robot
   stops 0.5 s of sim time after the newest accepted command. ``emergency=True``
-  (``CmdVel.emergency``) brakes at 3.5 m/s^2 instead of the normal limits.
+  (``CmdVel.emergency``) brakes at 4 m/s^2 instead of the normal limits (0.7 m/s -> 0 in 0.175 s).
 * ``world.true_pose(name) -> (x, y, yaw)`` -- ground truth of a robot or human (map frame).
 * ``world.odometry(robot) -> shared.messages.Odometry`` -- wheel odometry with the error
   model of :class:`OdometryParams`, in the robot's odom frame, which starts at
@@ -88,7 +88,7 @@ from sim_bridge.static import testbed_world as _testbed_world
 CMD_TIMEOUT_S = 0.5  # [s] of sim time: a robot without a fresh command stops
 MAX_PLAUSIBLE_LINEAR = 10.0  # [m/s] beyond: garbage, rejected (as CmdVel.validate)
 MAX_PLAUSIBLE_ANGULAR = 20.0  # [rad/s]
-EMERGENCY_DECEL_MPS2 = 3.5  # [m/s^2] braking on CmdVel.emergency (0.7 m/s stops within 0.2 s)
+EMERGENCY_DECEL_MPS2 = 4.0  # [m/s^2] braking on CmdVel.emergency (>= 3.5; 0.7 m/s stops in 0.175 s, within 0.2 s)
 EMERGENCY_DECEL_RPS2 = 12.0  # [rad/s^2]
 WHEEL_FORCE_PER_KG = 20.0  # [N/kg] traction limit of the wheels (about 2 g: far above the accel limits)
 WHEEL_TORQUE_PER_KGM2 = 200.0  # [N m / (kg m^2)] turning traction limit

@@ -128,8 +128,10 @@ def test_emergency_stop_brakes_harder():
     world = make_world(odometry=PERFECT)
     drive(world, "package", 0.7, 0.0, 1.5)
     assert world.set_cmd_vel("package", 0.0, 0.0, emergency=True)
-    world.step(0.21)
-    assert abs(world.true_velocity("package")[0]) < 1e-6
+    world.step(0.15)
+    assert world.true_velocity("package")[0] > 0.05  # still braking ...
+    world.step(0.035)
+    assert abs(world.true_velocity("package")[0]) < 1e-6  # ... stopped within 0.185 s (0.7 m/s at 4 m/s^2)
 
 
 def test_default_odometry_errors_are_turtlebot_like_and_seeded():
