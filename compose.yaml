@@ -32,6 +32,12 @@ x-waggle: &waggle
   restart: unless-stopped
   stop_grace_period: 10s
   init: false
+  # Files the services read (scenario, map, robot config, zenoh config), read-only.
+  # Set WAGGLE_DATA_DIR to an absolute host folder to see it at the same path in
+  # every container (so WAGGLE_SCENARIO=/abs/dir/run.yaml works in both worlds);
+  # by default ./deploy is mounted at /data.
+  volumes:
+    - ${WAGGLE_DATA_DIR:-./deploy}:${WAGGLE_DATA_DIR:-/data}:ro
 
 x-waggle-env: &waggle-env
   WAGGLE_ROBOT: ${WAGGLE_ROBOT:-}
