@@ -704,13 +704,15 @@ class ComposeProject:
     """One compose project (one robot's stack, or the world): ``docker compose -p NAME --env-file FILE``.
 
     ``environ`` overrides the env file (it is the shell environment of the
-    ``docker compose`` call); ``scale`` is ``--scale SERVICE=N``.
+    ``docker compose`` call); ``scale`` is ``--scale SERVICE=N``;
+    ``services`` restricts ``up`` to those services (default: the profile's).
     """
 
     name: str
     env_file: str
     environ: dict[str, str] = field(default_factory=dict)
     scale: dict[str, int] = field(default_factory=dict)
+    services: tuple[str, ...] = ()
 
 
 class ComposeLauncher:
@@ -767,7 +769,7 @@ class ComposeLauncher:
             scale = [arg for name, n in project.scale.items() for arg in ("--scale", f"{name}={n}")]
             log.info("docker compose up: project %s (%s)", project.name, project.env_file)
             self._started.append(project)
-            self.run(project, "up", "-d", *scale)
+            self.run(project, "up", "-d", *scale, *project.services)
 
     def step(self, now: float | None = None) -> None:
         """Nothing to do: the engine restarts containers (restart: unless-stopped)."""

@@ -277,7 +277,7 @@ def test_compose_launcher_runs_projects_in_order_and_always_takes_them_down(tmp_
     from shared.supervisor import ComposeLauncher, ComposeProject
 
     launcher = ComposeLauncher([
-        ComposeProject("world", "deploy/sim.env"),
+        ComposeProject("world", "deploy/sim.env", services=("sim",)),
         ComposeProject("pkg", "deploy/package.env", {"WAGGLE_TEST_MARK": "m"}, {"detect": 2}),
         ComposeProject("broken", "deploy/messenger.env"),
     ], compose_path=COMPOSE, overrides=[tmp_path / "o.yaml"], docker=str(fake))
@@ -287,7 +287,7 @@ def test_compose_launcher_runs_projects_in_order_and_always_takes_them_down(tmp_
     lines = calls.read_text().splitlines()
     files = f"-f {COMPOSE} -f {tmp_path / 'o.yaml'}"
     assert lines == [
-        f" compose -p world --env-file {REPO / 'deploy/sim.env'} {files} up -d",
+        f" compose -p world --env-file {REPO / 'deploy/sim.env'} {files} up -d sim",
         f"m compose -p pkg --env-file {REPO / 'deploy/package.env'} {files} up -d --scale detect=2",
         f" compose -p broken --env-file {REPO / 'deploy/messenger.env'} {files} up -d",
         f" compose -p broken --env-file {REPO / 'deploy/messenger.env'} {files} down -t 5 --remove-orphans",
