@@ -48,6 +48,7 @@ deterministic for a seed.
 
 from __future__ import annotations
 
+import collections
 import logging
 import math
 import time
@@ -60,12 +61,15 @@ from shared.messages import (
     Clock,
     CmdVel,
     Detections,
+    HumanControl,
     Image,
     Message,
     Pose2D,
     PoseLandmarks,
     SimPoses,
+    decode,
 )
+from shared.service import RateLimitedLog
 from sim_bridge.world import World
 
 TRUTH_DOMAIN = "sim"
@@ -241,9 +245,16 @@ class Bridge:
             self._inbox[r] = svc.queue(keys.cmd_vel(r), CmdVel, maxlen=64)
         self._truth = transports.get(TRUTH_DOMAIN)
         self._truth_seq: dict[str, int] = {}
+        # The truth domain also carries orders for simulated humans (the demo plays the human).
+        # Only sim/ keys live there, so this is a bare bounded queue rather than a Service.
+        self._human_orders: collections.deque[bytes] = collections.deque(maxlen=32)
+        self.human_order_rejects: collections.Counter[str] = collections.Counter()
+        self._order_log = RateLimitedLog(log)
+        if self._truth is not None:
+            self._truth.subscribe(keys.sim_human_control(), lambda _k, payload: self._human_orders.append(payload))
         self.stats = BridgeStats()
         self._stop = False
-        self._seen_rejects = {r: 0 for r in self.services}
+        self._seen_rejects = {r: 0 for r in self._inbox}
 
     def stop(self) -> None:
         self._stop = True
@@ -262,6 +273,18 @@ class Bridge:
         self.stats.published += 1
 
     def _commands(self) -> None:
+        while self._human_orders:
+            payload = self._human_orders.popleft()
+            try:
+                order = decode(payload, HumanControl)
+                self.core.world.command_human(
+                    order.human, body=order.body or None,
+                    x=None if math.isnan(order.x) else order.x, y=None if math.isnan(order.y) else order.y,
+                    heading=None if math.isnan(order.heading_rad) else order.heading_rad,
+                    walk_speed_m_s=order.walk_speed_m_s)
+            except ValueError as exc:  # MessageError is a ValueError too
+                self.human_order_rejects["bad HumanControl"] += 1
+                self._order_log.warning("bad HumanControl", str(exc))
         for r, inbox in self._inbox.items():
             svc = self.services[r]
             for msg in inbox.drain():

@@ -80,7 +80,7 @@ import pymunk
 from shared.camera import intrinsics_from_fov
 from shared.geometry import wrap_angle
 from shared.messages import CameraInfo, Collision, Odometry
-from sim_bridge.humans import BodyDims, PoseAngles, gait_angles, human_landmarks_3d
+from sim_bridge.humans import BodyDims, PoseAngles, gait_angles, human_landmarks_3d, pose_angles
 from sim_bridge.scenario import BUILTIN_TESTBED, Scenario, load_scenario, parse_scenario
 from sim_bridge.static import StaticWorld, map_world
 from sim_bridge.static import testbed_world as _testbed_world
@@ -275,6 +275,31 @@ class _Human:
                 h = h + (t - t0) / (t1 - t0) * wrap_angle(hk - h)
             break
         return h
+
+    def order(self, now: float, body: PoseAngles | None, x: float | None, y: float | None,
+              heading: float | None, walk_speed_m_s: float) -> None:
+        """Replace the rest of the script from ``now``: walk to (x, y), then turn to ``heading``.
+
+        While walking the person faces where she goes, as people do.
+        """
+        cur_x, cur_y = self.position_at(now)
+        cur_h = self.heading_at(now)
+        self.start = (cur_x, cur_y, cur_h)
+        self.pos_keys = [(now, now, cur_x, cur_y)]
+        self.head_keys = [(now, now, cur_h)]
+        t = now
+        if x is not None and y is not None and math.hypot(x - cur_x, y - cur_y) > 1e-3:
+            walk_dir = math.atan2(y - cur_y, x - cur_x)
+            turn_s = max(0.3, abs(float(wrap_angle(walk_dir - cur_h))) / 2.0)
+            self.head_keys.append((t, t + turn_s, walk_dir))
+            t_arrive = t + turn_s + math.hypot(x - cur_x, y - cur_y) / walk_speed_m_s
+            self.pos_keys.append((t + turn_s, t_arrive, x, y))
+            t, cur_h = t_arrive, walk_dir
+        if heading is not None:
+            self.head_keys.append((t, t + max(0.3, abs(float(wrap_angle(heading - cur_h))) / 2.0), heading))
+        self.body_keys = [(tk, a) for tk, a in self.body_keys if tk <= now]
+        if body is not None:
+            self.body_keys.append((now, body))
 
     def angles_at(self, t: float, blend_s: float = 0.5) -> PoseAngles:
         prev, cur, t_cur = self.body_keys[0][1], self.body_keys[0][1], 0.0
@@ -641,6 +666,17 @@ class World:
         if math.hypot(x1 - h.x, y1 - h.y) > 0.05 * 0.05:  # walking faster than 5 cm/s: swing the legs
             angles = gait_angles(angles, h.distance * 2 * math.pi / 1.3)
         return h.x, h.y, h.heading, angles
+
+    def command_human(self, name: str, body: str | None = None, x: float | None = None, y: float | None = None,
+                      heading: float | None = None, walk_speed_m_s: float = 0.8) -> None:
+        """Order a human about now (the demo plays the human this way): a named body pose, a place
+        to walk to [m] at ``walk_speed_m_s``, a heading to end with [rad]. Unknown names raise ValueError."""
+        if name not in self.humans:
+            raise ValueError(f"no human named {name!r}")
+        angles = pose_angles(body) if body else None
+        if not 0.0 < walk_speed_m_s <= 3.0:
+            raise ValueError("walk speed must lie in (0, 3] m/s")
+        self.humans[name].order(self.time, angles, x, y, heading, walk_speed_m_s)
 
     def human_landmarks(self, name: str) -> np.ndarray:
         """(33, 3) map-frame BlazePose landmarks of a human now."""
