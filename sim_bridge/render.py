@@ -571,7 +571,12 @@ class Renderer:
             else:
                 loc_a[1:m + 1], loc_b[1:m + 1], loc_c[1:m + 1] = lut_a[s0 + 1:s1 + 1], lut_b[s0 + 1:s1 + 1], lut_c[s0 + 1:s1 + 1]
                 loc_rgb[1:m + 1, 0] = lut_rgb[s0 + 1:s1 + 1]
-                iz = cv2.LUT(lab, loc_a) * uu[x0:x1] + cv2.LUT(lab, loc_b) * vv[y0:y1, None] + cv2.LUT(lab, loc_c)
+                iz = cv2.LUT(lab, loc_a)
+                iz *= uu[x0:x1]
+                ivb = cv2.LUT(lab, loc_b)
+                ivb *= vv[y0:y1, None]
+                iz += ivb
+                iz += cv2.LUT(lab, loc_c)
                 colour = cv2.LUT(cv2.merge((lab, lab, lab)), loc_rgb)
             # OpenCV's masked ops are much faster than numpy's where= (and write into the views in place)
             win = cv2.bitwise_and(cv2.compare(iz, sub, cv2.CMP_GT), cv2.compare(lab, 0, cv2.CMP_GT))
