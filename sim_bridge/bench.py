@@ -1,6 +1,7 @@
 """Speed benchmark of the simulator: RGB-D render ms/frame, physics and odometry cost.
 
-Run ``python -m sim_bridge.bench`` (or ``waggle bench render``). It renders the
+Run ``python -m sim_bridge.bench`` (or ``waggle bench render``; on a shared machine
+``chrt -f 10 python -m sim_bridge.bench`` keeps other processes from preempting it). It renders the
 package robot's 640x480 RGB-D camera in the testbed scenario (messenger, a
 second package robot and two people in view) and in the depot map (when the
 team folder is present), and prints the median and 90th percentile wall time per frame, then
