@@ -620,7 +620,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: cores)")
     p.add_argument("--detector", choices=("builtin", "truth"), default="builtin",
                    help="builtin ONNX detector (default) or the renderer's ground-truth boxes (diagnosis only)")
-    p.add_argument("--rate", type=float, default=None, help="camera/control rate [Hz] (default 30, quick 15)")
+    p.add_argument("--rate", type=float, default=None, help="camera rate [Hz] (default 30, quick 15); the messenger control runs at 60 Hz")
     p.add_argument("--camera", default=None, metavar="WxH",
                    help="package camera size (default 424x240, a D435 mode near the detector's 320x256 input)")
     p.add_argument("--code", choices=("paper", "full_range"), default="paper")
@@ -628,8 +628,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--directions", default=None, help="comma-separated directions [deg] (default: the 16)")
     p.add_argument("--speeds", default=None, help="comma-separated speeds [m/s] (default: the paper's 4)")
     p.add_argument("--estimator", choices=ESTIMATORS, default="fit",
-                   help="decoder whose errors fill the main fields (the other is reported beside it)")
+                   help="estimator whose errors fill the main fields (all are reported)")
     p.add_argument("--records", metavar="PATH", help="also write every case's record (JSON lines)")
+    p.add_argument("--table", metavar="PATH", help="also write the printed table(s) to this text file")
     p.add_argument("--model", default=None, help="builtin detector .onnx override")
     p.add_argument("--no-progress", action="store_true")
     return p
@@ -682,6 +683,7 @@ def main(argv: list[str] | None = None) -> int:
     results = {}
     wall0 = time.perf_counter()
     all_records = {}
+    tables = []
     for noise in noises:
         params = dataclasses.replace(base, noise=noise)
         t0 = time.perf_counter()
@@ -694,9 +696,10 @@ def main(argv: list[str] | None = None) -> int:
                                "workers": args.workers, "paper_table2_constants": PAPER_TABLE2}
         results[noise] = summary
         all_records[noise] = records
-        print(format_table(summary, params))
-        print(f"wall time: {summary['wall_s']:.0f} s for {len(cases)} cases with {args.workers} workers")
-        print()
+        text = format_table(summary, params) + (f"\nwall time: {summary['wall_s']:.0f} s for {len(cases)} cases "
+                                                 f"with {args.workers} workers\n")
+        print(text, flush=True)
+        tables.append(text)
         if args.plots:
             suffix = "" if noise == noises[0] else f"_noise_{noise}"
             for path in write_plots(records, summary, args.plots, suffix):
@@ -709,6 +712,9 @@ def main(argv: list[str] | None = None) -> int:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(_json_safe(top), fh, indent=1)
         print(f"wrote {args.json}")
+    if args.table:
+        with open(args.table, "w", encoding="utf-8") as fh:
+            fh.write("\n".join(tables))
     if args.records:
         with open(args.records, "w", encoding="utf-8") as fh:
             for noise, recs in all_records.items():
