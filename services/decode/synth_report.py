@@ -12,8 +12,10 @@
    trajectory fit, and r error of the motion-fit duration, as true RMSE and
    in the paper's (1/N)·sqrt(Σe²) form.
 
-It is not the simulator evaluation (``waggle eval``): these traces come from
-the synthetic model, not from rendered RGB-D through detect and track.
+Sections 1–4 are not the simulator evaluation (``waggle eval``): those traces
+come from the synthetic model, not from rendered RGB-D through detect and
+track. Section 5 reads traces recorded from the simulator pipeline
+(``python -m services.decode.capture_sim``, stored in tests/data/traces/sim).
 """
 
 from __future__ import annotations
@@ -22,13 +24,14 @@ import argparse
 import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from services.classify.classifier import classify, classify_paper, load_config
 from services.classify.features import prepare_contour, resample_closed
 from services.classify.synthetic import NoiseModel, synth_trace
-from services.decode.decoder import DecodeError, decode_arrays, theta_paper
+from services.decode.decoder import DecodeError, DecodeParams, decode_arrays, theta_paper
 from shared import geometry
 from shared.gesture_code import GestureCode
 
@@ -116,7 +119,7 @@ def report(seed: int, per_shape: int, out=sys.stdout) -> None:
     for level in (0.0, 0.5, 1.0):
         noise = NoiseModel().scaled(level) if level else NoiseModel.off()
         rng = np.random.default_rng(seed + 17)
-        e_fit, e_pap, e_r, e_d, fails = [], [], [], [], 0
+        e_fit, e_corner, e_pap, e_r, e_d, fails = [], [], [], [], [], 0
         t0 = time.perf_counter()
         for v in SPEEDS:
             for th in thetas:
@@ -129,23 +132,72 @@ def report(seed: int, per_shape: int, out=sys.stdout) -> None:
                     fails += 1
                     continue
                 e_fit.append(float(geometry.angle_errors_deg(d.theta_rad, th)))
+                dc = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], code, DecodeParams(vertex_from="fit"))
+                e_corner.append(float(geometry.angle_errors_deg(dc.theta_rad, th)))
                 e_pap.append(float(geometry.angle_errors_deg(theta_paper(tr.x, tr.y), th)))
                 e_r.append(d.r_m - r_true)
                 gx, gy = geometry.polar_to_map(r_true, float(th), 0.0, 0.0, 0.0)
                 e_d.append(math.hypot(d.goal_x - gx, d.goal_y - gy))
         per = (time.perf_counter() - t0) / max(1, len(e_fit))
-        w(f"noise x{level:<3g} theta RMSE: paper {geometry.rmse(e_pap):.3f} deg, fit {geometry.rmse(e_fit):.3f} deg | "
+        w(f"noise x{level:<3g} theta RMSE: paper {geometry.rmse(e_pap):.3f} deg, fit {geometry.rmse(e_fit):.3f} deg "
+          f"(vertex from the fit: {geometry.rmse(e_corner):.3f}) | "
           f"r RMSE {geometry.rmse(e_r):.3f} m | d RMSE {geometry.rmse(e_d):.3f} m | paper form (1/N)sqrt(sum e^2): "
           f"theta fit {geometry.paper_form_error(e_fit):.3f} deg, r {geometry.paper_form_error(e_r):.4f} m, "
           f"d {geometry.paper_form_error(e_d):.4f} m | failures {fails} | {per * 1000:.0f} ms/case incl. generation\n")
+
+
+def report_recorded(directory: Path, out=sys.stdout) -> None:
+    """Section 5: traces recorded from the simulator pipeline (``services.decode.capture_sim``)."""
+    import json
+
+    from services.classify.trace_io import read_trace
+
+    cfg = load_config()
+    code = GestureCode()
+    files = sorted(directory.glob("*.csv"))
+    w = out.write
+    w(f"\n== 5. {len(files)} traces recorded from the simulator pipeline ({directory}) ==\n")
+    right = {"robust": 0, "paper": 0}
+    e = {"fit (vertex from the ends)": [], "fit (vertex from the trajectory fit)": [], "paper eqs. 8-9": []}
+    e_t = {"motion": [], "segment": []}
+    for path in files:
+        meta = json.loads(path.with_suffix(".json").read_text())
+        t, x, y = read_trace(path)
+        right["robust"] += classify(t, x, y, cfg).shape == meta["shape"]
+        right["paper"] += classify_paper(t, x, y, cfg.paper).shape == meta["shape"]
+        if meta["shape"] != "triangle" or "t_start" not in meta:
+            continue
+        th = math.radians(meta["theta_deg"])
+        eq1 = float(geometry.triangle_duration_s(meta["speed_m_s"]))
+        for name, dp in (("fit (vertex from the ends)", DecodeParams()),
+                         ("fit (vertex from the trajectory fit)", DecodeParams(vertex_from="fit"))):
+            d = decode_arrays(t, x, y, meta["t_start"], meta["t_end"], code, dp)
+            e[name].append(float(geometry.angle_errors_deg(d.theta_rad, th)))
+            if dp.vertex_from == "ends":
+                e_t["motion"].append(d.duration_s - eq1)
+        e["paper eqs. 8-9"].append(float(geometry.angle_errors_deg(theta_paper(x, y), th)))
+        e_t["segment"].append(meta["t_end"] - meta["t_start"] - eq1)
+    n = max(1, len(files))
+    w(f"shape accuracy: robust {right['robust'] / n:.3f}, paper bands {right['paper'] / n:.3f} ({len(files)} traces)\n")
+    for name, errs in e.items():
+        w(f"theta RMSE vs intended, {name}: {geometry.rmse(errs):.3f} deg (mean {np.mean(errs):+.3f}, n={len(errs)})\n")
+    for name, errs in e_t.items():
+        w(f"T - eq. 1, {name}: RMS {geometry.rmse(errs):.3f} s (mean {np.mean(errs):+.3f}) -> "
+          f"r error k*dT {code.k_m_s * geometry.rmse(errs):.3f} m\n")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m services.decode.synth_report", description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--per-shape", type=int, default=60)
+    parser.add_argument("--recorded", type=Path, default=Path(__file__).resolve().parents[2] / "tests" / "data" / "traces" / "sim",
+                        help="directory of traces recorded from the simulator (section 5)")
+    parser.add_argument("--only-recorded", action="store_true", help="print section 5 only")
     args = parser.parse_args(argv)
-    report(args.seed, args.per_shape)
+    if not args.only_recorded:
+        report(args.seed, args.per_shape)
+    if args.recorded.is_dir():
+        report_recorded(args.recorded)
     return 0
 
 
