@@ -358,6 +358,7 @@ class World:
                 world._on_contact(arbiter, space, data)
 
         self.space.on_collision(_CT_ROBOT, None, post_solve=on_contact)
+        self._check_spawns()
         self._renderers: dict[str, Any] = {}
         self._human_face_cache: dict[str, tuple[tuple, Any]] = {}
         self._record_trails()
@@ -439,6 +440,21 @@ class World:
         self.space.add(body, shape)
         self._shape_names[shape] = h.name
         h.body = body
+
+    def _check_spawns(self) -> None:
+        """A robot or person that starts inside an obstacle (or another body) is a scenario error."""
+        from sim_bridge.scenario import ScenarioError
+
+        bodies = [(f"robots[{i}].pose", e.name, self.robots[e.name].body) for i, e in enumerate(self.scenario.robots)]
+        bodies += [(f"humans[{i}].pose", e.name, self.humans[e.name].body) for i, e in enumerate(self.scenario.humans)]
+        for where, name, body in bodies:
+            for shape in body.shapes:
+                hits = [h for h in self.space.shape_query(shape) if h.shape is not None and h.shape.body is not body]
+                if hits:
+                    other = self._shape_names.get(hits[0].shape, "an obstacle")
+                    x, y = body.position
+                    raise ScenarioError(f"{self.scenario.source}: field '{where}': {name} at ({x:.2f}, {y:.2f}) "
+                                        f"overlaps {other}")
 
     def _on_contact(self, arbiter: pymunk.Arbiter, space, data) -> None:
         if not arbiter.is_first_contact:

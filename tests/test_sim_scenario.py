@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -120,6 +121,18 @@ def test_depot_scenario_robots_stop_at_walls(team_shared):
     x, y, _ = world.true_pose("package")
     assert 0.1 + 0.17 < x < 0.6 and abs(y - y0) < 0.3
     assert any(c.b == "map" for c in world.pop_collisions("package"))
+
+
+@pytest.mark.parametrize("robots, humans, field, what", [
+    ([{"name": "package", "kind": "package", "pose": [14.45, 3.0, 0]}], [], "robots[0].pose", "rack:base"),
+    ([{"name": "package", "kind": "package", "pose": [3.0, 3.0, 0]},
+      {"name": "messenger", "kind": "messenger", "pose": [3.2, 3.0, 0]}], [], "robots[0].pose", "messenger"),
+    ([{"name": "package", "kind": "package", "pose": [3.0, 3.0, 0]}], [{"name": "h", "pose": [1.6, 1.0, 0]}],
+     "humans[0].pose", "manipulator:pedestal"),
+])
+def test_bodies_spawned_inside_something_fail_naming_the_field(robots, humans, field, what):
+    with pytest.raises(ScenarioError, match=rf"field '{re.escape(field)}'.*overlaps {what}"):
+        World.from_scenario({"robots": robots, "humans": humans})
 
 
 def test_unknown_map_cells_are_walls_by_default(tmp_path):

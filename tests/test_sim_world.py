@@ -175,11 +175,11 @@ def test_collision_is_physical_reported_and_wheels_keep_counting():
 def test_robots_collide_with_each_other_and_with_people():
     world = make_world(robots=[{"name": "package", "kind": "package", "pose": [3.0, 3.0, 0]},
                                {"name": "messenger", "kind": "messenger", "pose": [4.0, 3.0, 180]}],
-                       humans=[{"name": "h", "pose": [3.0, 1.5, 0]}])
-    drive(world, "package", 0.5, 0.0, 3.0)
+                       humans=[{"name": "h", "pose": [5.5, 3.0, 0]}])
+    drive(world, "package", 0.5, 0.0, 5.0)  # pushes the messenger on into the person
     names = {c.b for c in world.pop_collisions("package")}
     assert "messenger" in names
-    assert any(c.b == "package" for c in world.pop_collisions("messenger"))
+    assert {c.b for c in world.pop_collisions("messenger")} >= {"package", "h"}
 
 
 def test_humans_follow_their_script():
