@@ -21,12 +21,14 @@ Direction θ (observer frame)
     the three fitted corners — it does not depend on where or how long the
     robot dwelt — and the vertex the median of the despiked samples at the
     trace's two ends, where the robot stands for seconds
-    (``vertex_from="ends"``; ``"fit"`` takes the fitted corner instead). On
-    20 traces from the simulator pipeline (rendered depth, detect, Kalman
-    track) the fitted corner was biased by the track's lag and gave 2.27°
-    RMS against the intended θ, the ends 1.16° (the paper's estimator
-    1.09°); on the synthetic traces, which have no track lag, the fitted
-    corner is better (2.54° vs 3.80° at the default noise; paper 6.73°).
+    (``vertex_from="ends"``; ``"fit"`` takes the fitted corner instead).
+    ``python -m services.decode.synth_report``: on the 22 triangles recorded
+    from the simulator pipeline (rendered depth, Kalman track) the fitted
+    corner, pulled by the track's lag, gives 2.21° RMS against the intended
+    θ, the ends 1.17°, the paper's eqs. 8–9 1.12° (all including the
+    messenger's own ~1.4° odometry error); on the synthetic 64-case grid,
+    which has no track lag, the fitted corner is better (2.85° vs 3.96° at
+    the default noise; eqs. 8–9 6.16°).
     If the trajectory fit fails, the geometric estimate is used (the
     start point's direction from the contour's area centroid).
 
