@@ -120,6 +120,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"waggle sim: {exc}", file=sys.stderr)
         return 2
     robots = world.robot_names
+    if not 1 <= args.base_port <= 65535 - 100:
+        print(f"waggle sim: --base-port {args.base_port}: must lie in [1, 65435] (truth goes on base + 100)",
+              file=sys.stderr)
+        return 2
     overrides = dict(args.endpoint)
     unknown = sorted(set(overrides) - set(robots) - {TRUTH_DOMAIN})
     if unknown:

@@ -176,6 +176,8 @@ def test_cli_runs_in_process_and_writes_the_top_view(tmp_path):
     assert png.stat().st_size > 1000
     assert main(["testbed", "--in-process", "--rate", "max"]) == 2  # needs --duration
     assert main(["testbed", "--cameras", "nobody", "--check"]) == 2
+    assert main(["testbed", "--base-port", "65500", "--check"]) == 2
+    assert main(["testbed", "--endpoint", "forklift=tcp/127.0.0.1:9000", "--check"]) == 2
     with pytest.raises(SystemExit) as err:
         main(["testbed", "--rate", "fast"])
     assert err.value.code == 2
