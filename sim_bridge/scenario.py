@@ -43,6 +43,7 @@ map frame. Relative paths are relative to the scenario file.
           - {t: 8.0, heading: 180, body: {right_upper: [165, 90], right_fore: [170, 90]}}
     packages:
       - {name: p1, x: 14.45, y: 2.2, z: 0.6, size: 0.3}
+    mission: {}                   # free-form, not read by the simulator (``waggle demo`` reads it)
 
 A bad file raises :class:`ScenarioError` whose message names the file and the
 field (e.g. ``robots[1].kind``), so ``waggle sim`` can fail at start-up with one
@@ -137,6 +138,7 @@ class Scenario:
     odometry: dict[str, Any] = field(default_factory=dict)
     render: dict[str, Any] = field(default_factory=dict)
     landmark_noise: dict[str, Any] = field(default_factory=dict)
+    mission: dict[str, Any] = field(default_factory=dict)  # for waggle demo; the simulator ignores it
     source: str = "<scenario>"
 
 
@@ -212,7 +214,7 @@ class _Ctx:
 
 
 _TOP = {"name", "seed", "map", "wall_height_m", "unknown_is_occupied", "physics_hz", "stations", "odometry", "render", "landmark_noise",
-        "robots", "humans", "packages"}
+        "robots", "humans", "packages", "mission"}
 
 
 def parse_scenario(data: Any, source: str = "<scenario>", base_dir: str | os.PathLike | None = None,
@@ -348,7 +350,8 @@ def parse_scenario(data: Any, source: str = "<scenario>", base_dir: str | os.Pat
                                      z=ctx.number(pk.get("z", 0.0), f"{w}.z", 0.0, 5.0),
                                      size=ctx.number(pk.get("size", 0.3), f"{w}.size", 0.05, 2.0)))
 
-    return Scenario(robots=robots, humans=humans, packages=packages, name=sc_name, seed=seed, map=map_ref,
+    mission = ctx.mapping(data.get("mission", {}), "mission")
+    return Scenario(robots=robots, humans=humans, packages=packages, name=sc_name, seed=seed, map=map_ref, mission=mission,
                     wall_height_m=wall_h, unknown_is_occupied=unknown_occ, physics_hz=physics_hz, stations=stations, odometry=odom, render=render,
                     landmark_noise=lmk, source=source)
 

@@ -80,6 +80,13 @@ def test_a_bad_scenario_file_fails_with_the_file_and_field(tmp_path):
     assert main([str(bad), "--check"]) == 2
 
 
+def test_a_mission_section_is_kept_for_waggle_demo_and_ignored_by_the_simulator():
+    sc = parse_scenario(dict(GOOD, mission={"human": "alice", "walk_to": [10.5, 2.2]}))
+    assert sc.mission == {"human": "alice", "walk_to": [10.5, 2.2]}
+    with pytest.raises(ScenarioError, match="field 'mission'"):
+        parse_scenario(dict(GOOD, mission=[1, 2]))
+
+
 def test_the_shipped_testbed_scenario_builds():
     sc = load_scenario(example_path("testbed"))
     world = World.from_scenario(sc)
