@@ -99,9 +99,17 @@ class DecodeParams:
         Residuals beyond this count as outliers in the timing fit [m].
     fit_rounds : int
         Alternations of timing and corner fits.
-    vertex_from : {"ends", "fit"}
+    vertex_from : {"ends", "fit", "lines"}
         ``fit`` θ: the start vertex is the median of the trace's two ends
-        (where the robot stands for seconds) or the trajectory fit's corner.
+        (where the robot stands for seconds) or the trajectory fit's corner;
+        ``lines`` takes vertex and centroid from the side-line intersections
+        only. On the recorded simulator traces: ends 1.17°, lines 1.62°,
+        fit 2.21° RMS (the dwell positions during in-place turns are biased:
+        a mean shift onto the dwell cluster, ``vertex_radius_m`` 0.03, gave
+        2.98°; ``python -m services.decode.synth_report``, section 5).
+    vertex_radius_m : float
+        If > 0, the ends' median then moves to the densest cluster within
+        this radius [m] (see :func:`_ends`).
     """
 
     theta_method: str = "fit"
@@ -114,6 +122,7 @@ class DecodeParams:
     fit_cap_m: float = 0.12  # [m]
     fit_rounds: int = 3
     vertex_from: str = "ends"
+    vertex_radius_m: float = 0.0  # [m]
 
     def __post_init__(self) -> None:
         if self.theta_method not in THETA_METHODS:
@@ -190,10 +199,29 @@ def _coarse_corners(hull_pts: np.ndarray) -> np.ndarray:
     return q[int(np.argmax(area))]
 
 
-def _ends(t: np.ndarray, x: np.ndarray, y: np.ndarray, window_s: float) -> tuple[float, float]:
+def _ends(t: np.ndarray, x: np.ndarray, y: np.ndarray, window_s: float, radius_m: float = 0.0
+          ) -> tuple[float, float]:
+    """The start/end vertex: median of the samples in the first and last ``window_s``.
+
+    With ``radius_m`` > 0 the estimate then moves to the densest cluster
+    (mean shift with a flat kernel of that radius): the robot *stands* on the
+    vertex during the unseen last corner turn, while the first samples may
+    already be moving along the first side.
+    """
     head = t <= t[0] + window_s
     tail = t >= t[-1] - window_s
-    return (float(np.median(np.concatenate([x[head], x[tail]]))), float(np.median(np.concatenate([y[head], y[tail]]))))
+    px, py = np.concatenate([x[head], x[tail]]), np.concatenate([y[head], y[tail]])
+    cx, cy = float(np.median(px)), float(np.median(py))
+    if radius_m > 0:
+        for _ in range(10):
+            near = np.hypot(px - cx, py - cy) <= radius_m
+            if near.sum() < 3:
+                break
+            nx, ny = float(np.median(px[near])), float(np.median(py[near]))
+            if math.hypot(nx - cx, ny - cy) < 1e-4:
+                break
+            cx, cy = nx, ny
+    return cx, cy
 
 
 def fit_triangle(t, x, y, params: DecodeParams | None = None) -> TriangleFit:
@@ -242,7 +270,7 @@ def fit_triangle(t, x, y, params: DecodeParams | None = None) -> TriangleFit:
         refined.append(corners[(i + 1) % 3] if q is None or np.hypot(*(q - corners[(i + 1) % 3])) > 0.5 * np.ptp(hull, axis=0).max()
                        else q)
     refined = np.array(refined)
-    start = _ends(t, mx, my, p.end_window_s)
+    start = _ends(t, mx, my, p.end_window_s, p.vertex_radius_m)
     k = int(np.argmin(np.hypot(refined[:, 0] - start[0], refined[:, 1] - start[1])))
     vertices = np.roll(refined, -k, axis=0)
     # order the corners as the robot drove them: the trace's turning sense
@@ -404,7 +432,11 @@ def decode_arrays(t, x, y, t_start: float, t_end: float, code: GestureCode | Non
         motion_t = corners = None
     if corners is not None and p.theta_method == "fit":
         c = corners.mean(axis=0)
-        vx, vy = (fit.start_point if p.vertex_from == "ends" else (corners[0, 0], corners[0, 1]))
+        if p.vertex_from == "lines":  # everything from the side lines: the corners where they meet
+            c = fit.vertices.mean(axis=0)
+            vx, vy = fit.vertices[0]
+        else:
+            vx, vy = (fit.start_point if p.vertex_from == "ends" else (corners[0, 0], corners[0, 1]))
         theta = math.atan2(vy - c[1], vx - c[0])
         side = float(np.mean([np.hypot(*(corners[i] - corners[(i + 1) % 3])) for i in range(3)]))
     if p.theta_method == "paper":

@@ -158,7 +158,12 @@ def report_recorded(directory: Path, out=sys.stdout) -> None:
     w = out.write
     w(f"\n== 5. {len(files)} traces recorded from the simulator pipeline ({directory}) ==\n")
     right = {"robust": 0, "paper": 0}
-    e = {"fit (vertex from the ends)": [], "fit (vertex from the trajectory fit)": [], "paper eqs. 8-9": []}
+    variants = (("fit (vertex from the ends)", DecodeParams()),
+                ("fit (vertex from the trajectory fit)", DecodeParams(vertex_from="fit")),
+                ("fit (vertex and centroid from the side lines)", DecodeParams(vertex_from="lines")),
+                ("fit (ends, mean shift 0.03 m onto the dwell)", DecodeParams(vertex_radius_m=0.03)))
+    e = {name: [] for name, _ in variants}
+    e["paper eqs. 8-9"] = []
     e_t = {"motion": [], "segment": []}
     for path in files:
         meta = json.loads(path.with_suffix(".json").read_text())
@@ -169,11 +174,10 @@ def report_recorded(directory: Path, out=sys.stdout) -> None:
             continue
         th = math.radians(meta["theta_deg"])
         eq1 = float(geometry.triangle_duration_s(meta["speed_m_s"]))
-        for name, dp in (("fit (vertex from the ends)", DecodeParams()),
-                         ("fit (vertex from the trajectory fit)", DecodeParams(vertex_from="fit"))):
+        for name, dp in variants:
             d = decode_arrays(t, x, y, meta["t_start"], meta["t_end"], code, dp)
             e[name].append(float(geometry.angle_errors_deg(d.theta_rad, th)))
-            if dp.vertex_from == "ends":
+            if dp == DecodeParams():
                 e_t["motion"].append(d.duration_s - eq1)
         e["paper eqs. 8-9"].append(float(geometry.angle_errors_deg(theta_paper(x, y), th)))
         e_t["segment"].append(meta["t_end"] - meta["t_start"] - eq1)
