@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from services.track.depth import DepthParams, DepthUnavailable, box_depth, clip_box, d435_depth_rms_m, nearest_mode_m
-from services.track.ground import ground_measurement
+from services.track.ground import GroundParams, ground_measurement
 from services.track.simulate import Scene, render_cylinder_depth
 from shared.camera import intrinsics_from_fov
 
@@ -123,9 +123,10 @@ def test_rendered_simulator_frames():
             assert boxes, f"messenger not visible at {distance} m"
             b = boxes[0]
             est = box_depth(frame.depth_mm, (b.x1, b.y1, b.x2, b.y2))
-            m = ground_measurement(est.u_px, est.v_px, est.z_m, INFO, 0.075)
+            radius = GroundParams().radius_for("messenger")
+            m = ground_measurement(est.u_px, est.v_px, est.z_m, INFO, radius)
             err = math.hypot(m.x_m - distance, m.y_m - lateral)
-            assert err < 0.04 + 0.015 * distance, (distance, lateral, yaw, err)
+            assert err < 0.03, (distance, lateral, yaw, err)
             mean = box_depth(frame.depth_mm, (b.x1, b.y1, b.x2, b.y2), DepthParams(method="mean"))
-            mm_ = ground_measurement(mean.u_px, mean.v_px, mean.z_m, INFO, 0.075)
+            mm_ = ground_measurement(mean.u_px, mean.v_px, mean.z_m, INFO, radius)
             assert err < math.hypot(mm_.x_m - distance, mm_.y_m - lateral)  # floor behind pulls the mean away

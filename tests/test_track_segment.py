@@ -15,6 +15,8 @@ from shared.geometry import triangle_duration_s
 
 FOCAL_PX = 466.0
 RATE_HZ = 30.0
+#: The paper's profile changes speed instantly: no ramp correction (the defaults fit services/dance's ramps).
+IDEAL = SegmentParams(accel_m_s2=math.inf, decel_m_s2=math.inf)
 
 
 def _track(phases, distance_m: float, rng, lateral_m: float = 0.0):
@@ -41,7 +43,7 @@ def test_duration_within_a_tenth_of_a_second(v_m_s):
         lead_s = max(1.0, 7.0 - abs(align) / math.radians(15.0))
         phases, (t0, t1) = triangle_phases(v_m_s, align_rad=align, lead_still_s=lead_s, tail_still_s=4.0)
         t, truth, meas, est = _track(phases, 2.0, rng)
-        gestures = segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1])
+        gestures = segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1], params=IDEAL)
         assert len(gestures) == 1, [(g.t_start, g.t_end) for g in gestures]
         g = gestures[0]
         assert t1 - t0 == pytest.approx(float(triangle_duration_s(v_m_s)))
@@ -57,7 +59,7 @@ def test_gesture_message_carries_T_and_points():
     rng = np.random.default_rng(5)
     phases, (t0, t1) = triangle_phases(0.1, lead_still_s=7.0, tail_still_s=4.0)
     t, truth, meas, est = _track(phases, 2.0, rng)
-    (g,) = segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1])
+    (g,) = segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1], params=IDEAL)
     msg = g.to_message(1.0, 2.0, 0.5)
     assert msg.duration_s == pytest.approx(g.duration_s)
     assert msg.t_end - g.t_motion_end == pytest.approx(SegmentParams().final_turn_s)
@@ -72,7 +74,7 @@ def test_two_gestures_in_a_row_are_separated():
     second, (b0, b1) = triangle_phases(0.1, lead_still_s=3.0, tail_still_s=6.0)
     offset = sum(p.duration_s for p in first)
     t, truth, meas, est = _track(first + second, 2.0, rng)
-    gestures = segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1])
+    gestures = segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1], params=IDEAL)
     assert len(gestures) == 2
     assert abs(gestures[0].duration_s - (a1 - a0)) < 0.1
     assert abs(gestures[1].duration_s - (b1 - b0)) < 0.1
@@ -82,7 +84,7 @@ def test_two_gestures_in_a_row_are_separated():
 def test_a_still_target_makes_no_gesture():
     rng = np.random.default_rng(3)
     t, truth, meas, est = _track([Phase(60.0, 0.0, 0.0)], 3.0, rng)
-    assert segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1]) == []
+    assert segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1], params=IDEAL) == []
 
 
 def test_a_short_nudge_is_not_a_gesture():
@@ -150,7 +152,7 @@ def test_acceleration_ramps_are_corrected_when_known():
                  - 0.5 * dec * np.minimum(after, t_dec) ** 2, s)
     x, y = 2.0 - s, np.zeros_like(s)
     open_side = {"min_path_m": 0.2, "min_motion_s": 1.0, "max_closure_m": math.inf}
-    plain = segment_track(t, x, y, params=SegmentParams(**open_side))
+    plain = segment_track(t, x, y, params=SegmentParams(**open_side, accel_m_s2=math.inf, decel_m_s2=math.inf))
     fixed = segment_track(t, x, y, params=SegmentParams(**open_side, accel_m_s2=acc, decel_m_s2=dec))
     assert len(plain) == len(fixed) == 1
     assert plain[0].t_start - t0 == pytest.approx(v / (2 * acc), abs=0.02)  # the hinge sits mid-ramp

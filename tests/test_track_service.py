@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from services.track.pipeline import TrackParams, TrackPipeline
+from services.track.segment import SegmentParams
 from services.track.service import TrackService
 from services.track.simulate import Scene, render_cylinder_depth
 from shared import keys
@@ -277,7 +278,11 @@ def test_pipeline_segments_a_gesture_from_depth_frames():
     total = sum(p.duration_s for p in phases) + 0.5
     t = np.arange(0.0, total, 1 / 30)
     poses = sample_motion(phases, t, x0=2.0, y0=0.0, yaw0=math.pi)
-    pipe, rec = _pipeline()
+    rec = Recorder()
+    # the simulated profile changes speed instantly, like the paper's: no ramp correction
+    ideal = SegmentParams(accel_m_s2=math.inf, decel_m_s2=math.inf)
+    pipe = TrackPipeline(TrackParams(segment=ideal), reject=rec)
+    pipe.on_camera_info(INFO)
     pipe.on_odom(Odometry(x=0.5, y=-1.0, yaw=0.0))
     rng = np.random.default_rng(0)
     gestures = []

@@ -27,11 +27,13 @@ import numpy as np
 
 from services.track.depth import d435_depth_rms_m
 from services.track.kalman import TargetTracker
-from services.track.segment import segment_track
+from services.track.segment import SegmentParams, segment_track
 from services.track.simulate import sample_motion, triangle_phases
 
 SPEEDS = (0.05, 0.08, 0.1, 0.2)
 FOCAL_PX = 466.0  # 640 px wide at 69° horizontal field of view
+#: The paper's profile changes speed instantly: no ramp correction (the defaults fit services/dance's ramps).
+IDEAL = SegmentParams(accel_m_s2=math.inf, decel_m_s2=math.inf)
 
 
 def one_trial(v_m_s: float, distance_m: float, rng: np.random.Generator, noise_scale: float = 1.0) -> float:
@@ -52,7 +54,7 @@ def one_trial(v_m_s: float, distance_m: float, rng: np.random.Generator, noise_s
     trk = TargetTracker()
     est = np.array([[st.x, st.y] for st in (trk.step(ti, zi, r) for ti, zi in zip(t, meas, strict=True))])
     gestures = segment_track(t, est[:, 0], est[:, 1], measured_x=meas[:, 0], measured_y=meas[:, 1],
-                             measured_cov=[r] * t.size)
+                             measured_cov=[r] * t.size, params=IDEAL)
     if len(gestures) != 1:
         return math.nan
     return gestures[0].duration_s - (t1 - t0)

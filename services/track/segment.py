@@ -93,8 +93,14 @@ class SegmentParams:
     fit_pre_s: float = 5.0  # hinge fit: still samples used before a coarse start / after a coarse end [s]
     fit_post_s: float = 4.0  # hinge fit: moving samples used after a coarse start / before a coarse end [s]
     fit_step_s: float = 0.002  # hinge fit: search resolution [s]
-    accel_m_s2: float = math.inf  # the target's linear acceleration, for the start correction (inf: instant) [m/s²]
-    decel_m_s2: float = math.inf  # its braking, for the stop correction (inf: instant) [m/s²]
+    still_drift: bool = True  # ramp fit: let the still parts creep linearly (turning in place, see fit_ramp)
+    # The target's speed-up and braking, to move the hinges from mid-ramp to the ramps' ends (inf: instant).
+    # Defaults fit our messenger (services/dance): its time-parameterised reference starts each side on time
+    # and ramps at DanceParams.accel_linear_m_s2 = 0.8 m/s²; its closed-loop stop at a vertex is sharp (in the
+    # simulator the stop hinge falls within 0.04 s of the reference's side end). The paper's ideal profile
+    # (instant speed changes) wants inf for both.
+    accel_m_s2: float = 0.8  # [m/s²]
+    decel_m_s2: float = math.inf  # [m/s²]
     history_s: float = 10.0  # samples kept before a gesture starts [s]
 
 
@@ -188,36 +194,43 @@ def fit_stop(t, x, y, t_lo: float, t_hi: float, step_s: float = 0.002, min_side:
 
 
 def fit_ramp(t, x, y, tau1_range: tuple[float, float], tau2_range: tuple[float, float],
-             step_s: float = 0.002, coarse_step_s: float = 0.02) -> tuple[float, float]:
+             step_s: float = 0.002, coarse_step_s: float = 0.05, drift: bool = False) -> tuple[float, float]:
     """Start and stop [s] of one straight run between two still periods.
 
     Model: p(t) = p₀ + w·clip(t − τ₁, 0, τ₂ − τ₁) for x and y: still, a constant
     velocity ramp, still again. Both still levels pin the ramp, so its ends
-    are found more precisely than by a one-sided hinge. Exhaustive search over
-    (τ₁, τ₂) on a coarse grid, then on a fine grid around the best pair. Pass
-    all samples of the window (still, ramp, still); returns (NaN, NaN) when
-    there are too few.
+    are found more precisely than by a one-sided hinge. With ``drift`` the
+    still parts may creep linearly (+ d₁·min(t − τ₁, 0) + d₂·max(t − τ₂, 0)):
+    a box-shaped robot turning in place seems to move by a centimetre or two
+    as its near face changes, which at 0.05 m/s would shift a constant-level
+    hinge by tenths of a second. Exhaustive search over (τ₁, τ₂) on a coarse
+    grid, then on finer grids around the best pair down to ``step_s``. Pass all samples of the
+    window (still, ramp, still); returns (NaN, NaN) when there are too few.
     """
     t = np.asarray(t, dtype=float)
-    pts = [np.asarray(x, float), np.asarray(y, float)]
+    pts = np.vstack([np.asarray(x, float), np.asarray(y, float)])  # (2, N)
     if t.size < 10:
         return math.nan, math.nan
+    scale = max(1.0, float(np.ptp(t)))
+    ridge = 1e-9 * t.size
 
     def best(taus1: np.ndarray, taus2: np.ndarray) -> tuple[float, float, float]:
         top = (math.inf, math.nan, math.nan)
+        total = float((pts * pts).sum())
         for tau1 in taus1:
             t2 = taus2[taus2 > tau1 + 1e-6]
             if t2.size == 0:
                 continue
-            r = np.clip(t[None, :] - tau1, 0.0, (t2 - tau1)[:, None])  # (M, N)
-            rc = r - r.mean(axis=1, keepdims=True)
-            var_r = (rc * rc).sum(axis=1)
-            sse = np.zeros(t2.size)
-            for p in pts:
-                pc = p - p.mean()
-                cov = rc @ pc
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    sse += (pc * pc).sum() - np.where(var_r > 1e-15, cov * cov / var_r, 0.0)
+            ramp = np.clip(t[None, :] - tau1, 0.0, (t2 - tau1)[:, None])  # (M, N)
+            cols = [np.ones_like(ramp), ramp]
+            if drift:
+                cols.append(np.broadcast_to(np.minimum(t - tau1, 0.0)[None, :], ramp.shape) / scale)
+                cols.append(np.maximum(t[None, :] - t2[:, None], 0.0) / scale)
+            design = np.stack(cols, axis=-1)  # (M, N, K)
+            gram = np.einsum("mnk,mnl->mkl", design, design) + ridge * np.eye(design.shape[-1])
+            rhs = np.einsum("mnk,cn->mkc", design, pts)  # (M, K, 2)
+            coef = np.linalg.solve(gram, rhs)
+            sse = total - np.einsum("mkc,mkc->m", rhs, coef)
             k = int(np.argmin(sse))
             if sse[k] < top[0]:
                 top = (float(sse[k]), float(tau1), float(t2[k]))
@@ -228,9 +241,14 @@ def fit_ramp(t, x, y, tau1_range: tuple[float, float], tau2_range: tuple[float, 
     _, a, b = best(g1, g2)
     if not math.isfinite(a):
         return math.nan, math.nan
-    f1 = np.arange(a - coarse_step_s, a + coarse_step_s + step_s, step_s)
-    f2 = np.arange(b - coarse_step_s, b + coarse_step_s + step_s, step_s)
-    _, a, b = best(f1, f2)
+    # refine around the best pair, a decade of resolution at a time, down to step_s
+    span = coarse_step_s
+    while span > step_s * 1.001:
+        fine = max(step_s, span / 5.0)
+        f1 = np.arange(a - span, a + span + fine / 2, fine)
+        f2 = np.arange(b - span, b + span + fine / 2, fine)
+        _, a, b = best(f1, f2)
+        span = fine
     return a, b
 
 
@@ -431,7 +449,7 @@ class GestureSegmenter:
             return math.nan, math.nan
         tau1 = (max(lo, on - lag - 0.5), on + 0.5)
         tau2 = (max(tau1[0] + 0.1, off - lag - 0.5), min(hi, off + 0.5))
-        return fit_ramp(t[sel], mx[sel], my[sel], tau1, tau2, self.params.fit_step_s)
+        return fit_ramp(t[sel], mx[sel], my[sel], tau1, tau2, self.params.fit_step_s, drift=self.params.still_drift)
 
     def _finish(self) -> Gesture | None:
         p = self.params
