@@ -12,7 +12,7 @@ robots:
     pose: [5.5, 3.0, 180]        # facing the package robot, 2.5 m ahead of it
 humans:
   - name: alice
-    pose: [7.0, 1.3, 135]        # x, y, heading [deg]: faces the messenger
+    pose: [2.6, 2.2, 15]         # x, y, heading [deg]: faces the messenger, 3 m away, in its camera's view
     body: neutral
     shirt: [200, 60, 40]
     script:
