@@ -25,6 +25,8 @@ API (others depend on these names)
   (0, 0, 0) at its spawn pose.
 * ``world.pop_collisions(robot) -> list[Collision]`` -- contacts since the last call.
 * ``world.odom_to_map(robot, x, y, yaw)`` -- an odometry pose in the map frame via the true spawn pose.
+* ``world.command_human(name, body=None, x=None, y=None, heading=None, walk_speed_m_s=0.8)`` -- order a
+  human about now (walk there, then turn; take a pose), replacing the rest of its script.
 * ``world.camera_info(robot)``, ``world.render_camera(robot)`` -> ``render.CameraFrame``,
   ``world.landmarks(robot, frame)`` -> ``[(human, (33, 4) array)]``: the sensors (rendering
   is lazy: nothing is rendered unless asked).
