@@ -192,3 +192,21 @@ def test_images_decode():
     assert img.shape == (120, 160, 3)
     det = [m for _, k, m in out if k == keys.sim_truth_boxes("package")][0]
     assert isinstance(decode(encode(det), Detections), Detections)
+
+
+def test_a_run_is_deterministic_for_a_seed():
+    import hashlib
+
+    def run(seed):
+        core = SimCore(World.from_scenario(SCENARIO, seed=seed))
+        digest = hashlib.sha256()
+        for i in range(60):
+            if i % 10 == 0:
+                core.command("messenger", CmdVel(linear=0.1, angular=0.3, stamp=core.world.time))
+            for domain, key, msg in core.advance():
+                digest.update(f"{domain}{key}".encode())
+                digest.update(encode(msg))
+        return digest.hexdigest()
+
+    assert run(4) == run(4)
+    assert run(4) != run(5)
