@@ -16,7 +16,6 @@ from services.dance.controller import (
     ApproachParams,
     DanceController,
     approach_command,
-    bearing_range_from_box,
     plan_shape,
     target_in_package_frame,
 )
@@ -116,29 +115,59 @@ def test_stop_aborts_at_once():
     assert (cmd.linear, cmd.angular, prog.phase) == (0.0, 0.0, "aborted")
 
 
-def test_approach_converges_head_on_from_detections():
-    params = ApproachParams(standoff_m=2.0)
-    sim = Unicycle(UnicycleParams(), seed=0, x=0.0, y=0.0, yaw=0.4)
+def _box_of(sim, target, info, height_m=1.45, half_width_m=0.15):
+    """The package robot's box in the messenger's camera (pinhole projection of its front face), or None."""
+    from shared.camera import project
+
+    dx, dy = target[0] - sim.x, target[1] - sim.y
+    fwd = math.cos(sim.yaw) * dx + math.sin(sim.yaw) * dy
+    left = -math.sin(sim.yaw) * dx + math.cos(sim.yaw) * dy
+    rng = math.hypot(fwd, left)
+    # the face toward the messenger, half_width_m either side of the centre line
+    ux, uy = fwd / rng, left / rng
+    face = [(fwd - 0.12 * ux + s * -uy * half_width_m, left - 0.12 * uy + s * ux * half_width_m, z)
+            for s in (-1, 1) for z in (0.0, height_m)]
+    if fwd < 0.3:
+        return None
+    u, v, z = project(np.array(face), info)
+    x1, x2 = float(np.min(u)), float(np.max(u))
+    y1, y2 = float(np.min(v)), float(np.max(v))
+    if x2 < 0 or x1 > info.width:
+        return None
+    return max(0.0, x1), max(0.0, y1), min(float(info.width), x2), min(float(info.height), y2)
+
+
+@pytest.mark.parametrize("start, standoff", [((0.0, 0.0, 0.4), 2.0), ((3.2, -0.5, 0.2), 1.5)])
+def test_approach_converges_head_on_from_detections(start, standoff):
+    """Closed loop: unicycle + projected boxes (bottom edge on the floor; top cut when close)."""
+    from shared.camera import intrinsics_from_fov
+
+    info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12), mount_x_m=0.05)
+    params = ApproachParams(standoff_m=standoff)
+    sim = Unicycle(UnicycleParams(), seed=0, x=start[0], y=start[1], yaw=start[2])
     target = (4.0, -1.0)
-    fx = fy = 500.0
-    cx = 320.0
     ap = Approach(params)
     while not ap.done and sim.t < 60:
-        dx, dy = target[0] - sim.x, target[1] - sim.y
-        fwd = math.cos(sim.yaw) * dx + math.sin(sim.yaw) * dy
-        left = -math.sin(sim.yaw) * dx + math.cos(sim.yaw) * dy
-        seen = fwd > 0.3 and abs(math.atan2(left, fwd)) < math.radians(30)
-        if seen:  # a box from a pinhole camera: centre at the bearing, height ~ 1/range
-            u = cx - fx * left / fwd
-            h = fy * params.target_height_m / math.hypot(fwd, left)
-            b, r = bearing_range_from_box(u - 20, 240 - h / 2, u + 20, 240 + h / 2, fx, fy, cx, params.target_height_m)
-        else:
-            b = r = None
+        box = _box_of(sim, target, info)
+        b, r = controller.target_from_box(*box, info, params.target_height_m) if box else (None, None)
         sim.step(ap.step(b, r, sim.t), DT)
     assert ap.done
     dist = math.hypot(target[0] - sim.x, target[1] - sim.y)
     bearing = geometry.wrap_angle(math.atan2(target[1] - sim.y, target[0] - sim.x) - sim.yaw)
-    assert dist == pytest.approx(2.0, abs=0.1) and abs(float(bearing)) < math.radians(2)
+    # range is to the near face (0.12 m in front of the centre)
+    assert dist - 0.12 == pytest.approx(standoff, abs=0.12) and abs(float(bearing)) < math.radians(2)
+
+
+def test_range_from_box_edges():
+    from shared.camera import intrinsics_from_fov, project
+
+    info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12))
+    u, v, _ = project(np.array([[3.0, 0.5, 0.0], [3.0, 0.5, 1.45]]), info)
+    b, r = controller.target_from_box(float(u[0]) - 20, float(v[1]), float(u[0]) + 20, float(v[0]), info, 1.45)
+    assert r == pytest.approx(math.hypot(3.0, 0.5), abs=1e-6) and b == pytest.approx(math.atan2(0.5, 3.0), abs=0.01)
+    # the top cut by the image edge does not matter (the foot gives the range); the bottom cut: no range
+    assert controller.target_from_box(300, 0.0, 340, float(v[0]), info, 1.45)[1] == pytest.approx(3.0, abs=0.01)
+    assert controller.target_from_box(300, float(v[1]), 340, float(info.height), info, 1.45)[1] is None
 
 
 def test_approach_searches_when_blind():

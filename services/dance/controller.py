@@ -436,7 +436,7 @@ class ApproachParams:
     """
 
     standoff_m: float = 2.5  # [m]
-    target_height_m: float = 1.2  # [m]
+    target_height_m: float = 1.45  # [m] the simulator's package robot (sim_bridge.models.PACKAGE_HEIGHT_M)
     k_bearing: float = 1.5  # [1/s]
     k_range: float = 0.4  # [1/s]
     max_linear_m_s: float = 0.15  # [m/s]
@@ -462,18 +462,61 @@ def bearing_range_from_box(x1: float, y1: float, x2: float, y2: float, fx: float
     return bearing, fy * target_height_m / h
 
 
+def target_from_box(x1: float, y1: float, x2: float, y2: float, info, target_height_m: float,
+                    max_range_m: float = 15.0) -> tuple[float, float | None]:
+    """Bearing [rad, left positive] and range [m, from the robot centre] of a detected robot.
+
+    The range comes from where the box's bottom edge meets the floor
+    (:func:`shared.camera.floor_intersection`, with the camera's mounting from
+    ``info``, a CameraInfo); if that ray misses the floor, from the box's
+    angular height and the robot's known height (pinhole), if its top is not
+    cut. If the bottom is cut by the image edge the range is None: the robot
+    is too close to see its foot (a cut box would give a wrong range).
+
+    >>> import numpy as np
+    >>> from shared.camera import intrinsics_from_fov, project
+    >>> info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12))
+    >>> u, v, _ = project(np.array([[2.5, 0.0, 0.0], [2.5, 0.0, 1.45]]), info)   # robot foot and top, 2.5 m ahead
+    >>> b, r = target_from_box(300, float(v[1]), 340, float(v[0]), info, 1.45)
+    >>> round(b, 3), round(r, 3)
+    (0.0, 2.5)
+    """
+    from shared.camera import floor_intersection, pixel_ray
+
+    u = 0.5 * (x1 + x2)
+    ray = pixel_ray(u, 0.5 * (y1 + y2), info)
+    bearing = math.atan2(ray[1], ray[0])
+    if y2 >= info.height - 2:  # the foot is below the image: too close
+        return bearing, None
+    foot = floor_intersection(u, y2, info)
+    if foot is not None and 0.0 < foot[0] < max_range_m:
+        return bearing, float(math.hypot(foot[0], foot[1]))
+    if y1 > 2 and y2 - y1 > 1:
+        top, bottom = pixel_ray(u, y1, info), pixel_ray(u, y2, info)
+        # angular height of the box -> range for a robot of known height (small-angle pinhole)
+        ang = math.atan2(top[2], math.hypot(top[0], top[1])) - math.atan2(bottom[2], math.hypot(bottom[0], bottom[1]))
+        if ang > 1e-4:
+            return bearing, float(target_height_m / (2.0 * math.tan(ang / 2.0)))
+    return bearing, None
+
+
 def approach_command(bearing_rad: float | None, range_m: float | None, params: ApproachParams | None = None
                      ) -> tuple[float, float, bool]:
     """One step of the approach: (linear [m/s], angular [rad/s], within tolerance now).
 
-    ``None`` for a target not seen: turn slowly to search.
+    ``bearing_rad`` None: the target is not seen, turn slowly to search.
+    ``range_m`` None: seen but too close to range (it fills the view): back
+    off slowly while turning toward it.
 
-    >>> approach_command(0.2, 4.0)[1] > 0, approach_command(0.0, 2.5)[2]
-    (True, True)
+    >>> approach_command(0.2, 4.0)[1] > 0, approach_command(0.0, 2.5)[2], approach_command(0.0, None)[0] < 0
+    (True, True, True)
     """
     p = params or ApproachParams()
-    if bearing_rad is None or range_m is None or not (math.isfinite(bearing_rad) and math.isfinite(range_m)):
+    if bearing_rad is None or not math.isfinite(bearing_rad):
         return 0.0, p.search_rate_rad_s, False
+    if range_m is None or not math.isfinite(range_m):
+        w = max(-p.max_angular_rad_s, min(p.max_angular_rad_s, p.k_bearing * bearing_rad))
+        return -min(0.05, p.max_linear_m_s), w, False
     w = max(-p.max_angular_rad_s, min(p.max_angular_rad_s, p.k_bearing * bearing_rad))
     err = range_m - p.standoff_m
     v = max(-p.max_linear_m_s, min(p.max_linear_m_s, p.k_range * err))

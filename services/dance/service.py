@@ -33,9 +33,9 @@ from services.dance.controller import (
     ApproachParams,
     DanceController,
     DanceParams,
-    bearing_range_from_box,
     compose_pose,
     plan_shape,
+    target_from_box,
     target_in_package_frame,
 )
 from shared import keys
@@ -118,7 +118,7 @@ class DanceService(Service):
         if not boxes:
             return None, None
         b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
-        return bearing_range_from_box(b.x1, b.y1, b.x2, b.y2, cam.fx, cam.fy, cam.cx, self.approach_params.target_height_m)
+        return target_from_box(b.x1, b.y1, b.x2, b.y2, cam, self.approach_params.target_height_m)
 
     # -- drawing -----------------------------------------------------------
     def _start_drawing(self, now: float) -> None:
