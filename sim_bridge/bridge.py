@@ -34,7 +34,9 @@ each frame), ``base/odom`` (``Odometry``, 50 Hz), ``base/collision`` (``Collisio
 contact), ``clock/sim`` (``Clock``, 50 Hz). Subscribed: ``base/cmd_vel`` (``CmdVel``).
 In the truth domain: ``sim/truth/poses`` (``SimPoses``, 20 Hz: robots, humans, and each
 robot's odometry origin as ``<robot>/odom_origin``) and ``sim/truth/boxes/<robot>``
-(``Detections`` with the ground-truth boxes of each camera frame).
+(``Detections`` with the ground-truth boxes of each camera frame). Subscribed there:
+``sim/control/human/<name>`` (``HumanControl``: ``waggle demo`` plays a person -- walk, turn,
+take a pose; undecodable or impossible orders are counted in ``Bridge.human_order_rejects``).
 
 Commands: a ``CmdVel`` that fails decoding (wrong type, NaN, implausible values) is
 rejected and counted by the robot's Service (``bad CmdVel``) and **stops** the robot;
