@@ -254,3 +254,39 @@ def test_service_square_runs_to_done():
     assert progress[-1].done and progress[-1].shape == "square" and svc.mode == "idle"
     svc.close()
     probe.close()
+
+
+def test_service_approaches_from_detections_then_draws():
+    from shared.camera import intrinsics_from_fov
+    from shared.messages import Box, Detections
+
+    bus = InProcessBus()
+    settings = dance_service.DanceServiceParams(approach=True)
+    svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(), settings,
+                                     approach=ApproachParams(standoff_m=2.0), worker="w0")
+    probe = Service(bus.transport(), "messenger", "probe", worker="p0")
+    cmd_inbox = probe.queue(keys.cmd_vel("messenger"), CmdVel, maxlen=10_000)
+    feed = bus.transport()
+    info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12), mount_x_m=0.05)
+    feed.publish(keys.camera_info("messenger"), encode(info))
+    sim = Unicycle(UnicycleParams(), seed=0, yaw=0.3)
+    target = (3.5, -0.5)
+    feed.publish(keys.human_command("messenger"), encode(HumanCommand(command="follow_messenger", confidence=0.9)))
+    last = CmdVel()
+    for i in range(int(40 / DT)):
+        box = _box_of(sim, target, info)
+        boxes = [Box(label="package_robot", score=0.9, x1=box[0], y1=box[1], x2=box[2], y2=box[3])] if box else []
+        boxes.append(Box(label="person", score=0.9, x1=0, y1=0, x2=50, y2=200))  # not the target
+        feed.publish(keys.detections("messenger"), encode(Detections(frame_seq=i, frame_stamp=sim.t, width=640,
+                                                                       height=480, boxes=boxes)))
+        feed.publish(keys.odom("messenger"), encode(sim.odometry()))
+        svc.step()
+        cmds = cmd_inbox.drain()
+        last = cmds[-1] if cmds else last
+        sim.step(last, DT)
+        if svc.mode == "drawing":
+            break
+    assert svc.mode == "drawing" and svc.controller.plan.shape == "circle"
+    assert math.hypot(target[0] - sim.x, target[1] - sim.y) - 0.12 == pytest.approx(2.0, abs=0.15)
+    svc.close()
+    probe.close()
