@@ -431,6 +431,8 @@ def summarize(records: list[dict[str, Any]], noise: str, estimator: str = "fit")
     out["shape_accuracy"], out["confusion"] = acc, conf
     errs = [r[f"errors_{estimator}"] for r in directions if f"errors_{estimator}" in r]
     out["rmse"], out["paper_form"] = _errors_block(errs)
+    out["mean_signed"] = {k: float(np.mean([e[k] for e in errs])) if errs else float("nan")
+                          for k in ("theta_deg", "r_m", "d_m")}
     out["decoded"] = len(errs)
     out["per_speed"] = {}
     for v in sorted({r["speed_m_s"] for r in directions}):
