@@ -97,6 +97,7 @@ class Mission:
     follow_human_m: float = 1.5  # [m]
     follow_tolerance_m: float = 0.4  # [m]
     gesture_code: dict = field(default_factory=dict)  # the robots' shared gesture_code config section
+    package_human_commands: list = field(default_factory=list)  # besides stop, what the package robot takes from a human
 
 
 def load_mission(data: dict, stations: dict[str, tuple[float, float, float]]) -> Mission:
@@ -597,6 +598,8 @@ def write_robot_config(path: Path, scenario_data: dict, stations: dict, start_po
         "gesture_code": dict(scenario_data.get("mission", {}).get("gesture_code", {}) or {}),
         "stations": {name: [float(x), float(y)] for name, (x, y, _yaw) in stations.items()},
         "dance": {"odom_origin": [float(v) for v in start_pose]},
+        # the package robot takes its orders from the messenger; from a human only the stop (always obeyed)
+        "plan": {"human_commands": list(scenario_data.get("mission", {}).get("package_human_commands", []) or [])},
     }
     path.write_text(yaml.safe_dump(config, sort_keys=False))
     return path

@@ -89,8 +89,39 @@ def test_gesture_sequence_to_goal():
     for _ in range(400):
         if loop.step().state.state != "going_to_goal":
             break
-    assert loop.b.state == "idle" and "reached" in loop.b.detail
+    # arrived: it turns to face where it last saw the messenger, so the next gesture is in view
+    assert loop.b.state == "watching" and "reached" in loop.b.detail
     assert math.hypot(loop.robot.x - 8.0, loop.robot.y - 5.0) < 0.15
+    for _ in range(200):
+        out = loop.step()
+        if out.cmd.angular == 0.0 and loop.b.detail.startswith("facing"):
+            break
+    assert abs(math.remainder(loop.robot.yaw - math.pi, 2 * math.pi)) < math.radians(12)
+    assert loop.step().cmd.angular == 0.0 and loop.b.state == "watching"
+    for _ in range(int(6.0 / loop.dt)):  # no messenger in view: back to idle after the watch timeout
+        loop.step()
+    assert loop.b.state == "idle"
+
+
+def test_without_face_messenger_arrival_is_idle():
+    start = DWAState(2.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start, face_messenger=False), start)
+    loop.step([("messenger", 4.0, 5.0, 0.0, 0.0)])
+    loop.b.on_goal(Goal(x=6.0, y=5.0), loop.t)
+    for _ in range(400):
+        if loop.step().state.state != "going_to_goal":
+            break
+    assert loop.b.state == "idle" and "reached" in loop.b.detail
+
+
+def test_human_commands_can_be_limited_but_stop_always_works():
+    b = behaviour_at(DWAState(2.0, 5.0, 0.0), human_commands=("follow_me",))
+    assert not b.on_command(HumanCommand(command="go_to", confidence=0.9, target_x=6.0, target_y=5.0), 0.0)
+    assert not b.on_command(HumanCommand(command="follow_messenger", confidence=0.9), 0.1)
+    assert b.state == "idle"
+    assert b.on_command(HumanCommand(command="follow_me", confidence=0.9), 0.2)
+    assert b.on_command(HumanCommand(command="stop", confidence=0.9), 0.3)
+    assert b.state == "stopped"
 
 
 def test_circle_and_square_select_the_follow_target():
@@ -307,3 +338,19 @@ def test_following_from_box_size_without_depth(label, command, height):
     assert "(box;" in out.state.detail
     errors = np.abs(errors)
     assert errors.max() <= 0.2, f"max distance error {errors.max():.3f} m"
+
+
+def test_plan_config_section(tmp_path):
+    from services.plan.service import plan_config
+
+    good = tmp_path / "robot.yaml"
+    good.write_text("plan:\n  human_commands: [stop, follow_me]\n  face_messenger: false\n")
+    assert plan_config(str(good)) == {"human_commands": ("follow_me",), "face_messenger": False}
+    assert plan_config(None) == {}
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("plan:\n  human_commands: [dance]\n")
+    with pytest.raises(ValueError, match="plan.human_commands"):
+        plan_config(str(bad))
+    bad.write_text("plan:\n  speed: 3\n")
+    with pytest.raises(ValueError, match="plan.speed"):
+        plan_config(str(bad))

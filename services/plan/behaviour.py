@@ -145,6 +145,13 @@ class BehaviourParams:
     near_surface_m: dict[str, float] = field(default_factory=_default_near_surface)  # per label [m], box ranging
     target_width_m: dict[str, float] = field(default_factory=_default_widths)  # per label [m], box ranging
     min_box_score: float = 0.5  # detections below this score are not followed
+    # Commands this robot takes from a human directly; ``stop`` is always obeyed and cannot be left out.
+    # A package robot that should take its goals only from the messenger uses ("follow_me", "follow_messenger").
+    human_commands: tuple[str, ...] = ("go_to", "follow_me", "follow_messenger")
+    # After a goal, turn in place towards where the messenger was last seen, so its next gesture is in view.
+    face_messenger: bool = True
+    face_tolerance_rad: float = math.radians(10.0)  # [rad] facing it this well is enough
+    face_rate_rad_s: float = 0.8  # [rad/s] top turn rate while facing it
 
 
 @dataclass
@@ -197,6 +204,8 @@ class Behaviour:
         self._expect_goal_until = -math.inf
         self._last_target_seen = -math.inf
         self._was_controlling = False
+        self._messenger_seen_at: tuple[float, float] | None = None  # [m] map frame, where it was last tracked
+        self._facing = False  # turning towards the messenger's last position
 
     # ------------------------------------------------------------------ state
     def _enter(self, state: str, detail: str, now: float) -> None:
@@ -254,6 +263,11 @@ class Behaviour:
         known.append(entry)
         self._tracks[label] = known[-p.max_tracks_per_label:]
         if label in self.params.messenger_labels and track.valid:
+            pose = self.pose(now)
+            if pose is not None:  # in this robot's own map frame, whatever frame the tracker used
+                c, s_ = math.cos(pose.yaw), math.sin(pose.yaw)
+                self._messenger_seen_at = (pose.x + c * track.x - s_ * track.y, pose.y + s_ * track.x + c * track.y)
+            self._facing = False
             if self.state == IDLE:
                 self._enter(WATCHING, f"watching {label}", now)
             elif self.state == WATCHING and math.hypot(track.vx, track.vy) >= self.params.gesture_speed_m_s:
@@ -328,6 +342,8 @@ class Behaviour:
             return True
         if command.confidence < p.min_command_confidence or command.command in ("none", "package"):
             return False
+        if command.command not in p.human_commands:
+            return False
         if command.command == "follow_me":
             self._enter(FOLLOW_HUMAN, f"following {command.human or 'the human'} (follow me)", now)
             return True
@@ -400,7 +416,8 @@ class Behaviour:
         v, w, emergency = self._decide(now)
         if not (math.isfinite(v) and math.isfinite(w)):  # never publish garbage
             v, w = 0.0, 0.0
-        controlling = self.state in (GOING, FOLLOW_MESSENGER, FOLLOW_HUMAN, STOPPED)
+        controlling = self.state in (GOING, FOLLOW_MESSENGER, FOLLOW_HUMAN, STOPPED) or (
+            self.state == WATCHING and self._facing)
         in_control = controlling or self._was_controlling
         self._was_controlling = controlling
         cmd = CmdVel(linear=float(v), angular=float(w), emergency=emergency, stamp=max(now, 0.0))
@@ -412,8 +429,16 @@ class Behaviour:
         if self.state == STOPPED:
             return 0.0, 0.0, True
         if self.state == WATCHING:
+            if self._facing:
+                w = self._face_messenger(now)
+                if w is not None:
+                    return 0.0, w, False
+                self._facing = False
+                self.entered_at = now  # the watch timeout counts from when it faces the spot
+                self.detail = "facing where the messenger was last seen"
             last = max((t.received for t in self._all_tracks() if t.msg.label in p.messenger_labels and t.msg.valid),
                        default=self.entered_at)
+            last = max(last, self.entered_at)
             if now - last > p.watch_timeout_s:
                 self._enter(IDLE, f"no messenger seen for {now - last:.0f} s", now)
             return 0.0, 0.0, False
@@ -438,7 +463,12 @@ class Behaviour:
         dynamic, discs = self._obstacles(now)
         out = self.navigator.step(pose, now, dynamic, discs)
         if out.status == "arrived":
-            self._enter(IDLE, out.detail, now)
+            face = self.params.face_messenger and self._messenger_seen_at is not None
+            if face:
+                self._enter(WATCHING, f"{out.detail}; turning to face where the messenger was last seen", now)
+            else:
+                self._enter(IDLE, out.detail, now)
+            self._facing = face
             return 0.0, 0.0, False
         if out.status in ("unreachable", "idle"):
             self._enter(IDLE, f"{out.detail}; no motion", now)
@@ -447,6 +477,18 @@ class Behaviour:
         if out.brake:  # an obstacle appeared inside the braking distance: brake at the emergency rate
             return 0.0, 0.0, True
         return out.v, out.w, False
+
+    def _face_messenger(self, now: float) -> float | None:
+        """Turn rate [rad/s] towards the messenger's last seen position, or None once facing it."""
+        pose = self.pose(now)
+        if pose is None or self._messenger_seen_at is None:
+            return None
+        mx, my = self._messenger_seen_at
+        error = math.remainder(math.atan2(my - pose.y, mx - pose.x) - pose.yaw, 2 * math.pi)
+        if abs(error) <= self.params.face_tolerance_rad:
+            return None
+        rate = self.params.face_rate_rad_s
+        return max(-rate, min(rate, 1.5 * error))
 
     def _follow(self, now: float) -> tuple[float, float, bool]:
         p = self.params

@@ -327,6 +327,42 @@ def _service_parser() -> argparse.ArgumentParser:
     return parser
 
 
+HUMAN_COMMANDS = ("go_to", "follow_me", "follow_messenger")
+
+
+def plan_config(path: str | None) -> dict:
+    """BehaviourParams overrides from the ``plan:`` section of the robot config YAML.
+
+    ``human_commands``: which human commands this robot takes directly (``stop`` always);
+    ``face_messenger``: turn towards the messenger after reaching a goal.
+    """
+    if not path:
+        return {}
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as handle:
+            doc = yaml.safe_load(handle) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ValueError(f"{path}: cannot read robot config ({exc.__class__.__name__})") from None
+    section = doc.get("plan") or {} if isinstance(doc, dict) else {}
+    if not isinstance(section, dict):
+        raise ValueError(f"{path}: field 'plan' must be a mapping")
+    out: dict = {}
+    for name, value in section.items():
+        if name == "human_commands":
+            if not (isinstance(value, list) and all(v in HUMAN_COMMANDS + ("stop",) for v in value)):
+                raise ValueError(f"{path}: field 'plan.human_commands' must list some of {', '.join(HUMAN_COMMANDS)}")
+            out[name] = tuple(v for v in value if v != "stop")
+        elif name == "face_messenger":
+            if not isinstance(value, bool):
+                raise ValueError(f"{path}: field 'plan.face_messenger' must be true or false")
+            out[name] = value
+        else:
+            raise ValueError(f"{path}: field 'plan.{name}' unknown (allowed: human_commands, face_messenger)")
+    return out
+
+
 def _service_main(argv: list[str]) -> int:
     parser = _service_parser()
     args, _ = parser.parse_known_args(argv)
@@ -338,7 +374,11 @@ def _service_main(argv: list[str]) -> int:
     except (CliError, MapError) as exc:
         print(f"waggle plan: {exc}", file=sys.stderr)
         return 2
-    params = BehaviourParams(nav=NavParams(), start_pose=start)
+    try:
+        params = BehaviourParams(nav=NavParams(), start_pose=start, **plan_config(args.config))
+    except ValueError as exc:
+        print(f"waggle plan: {exc}", file=sys.stderr)
+        return 2
 
     def factory(transport: Transport, ns: argparse.Namespace) -> PlanService:
         role = ns.role or default_role(ns.robot)
