@@ -232,6 +232,17 @@ def parse_duration_s(text: str | int | float | None, default_s: float) -> float:
 
 
 @dataclass(frozen=True)
+class StackSource:
+    """Where a :class:`ServiceSpec` came from: enough to run it with ``docker compose`` instead."""
+
+    compose_file: str
+    env_file: str | None
+    profile: str
+    robot: str | None
+    variables: dict[str, str] = field(default_factory=dict)  # the interpolation variables used
+
+
+@dataclass(frozen=True)
 class ServiceSpec:
     """One compose service, interpolated, as ``waggle up`` runs it.
 
@@ -247,6 +258,7 @@ class ServiceSpec:
     restart: str = "no"
     replicas: int = 1
     stop_grace_s: float = 10.0  # [s]
+    source: StackSource | None = None
 
     def argv(self, python: str | None = None) -> list[str]:
         """The local command line: the image runs ``waggle <command>``, here ``python -m shared.cli``."""
@@ -408,12 +420,13 @@ def load_stack(compose_path: str | os.PathLike[str] | None = None, robot: str | 
     if not profile:
         raise ComposeError("give --robot ID or --profile NAME")
     selected = select_services(compose, profile, names)
+    source = StackSource(str(compose_path.resolve()), str(Path(env_file).resolve()) if env_file else None,
+                         profile, robot, dict(variables))
     specs = []
     for name in selected:
         spec = service_spec(name, compose["services"][name], variables)
-        if scale and name in scale:
-            spec = ServiceSpec(**{**spec.__dict__, "replicas": int(scale[name])})
-        specs.append(spec)
+        replicas = int(scale[name]) if scale and name in scale else spec.replicas
+        specs.append(ServiceSpec(**{**spec.__dict__, "replicas": replicas, "source": source}))
     for name in (scale or {}):
         if name not in selected:
             raise ComposeError(f"--scale {name}: not one of the services to run ({', '.join(selected)})")
@@ -709,7 +722,7 @@ class ComposeProject:
     """
 
     name: str
-    env_file: str
+    env_file: str | None
     environ: dict[str, str] = field(default_factory=dict)
     scale: dict[str, int] = field(default_factory=dict)
     services: tuple[str, ...] = ()
@@ -734,25 +747,65 @@ class ComposeLauncher:
         The docker CLI.
     timeout_s : float
         Limit for each ``docker compose`` call [s].
+    log_dir : path, optional
+        On :meth:`stop`, write each project's container logs to ``<log_dir>/<project>.log``.
     """
 
     def __init__(self, projects: Sequence[ComposeProject], compose_path: str | os.PathLike[str] | None = None,
                  overrides: Sequence[str | os.PathLike[str]] = (), docker: str = "docker",
-                 timeout_s: float = 180.0) -> None:
+                 timeout_s: float = 180.0, log_dir: str | os.PathLike[str] | None = None) -> None:
         self.projects = list(projects)
         self.compose_path = Path(compose_path) if compose_path else default_compose_path()
         self.overrides = [Path(p) for p in overrides]
+        self.log_dir = Path(log_dir) if log_dir else None
         self.docker = docker
         self.timeout_s = timeout_s
         self._started: list[ComposeProject] = []
 
+    @classmethod
+    def from_specs(cls, specs: Iterable[ServiceSpec], prefix: str = "waggle",
+                   data_dir: str | os.PathLike[str] | None = None, **kwargs) -> ComposeLauncher:
+        """The compose projects that run the same services as ``Supervisor(specs)`` would.
+
+        Specs from one :func:`load_stack` call (same env file, profile and
+        robot) become one project ``<prefix>-<robot or profile>``, started with
+        the same interpolation variables, restricted to those services, with
+        their replica counts. ``data_dir`` becomes ``WAGGLE_DATA_DIR``: compose
+        mounts it at the same path in every container, so host paths in the
+        variables (a scenario file, say) resolve inside the containers too.
+        """
+        groups: dict[tuple, tuple[StackSource, list[ServiceSpec]]] = {}
+        for spec in specs:
+            if spec.source is None:
+                raise ComposeError(f"service {spec.name!r} was not loaded from a compose file (no source)")
+            src = spec.source
+            key = (src.compose_file, src.env_file, src.profile, src.robot)
+            groups.setdefault(key, (src, []))[1].append(spec)
+        compose_files = {src.compose_file for src, _ in groups.values()}
+        if len(compose_files) > 1:
+            raise ComposeError(f"specs come from several compose files: {sorted(compose_files)}")
+        projects = []
+        for src, members in groups.values():
+            environ = {**src.variables, "COMPOSE_PROFILES": src.profile}
+            if data_dir is not None:
+                environ["WAGGLE_DATA_DIR"] = str(Path(data_dir).resolve())
+            projects.append(ComposeProject(
+                name=f"{prefix}-{src.robot or src.profile}", env_file=src.env_file, environ=environ,
+                scale={m.name: m.replicas for m in members if m.replicas != 1},
+                services=tuple(m.name for m in members)))
+        kwargs.setdefault("compose_path", next(iter(compose_files)) if compose_files else None)
+        return cls(projects, **kwargs)
+
     def command(self, project: ComposeProject, *args: str) -> list[str]:
         """The ``docker compose`` command line for ``project``."""
-        env_file = Path(project.env_file)
-        if not env_file.is_absolute():
-            env_file = self.compose_path.parent / env_file
+        head = [self.docker, "compose", "-p", project.name]
+        if project.env_file:
+            env_file = Path(project.env_file)
+            if not env_file.is_absolute():
+                env_file = self.compose_path.parent / env_file
+            head += ["--env-file", str(env_file)]
         files = [arg for path in [self.compose_path, *self.overrides] for arg in ("-f", str(path))]
-        return [self.docker, "compose", "-p", project.name, "--env-file", str(env_file), *files, *args]
+        return [*head, *files, *args]
 
     def run(self, project: ComposeProject, *args: str, check: bool = True) -> subprocess.CompletedProcess:
         """Run ``docker compose ... ARGS`` for ``project``; raise RuntimeError with its output if it fails."""
@@ -782,6 +835,12 @@ class ComposeLauncher:
         """``docker compose down`` every started project, last first (errors are logged, not raised)."""
         while self._started:
             project = self._started.pop()
+            if self.log_dir is not None:
+                try:
+                    self.log_dir.mkdir(parents=True, exist_ok=True)
+                    (self.log_dir / f"{project.name}.log").write_text(self.logs(project, tail=10000))
+                except (OSError, subprocess.TimeoutExpired) as exc:
+                    log.warning("could not save the logs of project %s: %s", project.name, exc)
             try:
                 self.run(project, "down", "-t", str(int(grace_s)), "--remove-orphans")
             except (RuntimeError, subprocess.TimeoutExpired) as exc:

@@ -316,3 +316,23 @@ def test_a_program_that_cannot_start_is_retried_with_backoff_not_fatal(tmp_path,
         sup.stop(grace_s=1.0)
     assert [(e.returncode, e.delay_s) for e in sup.events[:4]] == [(127, 0.05), (127, 0.1), (127, 0.2), (127, 0.2)]
     assert "cannot start ghost-1" in caplog.text
+
+
+def test_compose_launcher_from_specs_runs_the_same_stacks(tmp_path):
+    """What waggle up would run as processes becomes one compose project per stack."""
+    from shared.supervisor import ComposeLauncher
+
+    env = {"WAGGLE_SIM_BASE_PORT": "20000", "WAGGLE_SCENARIO": str(tmp_path / "run.yaml")}
+    specs = load_stack(COMPOSE, profile="sim", environ=env).services
+    specs += load_stack(COMPOSE, robot="package", names=["detect", "track"], scale={"detect": 2},
+                        environ={**env, "WAGGLE_CONNECT": "tcp/127.0.0.1:20000"}).services
+    launcher = ComposeLauncher.from_specs(specs, prefix="t", data_dir=tmp_path)
+    sim, pkg = launcher.projects
+    assert (sim.name, sim.services, sim.scale) == ("t-sim", ("sim",), {})
+    assert (pkg.name, pkg.services, pkg.scale) == ("t-package", ("detect", "track"), {"detect": 2})
+    assert pkg.env_file == str(REPO / "deploy" / "package.env")
+    assert pkg.environ["WAGGLE_CONNECT"] == "tcp/127.0.0.1:20000" and pkg.environ["WAGGLE_ROBOT"] == "package"
+    assert sim.environ["WAGGLE_DATA_DIR"] == str(tmp_path.resolve()) and sim.environ["COMPOSE_PROFILES"] == "sim"
+    assert launcher.compose_path == COMPOSE
+    cmd = launcher.command(pkg, "up", "-d")
+    assert cmd[:6] == ["docker", "compose", "-p", "t-package", "--env-file", str(REPO / "deploy" / "package.env")]
