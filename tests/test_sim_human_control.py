@@ -34,7 +34,7 @@ def test_command_human_walks_turns_and_poses():
 
 def test_bridge_applies_orders_from_the_truth_domain_and_counts_bad_ones():
     w = World.from_scenario(SCENARIO, seed=1)
-    core = SimCore(w, CoreParams())
+    core = SimCore(w, CoreParams(cameras=False))  # (orders only: no need to render)
     bus_robot, bus_truth = InProcessBus(), InProcessBus()
     bridge = Bridge(core, {"package": bus_robot.transport(), TRUTH_DOMAIN: bus_truth.transport()}, rate=0)
     judge = bus_truth.transport()
