@@ -140,11 +140,12 @@ def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
 
 
-def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:
+def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float, max_keep: int | None = None) -> np.ndarray:
     """Greedy non-max suppression; returns the kept indices, best score first.
 
     A box is dropped when its IoU with an already kept, higher-scoring box is
-    above ``iou_threshold``. Each round is vectorised over the remaining boxes.
+    above ``iou_threshold``. Each round is vectorised over the remaining boxes;
+    it stops once ``max_keep`` boxes are kept.
     """
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     order = np.argsort(-np.asarray(scores, dtype=np.float64), kind="stable")
@@ -152,7 +153,7 @@ def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarr
     while order.size:
         best = order[0]
         keep.append(best)
-        if order.size == 1:
+        if order.size == 1 or (max_keep is not None and len(keep) >= max_keep):
             break
         rest = order[1:]
         ious = iou_matrix(boxes[best:best + 1], boxes[rest])[0]
@@ -160,7 +161,8 @@ def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarr
     return np.asarray(keep, dtype=np.int64)
 
 
-def batched_nms(boxes: np.ndarray, scores: np.ndarray, class_ids: np.ndarray, iou_threshold: float) -> np.ndarray:
+def batched_nms(boxes: np.ndarray, scores: np.ndarray, class_ids: np.ndarray, iou_threshold: float,
+                max_keep: int | None = None) -> np.ndarray:
     """Per-class NMS (boxes of different classes never suppress each other).
 
     Uses the coordinate-offset trick: each class is moved to its own region of
@@ -171,7 +173,7 @@ def batched_nms(boxes: np.ndarray, scores: np.ndarray, class_ids: np.ndarray, io
         return np.zeros(0, dtype=np.int64)
     offset = (np.abs(boxes).max() + 1.0) * 2.0
     shifted = boxes + (np.asarray(class_ids, dtype=np.float64) * offset)[:, None]
-    return nms(shifted, scores, iou_threshold)
+    return nms(shifted, scores, iou_threshold, max_keep)
 
 
 @dataclass(frozen=True)
@@ -182,6 +184,7 @@ class PostParams:
     iou_threshold: float = 0.45  # NMS overlap above which the weaker box goes
     classes: tuple[str, ...] | None = None  # keep only these labels (None: all)
     max_detections: int = 100
+    max_candidates: int = 1000  # at most this many best-scoring boxes enter NMS
     class_agnostic_nms: bool = False  # True: boxes of different classes suppress each other too
     min_box_px: float = 1.0  # drop boxes narrower or shorter than this [source px]
 
@@ -209,18 +212,27 @@ def select(boxes_src: np.ndarray, scores: np.ndarray, class_ids: np.ndarray, nam
     boxes_src = np.asarray(boxes_src, dtype=np.float64).reshape(-1, 4)
     scores = np.asarray(scores, dtype=np.float64).ravel()
     class_ids = np.asarray(class_ids, dtype=np.int64).ravel()
-    finite = np.isfinite(boxes_src).all(axis=1) & np.isfinite(scores)
-    wide = ((boxes_src[:, 2] - boxes_src[:, 0]) >= params.min_box_px) & ((boxes_src[:, 3] - boxes_src[:, 1]) >= params.min_box_px)
-    mask = finite & wide & (scores >= params.conf_threshold)
-    labels = np.array([names[c] if 0 <= c < len(names) else f"class{c}" for c in class_ids], dtype=object)
-    if params.classes is not None:
-        mask &= np.isin(labels, np.array(params.classes, dtype=object))
+    with np.errstate(invalid="ignore"):
+        mask = np.isfinite(scores) & (scores >= params.conf_threshold)
     idx = np.flatnonzero(mask)
+    idx = idx[np.isfinite(boxes_src[idx]).all(axis=1)]
+    b = boxes_src[idx]
+    idx = idx[((b[:, 2] - b[:, 0]) >= params.min_box_px) & ((b[:, 3] - b[:, 1]) >= params.min_box_px)]
+    if params.classes is not None:
+        wanted = [k for k, n in enumerate(names) if n in params.classes]
+        wanted += [c for c in np.unique(class_ids[idx]) if c >= len(names) and f"class{c}" in params.classes]
+        idx = idx[np.isin(class_ids[idx], np.asarray(wanted, dtype=np.int64))]
     if idx.size == 0:
         return []
+    if idx.size > params.max_candidates:  # NMS cost grows with candidates; the weakest cannot make the cut anyway
+        idx = idx[np.argsort(-scores[idx], kind="stable")[: params.max_candidates]]
     groups = np.zeros(idx.size) if params.class_agnostic_nms else class_ids[idx]
-    keep = idx[batched_nms(boxes_src[idx], scores[idx], groups, params.iou_threshold)][: params.max_detections]
-    return [Box(label=str(labels[i]), score=float(np.clip(scores[i], 0.0, 1.0)),
+    keep = idx[batched_nms(boxes_src[idx], scores[idx], groups, params.iou_threshold, params.max_detections)]
+
+    def label(c: int) -> str:
+        return names[c] if 0 <= c < len(names) else f"class{c}"
+
+    return [Box(label=label(int(class_ids[i])), score=float(np.clip(scores[i], 0.0, 1.0)),
                 x1=float(boxes_src[i, 0]), y1=float(boxes_src[i, 1]),
                 x2=float(boxes_src[i, 2]), y2=float(boxes_src[i, 3])) for i in keep]
 

@@ -113,7 +113,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         print(f"exporting {args.frames} simulator frames (seed {args.seed}) to {data}", flush=True)
         export_dataset(data, args.frames, args.seed)
     params = TrainParams(epochs=args.epochs, batch=args.batch, lr=args.lr, max_minutes=args.max_minutes,
-                         seed=args.seed, threads=args.threads)
+                         seed=args.seed, threads=args.threads, crop_w=args.crop_w, crop_h=args.crop_h)
     cfg = NetConfig(input_w=args.input_w, input_h=args.input_h)
     try:
         train(data, Path(args.out), cfg, params, progress=lambda s: print(s, flush=True))
@@ -200,6 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--lr", type=float, default=4e-3)
     tr.add_argument("--max-minutes", type=float, default=22.0, help="training time budget (default 22)")
     tr.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
+    tr.add_argument("--crop-w", type=int, default=224, help="train on crops this wide [net px] (0: whole images)")
+    tr.add_argument("--crop-h", type=int, default=192, help="crop height [net px]")
     tr.add_argument("--input-w", type=int, default=320)
     tr.add_argument("--input-h", type=int, default=256)
     tr.set_defaults(func=cmd_train)

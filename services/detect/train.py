@@ -47,6 +47,9 @@ class TrainParams:
     translate: float = 0.1  # random shift, fraction of the input size
     colour_jitter: float = 0.25  # brightness/contrast/per-channel gain amplitude
     min_visible: float = 0.35  # drop an augmented box keeping less than this fraction of its area
+    crop_w: int = 0  # [px] train on crops this size (0: whole letterboxed images); multiples of 32
+    crop_h: int = 0  # [px]
+    crop_on_object: float = 0.8  # probability that a crop is placed around a random object
     log_every: int = 20  # steps
 
 
@@ -74,15 +77,35 @@ def load_split(root: str | Path, cfg: NetConfig, split: str = "train",
 
 
 def augment(img: np.ndarray, boxes: np.ndarray, rng: np.random.Generator, p: TrainParams) -> tuple[np.ndarray, np.ndarray]:
-    """Random flip, zoom, shift and colour jitter of one letterboxed image and its ``class cx cy w h`` boxes."""
+    """Random flip, zoom, shift, crop and colour jitter of one letterboxed image and its ``class cx cy w h`` boxes.
+
+    With ``p.crop_w``/``p.crop_h`` set, the output is a crop of that size
+    (usually around a random object): the network is fully convolutional, so
+    training on crops at the same scale costs less and teaches the same thing.
+    Boxes are clipped to the output; one keeping less than ``p.min_visible``
+    of its area is dropped unless what remains is still large (a truncated
+    big object keeps its visible part as its label, as in real datasets).
+    """
     h, w = img.shape[:2]
+    out_w, out_h = (p.crop_w, p.crop_h) if p.crop_w and p.crop_h else (w, h)
     boxes = boxes.copy()
     s = 1.0 + rng.uniform(-p.scale_jitter, p.scale_jitter)
     tx, ty = rng.uniform(-p.translate, p.translate) * w, rng.uniform(-p.translate, p.translate) * h
     m = np.array([[s, 0.0, (1 - s) * w / 2 + tx], [0.0, s, (1 - s) * h / 2 + ty]])
     if p.flip and rng.random() < 0.5:
         m = np.array([[-1.0, 0.0, w], [0.0, 1.0, 0.0]]) @ np.vstack([m, [0, 0, 1]])
-    out = cv2.warpAffine(img, m, (w, h), flags=cv2.INTER_LINEAR, borderValue=(PAD_VALUE,) * 3)
+    if (out_w, out_h) != (w, h):
+        if boxes.size and rng.random() < p.crop_on_object:
+            k = int(rng.integers(len(boxes)))
+            cx, cy = boxes[k, 1] * m[0, 0] + m[0, 2], boxes[k, 2] * m[1, 1] + m[1, 2]
+            ox = cx - out_w / 2 + rng.uniform(-out_w / 3, out_w / 3)
+            oy = cy - out_h / 2 + rng.uniform(-out_h / 3, out_h / 3)
+        else:
+            ox, oy = rng.uniform(0, w - out_w), rng.uniform(0, h - out_h)
+        m = m.copy()
+        m[0, 2] -= float(np.clip(ox, 0, w - out_w))
+        m[1, 2] -= float(np.clip(oy, 0, h - out_h))
+    out = cv2.warpAffine(img, m, (out_w, out_h), flags=cv2.INTER_LINEAR, borderValue=(PAD_VALUE,) * 3)
     if boxes.size:
         x1, y1 = boxes[:, 1] - boxes[:, 3] / 2, boxes[:, 2] - boxes[:, 4] / 2
         x2, y2 = boxes[:, 1] + boxes[:, 3] / 2, boxes[:, 2] + boxes[:, 4] / 2
@@ -91,10 +114,11 @@ def augment(img: np.ndarray, boxes: np.ndarray, rng: np.random.Generator, p: Tra
         nx1, nx2 = xs.min(0), xs.max(0)
         ny1, ny2 = ys.min(0), ys.max(0)
         full = (nx2 - nx1) * (ny2 - ny1)
-        cx1, cx2 = nx1.clip(0, w), nx2.clip(0, w)
-        cy1, cy2 = ny1.clip(0, h), ny2.clip(0, h)
+        cx1, cx2 = nx1.clip(0, out_w), nx2.clip(0, out_w)
+        cy1, cy2 = ny1.clip(0, out_h), ny2.clip(0, out_h)
         kept = (cx2 - cx1) * (cy2 - cy1)
-        ok = (kept >= p.min_visible * np.maximum(full, 1e-9)) & (cx2 - cx1 >= 2) & (cy2 - cy1 >= 2)
+        large = ((cx2 - cx1) >= 0.5 * out_w) | ((cy2 - cy1) >= 0.5 * out_h)
+        ok = ((kept >= p.min_visible * np.maximum(full, 1e-9)) | large) & (cx2 - cx1 >= 2) & (cy2 - cy1 >= 2)
         boxes = np.stack([boxes[:, 0], (cx1 + cx2) / 2, (cy1 + cy2) / 2, cx2 - cx1, cy2 - cy1], 1)[ok]
     if p.colour_jitter > 0:
         j = p.colour_jitter
@@ -156,8 +180,9 @@ def train(data_root: str | Path, out_path: str | Path, cfg: NetConfig | None = N
     step = 0
     history = []
     done = False
+    train_w, train_h = (params.crop_w, params.crop_h) if params.crop_w and params.crop_h else (cfg.input_w, cfg.input_h)
     with torch.no_grad():
-        map_shapes = [tuple(m.shape[2:]) for m in model(torch.zeros(1, 3, cfg.input_h, cfg.input_w))]
+        map_shapes = [tuple(m.shape[2:]) for m in model(torch.zeros(1, 3, train_h, train_w))]
     model.train()
     for epoch in range(params.epochs):
         order = rng.permutation(n)
@@ -189,7 +214,7 @@ def train(data_root: str | Path, out_path: str | Path, cfg: NetConfig | None = N
             opt.step()
             ema.update(model)
             step += 1
-            sums["loss"] += float(loss)
+            sums["loss"] += loss.item()
             for key in ("obj", "cls", "box"):
                 sums[key] += parts[key]
             if step % params.log_every == 0:
