@@ -203,3 +203,44 @@ def test_compose_stacks_scale_and_talk_over_loopback(docker, tmp_path):
                 print(launcher.logs(project, tail=20)[-4000:])
         launcher.stop()
     assert _run(["docker", "ps", "-aq", "--filter", f"label=com.docker.compose.project={tag}-package"]).stdout == ""
+
+
+def test_demo_through_docker_compose(docker, tmp_path, monkeypatch):
+    """`waggle demo` with every service in a container, started by `docker compose up` from compose.yaml.
+
+    The demo resolves its stacks with :func:`shared.supervisor.load_stack`
+    and runs them with ``Supervisor``; here ``Supervisor`` is swapped for
+    :meth:`ComposeLauncher.from_specs`, which runs exactly those stacks as one
+    compose project each. The mission, the human and the judge stay in this
+    process, as in the normal demo; the robots' services and the simulator
+    run in containers on the host network.
+    """
+    import shared.supervisor as supervisor
+    from sim_bridge.demo import main as demo_main
+
+    out = tmp_path / "demo"
+    out.mkdir()
+    out.chmod(0o755)  # the containers run as an unprivileged user and read the scenario from here
+    tag = f"waggledemo{os.getpid()}"
+    launchers: list[ComposeLauncher] = []
+
+    def compose_supervisor(specs, log_dir=None, **_ignored):
+        launcher = ComposeLauncher.from_specs(specs, prefix=tag, data_dir=out, log_dir=log_dir)
+        launchers.append(launcher)
+        return launcher
+
+    monkeypatch.setattr(supervisor, "Supervisor", compose_supervisor)
+    monkeypatch.setenv("WAGGLE_IMAGE", IMAGE)
+    try:
+        code = demo_main(["--out", str(out)])
+    finally:
+        for launcher in launchers:
+            launcher.stop()
+    assert launchers, "the demo started no stacks"
+    assert _run(["docker", "ps", "-aq", "--filter", f"label=com.docker.compose.project={tag}-package"]).stdout == ""
+    # The services really ran in containers: their logs come from `docker compose logs`.
+    logs = "\n".join(p.read_text() for p in out.glob(f"logs/**/{tag}-*.log"))
+    assert "plan up for robot package" in logs and "dance up for robot messenger" in logs, logs[-3000:]
+    report = json.loads((out / "report.json").read_text())
+    assert code == 0 and report["success"], json.dumps(report.get("failure"))
+    assert report["goal"]["error_m"] < 0.5 and report["goal"]["reached"]
