@@ -130,7 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scaling", action="store_true", help="also measure N-process throughput over zenoh")
     parser.add_argument("--max-workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--seconds", type=float, default=5.0, help="measuring window per N (default 5)")
-    parser.add_argument("--rate", type=float, default=400.0, help="camera rate for --scaling [Hz] (default 400)")
+    parser.add_argument("--rate", type=float, default=600.0, help="camera rate for --scaling [Hz] (default 600)")
+    parser.add_argument("--scaling-size", default="320x240",
+                        help="frame size for --scaling (default 320x240: keeps loopback transport from being the bottleneck)")
     args = parser.parse_args(None if argv is None else list(argv))
     if not BUILTIN_MODEL.is_file():
         print(f"no builtin model at {BUILTIN_MODEL}; run `waggle detector train` first", file=sys.stderr)
@@ -141,12 +143,20 @@ def main(argv: list[str] | None = None) -> int:
     print(f"builtin detector ({BUILTIN_MODEL.name}, input {detector.net_w}x{detector.net_h}, {args.threads} thread(s)) "
           f"on {frames[0].shape[1]}x{frames[0].shape[0]} frames: median {np.median(ms):.2f} ms/frame, "
           f"p90 {np.percentile(ms, 90):.2f} ms, min {ms.min():.2f} ms over {args.repeats} calls "
-          f"({os.cpu_count()} CPUs)")
+          f"({os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f})")
     if args.scaling:
+        try:
+            sw, sh = (int(v) for v in args.scaling_size.lower().split("x"))
+        except ValueError:
+            print(f"--scaling-size {args.scaling_size!r} is not WxH", file=sys.stderr)
+            return 2
+        import cv2
+
+        small = [cv2.resize(f, (sw, sh), interpolation=cv2.INTER_AREA) for f in frames]
         for n in range(1, max(1, args.max_workers) + 1):
-            fps = scaling(n, frames, args.seconds, args.rate, args.threads)
-            print(f"scaling: {n} detect process(es), camera {args.rate:.0f} Hz 640x480 over zenoh: "
-                  f"{fps:.0f} frames/s processed", flush=True)
+            fps = scaling(n, small, args.seconds, args.rate, args.threads)
+            print(f"scaling: {n} detect process(es), camera {args.rate:.0f} Hz {sw}x{sh} over zenoh: "
+                  f"{fps:.0f} frames/s processed (load average {os.getloadavg()[0]:.1f})", flush=True)
     return 0
 
 
