@@ -251,3 +251,18 @@ def test_tiny_images_of_odd_sizes_work(tmp_path):
     for shape in [(2, 2, 3), (7, 1001, 3), (1000, 3, 3)]:
         for b in det.detect(np.zeros(shape, np.uint8)):
             assert 0 <= b.x1 <= b.x2 <= shape[1] and 0 <= b.y1 <= b.y2 <= shape[0]
+
+
+# ---------------------------------------------------------------- the modules' own examples
+
+
+@pytest.mark.parametrize("module", ["postprocess", "backends", "share", "dataset_io", "metrics"])
+def test_module_doctests(module):
+    import doctest
+    import importlib
+
+    mod = importlib.import_module(f"services.detect.{module}")
+    result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.failed == 0
+    if module != "backends":
+        assert result.attempted > 0
