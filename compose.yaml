@@ -79,7 +79,7 @@ services:
   track:
     <<: *waggle
     profiles: [package, messenger]
-    command: [track, --robot, "${WAGGLE_ROBOT:-}"]
+    command: [track, --robot, "${WAGGLE_ROBOT:-}", --pose, "${WAGGLE_POSE:-0,0,0}"]
     environment: *waggle-env
 
   classify:

@@ -360,3 +360,21 @@ def test_observer_turning_in_place_is_not_target_motion():
     assert (last.map_x, last.map_y) == pytest.approx((2.0, 0.0), abs=0.05)
     assert math.hypot(last.vx, last.vy) < 0.1
     assert "gated measurement" not in rec.rejects
+
+
+def test_pose_flag_puts_the_observer_on_the_map():
+    """--pose is the odometry origin's map pose: gesture traces then carry map poses, so goals are map goals."""
+    import math
+
+    from services.track.pipeline import TrackPipeline
+    from services.track.service import build_parser, params_from_args
+    from shared.messages import Odometry
+
+    args = build_parser().parse_args(["--robot", "package", "--pose", "2.5,3.0,1.5707963"])
+    pipeline = TrackPipeline(params_from_args(args))
+    pipeline.on_odom(Odometry(x=1.0, y=0.0, yaw=0.5))
+    x, y, yaw = pipeline._observer_map_pose()
+    assert (x, y) == pytest.approx((2.5, 4.0), abs=1e-6)
+    assert yaw == pytest.approx(math.pi / 2 + 0.5, abs=1e-6)
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["--robot", "package", "--pose", "1,nan,0"])
