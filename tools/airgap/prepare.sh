@@ -87,6 +87,17 @@ else
     log "docker engine is up"
 fi
 
+# Containers left by an interrupted test run (tests/test_compose.py names its
+# projects waggletest<pid>-*/waggledemo<pid>-*) would come back with the engine
+# (restart: unless-stopped) and eat the CPU: remove them.
+stale="$(docker ps -a --filter label=com.docker.compose.project --format '{{.ID}} {{.Label "com.docker.compose.project"}}' \
+         | awk '$2 ~ /^waggle(test|demo)[0-9]+-/ {print $1}')"
+if [ -n "$stale" ]; then
+    log "removing $(echo "$stale" | wc -l) container(s) left by an interrupted test run"
+    # shellcheck disable=SC2086
+    docker rm -f $stale >/dev/null
+fi
+
 # ---------------------------------------------------------------- 3. base image
 if docker image inspect "$BASE_IMAGE" >/dev/null 2>&1; then
     log "base image $BASE_IMAGE already present"
