@@ -18,6 +18,7 @@ Subcommands
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -166,8 +167,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
     print("AP50 counting every object, however occluded:")
     print(format_table(result["ap_all"]))
     ms = result["ms"]
-    print(f"inference incl. pre/post-processing: median {np.median(ms):.2f} ms, p90 {np.percentile(ms, 90):.2f} ms "
-          f"(during eval; the speed figure comes from services/detect/bench.py)")
+    print(f"detect() during eval at conf >= {args.conf} (AP needs the whole precision/recall curve, so NMS sees "
+          f"many weak boxes): median {np.median(ms):.2f} ms, p90 {np.percentile(ms, 90):.2f} ms, load average "
+          f"{os.getloadavg()[0]:.1f}; the speed figure is services/detect/bench.py's")
     if args.require_messenger_ap is not None:
         ap = result["ap"].get("messenger")
         if ap is None or not ap.ap >= args.require_messenger_ap:
