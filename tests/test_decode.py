@@ -122,16 +122,20 @@ def test_noise_free_decoding_is_exact_for_both_estimators():
 
 def test_with_noise_the_fit_beats_the_papers_estimator():
     noise = NoiseModel().scaled(0.7)
-    e_fit, e_paper, e_r, e_seg = [], [], [], []
+    e_fit, e_corner, e_paper, e_r, e_seg = [], [], [], [], []
     for _v, th, tr in _grid(noise, seed=11, thetas=THETAS[::2]):
         d = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], PAPER)
+        c = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], PAPER, DecodeParams(vertex_from="fit"))
         e_fit.append(float(geometry.angle_errors_deg(d.theta_rad, th)))
+        e_corner.append(float(geometry.angle_errors_deg(c.theta_rad, th)))
         e_paper.append(float(geometry.angle_errors_deg(decoder.theta_paper(tr.x, tr.y), th)))
         e_r.append(d.r_m - PAPER.decode(tr.duration_s))
         # the segment duration of a trace cut anywhere is wrong; the motion fit does not care
         e_seg.append(PAPER.decode(tr.t[-1] - tr.t[0]) - PAPER.decode(tr.duration_s))
-    assert geometry.rmse(e_fit) < 0.7 * geometry.rmse(e_paper)
-    assert geometry.rmse(e_fit) < 4.0
+    # synthetic traces (no track lag): both fit variants beat eqs. 8-9, the fitted corner most
+    assert geometry.rmse(e_fit) < 0.9 * geometry.rmse(e_paper)
+    assert geometry.rmse(e_corner) < 0.7 * geometry.rmse(e_paper)
+    assert geometry.rmse(e_fit) < 3.5
     assert geometry.rmse(e_r) < 0.15 < geometry.rmse(e_seg)
 
 
