@@ -13,12 +13,18 @@ itself, so the test checks the compose wiring itself: containers start,
 scaling gives two detect workers, zenoh endpoints from the environment connect
 the containers over loopback, each robot's domain sees only its own services,
 and a crashed container is restarted. Projects are always taken down.
+
+The demo test runs ``waggle demo`` with every service in a container: the
+stacks the demo resolves from compose.yaml are started with ``docker compose
+up`` (one project each), the mission and the judge run here, and it checks
+report.json like the demo's own test. It takes as long as the demo (1-3 min).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import runpy
 import shutil
 import socket
 import subprocess
@@ -55,12 +61,16 @@ def _docker_problem() -> str | None:
         return "no Docker engine reachable (run tools/airgap/prepare.sh): " + (info.stderr.strip().splitlines() or ["?"])[-1]
     if subprocess.run(["docker", "compose", "version"], capture_output=True, timeout=20).returncode != 0:
         return "docker compose v2 plugin missing (run tools/airgap/prepare.sh)"
-    if subprocess.run(["docker", "image", "inspect", IMAGE], capture_output=True, timeout=20).returncode != 0:
+    inspect = subprocess.run(["docker", "image", "inspect", "-f", '{{index .Config.Labels "waggle.source"}}', IMAGE],
+                             capture_output=True, text=True, timeout=20)
+    message = None
+    if inspect.returncode != 0:
         message = f"image {IMAGE} not built (run tools/airgap/build.sh)"
-        if os.environ.get("CI"):
-            pytest.fail(message + " although a Docker engine is running in CI")
-        return message
-    return None
+    elif inspect.stdout.strip() != runpy.run_path(str(REPO / "tools/airgap/source_hash.py"))["source_hash"](REPO):
+        message = f"image {IMAGE} was built from other sources than this tree (run tools/airgap/build.sh)"
+    if message and os.environ.get("CI"):
+        pytest.fail(message + " although a Docker engine is running in CI")
+    return message
 
 
 @pytest.fixture(scope="module")

@@ -21,5 +21,8 @@ python3 "$REPO/tools/airgap/requirements.py" "$REPO/pyproject.toml" | cmp -s - "
 log "docker build -t $IMAGE --build-arg BASE=$BASE_IMAGE (wheelhouse: $(ls "$REPO"/wheelhouse/*.whl | wc -l) wheels)"
 # --network host: the build needs no network (pip runs with --no-index), and
 # with --bridge=none the engine has no other network to give a build container.
-docker build --network host --build-arg "BASE=$BASE_IMAGE" -t "$IMAGE" -f "$REPO/Dockerfile" "$REPO"
+# The label lets tests/test_compose.py tell an image built from older sources.
+src_hash="$(python3 "$REPO/tools/airgap/source_hash.py" "$REPO")"
+docker build --network host --build-arg "BASE=$BASE_IMAGE" --label "waggle.source=$src_hash" \
+    -t "$IMAGE" -f "$REPO/Dockerfile" "$REPO"
 log "built $IMAGE ($(docker image inspect -f '{{.Size}}' "$IMAGE" | awk '{printf "%.0f MB", $1/1e6}'))"
