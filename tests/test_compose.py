@@ -226,7 +226,7 @@ def test_demo_through_docker_compose(docker, tmp_path, monkeypatch):
     run in containers on the host network.
     """
     import shared.supervisor as supervisor
-    from sim_bridge.demo import main as demo_main
+    import sim_bridge.demo as demo
 
     out = tmp_path / "demo"
     out.mkdir()
@@ -240,9 +240,11 @@ def test_demo_through_docker_compose(docker, tmp_path, monkeypatch):
         return launcher
 
     monkeypatch.setattr(supervisor, "Supervisor", compose_supervisor)
+    if hasattr(demo, "Supervisor"):  # in case the demo imports it at module level
+        monkeypatch.setattr(demo, "Supervisor", compose_supervisor)
     monkeypatch.setenv("WAGGLE_IMAGE", IMAGE)
     try:
-        code = demo_main(["--out", str(out)])
+        code = demo.main(["--out", str(out)])
     finally:
         for launcher in launchers:
             launcher.stop()
