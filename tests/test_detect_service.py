@@ -222,9 +222,10 @@ def test_zenoh_two_processes_split_and_takeover_within_1s(tmp_path, free_port):
     sub = session.declare_subscriber(keys.detections(ROBOT), on_det)
     pub = session.declare_publisher(keys.rgb(ROBOT))
     env = dict(os.environ, WAGGLE_LOG_LEVEL="WARNING")
+    logs = {w: open(tmp_path / f"{w}.log", "wb") for w in ("wa", "wb")}  # noqa: SIM115 - closed in finally
     procs = {w: subprocess.Popen([sys.executable, "-m", "shared.cli", "detect", "--robot", ROBOT, "--worker", w,
                                   "--connect", endpoint, "--no-multicast", "--backend", "onnx", "--model", str(model)],
-                                 env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                                 env=env, stdout=subprocess.DEVNULL, stderr=logs[w])
              for w in ("wa", "wb")}
     try:
         deadline = time.monotonic() + 30.0
@@ -236,7 +237,7 @@ def test_zenoh_two_processes_split_and_takeover_within_1s(tmp_path, free_port):
             time.sleep(0.2)
         else:
             pytest.fail("detect workers did not come up: " + " | ".join(
-                p.stderr.read1(2000).decode(errors="replace") if p.poll() is not None else "running" for p in procs.values()))
+                (tmp_path / f"{w}.log").read_text(errors="replace")[-2000:] for w in procs))
         time.sleep(1.0)  # both have seen each other's token
 
         period = 0.04  # 25 Hz camera
@@ -279,6 +280,8 @@ def test_zenoh_two_processes_split_and_takeover_within_1s(tmp_path, free_port):
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait(timeout=5.0)
+        for f in logs.values():
+            f.close()
         sub.undeclare()
         pub.undeclare()
         session.close()
