@@ -30,7 +30,6 @@ from __future__ import annotations
 import ast
 import os
 from abc import ABC, abstractmethod
-from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -435,9 +434,3 @@ def make_detector(backend: str, model: str | None = None, weights: str | None = 
             raise ModelLoadError("backend darknet needs --model FILE.cfg (and --weights FILE.weights)")
         return DarknetDetector(model, weights, names=names, params=params)
     raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
-
-
-def with_params(detector: Detector, params: PostParams) -> Detector:
-    """The same loaded detector with other thresholds (shares the model)."""
-    detector.params = replace(params)
-    return detector
