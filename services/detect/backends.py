@@ -189,13 +189,12 @@ class OnnxDetector(Detector):
             self.names = [f"class{i}" for i in range(self._guess_classes(out_shape))]
 
     def _guess_classes(self, shape) -> int:
+        """Class count from the output shape, by the same rule as ``yolo_output_rows`` (no names known)."""
         dims = [d for d in shape[1:] if isinstance(d, int)]
         if len(dims) != 2:
             return 0
-        small = min(dims)
-        if self.layout == "v5":
-            return max(0, dims[1] - 5)
-        return max(0, small - 4)
+        as_v5 = self.layout == "v5" or (self.layout == "auto" and dims[0] >= dims[1])
+        return max(0, dims[1] - 5) if as_v5 else max(0, dims[0] - 4)
 
     def raw_output(self, rgb: np.ndarray) -> tuple[np.ndarray, object]:
         """Run the network; returns the first output tensor and the letterbox geometry."""
