@@ -367,6 +367,14 @@ def _worker(job: tuple[Case, EvalParams]) -> dict[str, Any]:
     return run_case(case, params)
 
 
+def params_for(case: Case, params: EvalParams, shape_rate_hz: float | None = None) -> EvalParams:
+    """The settings of one case: shape trials may run their camera at ``shape_rate_hz`` (classification
+    needs no sub-frame timing; this halves their cost)."""
+    if case.kind == "shape" and shape_rate_hz:
+        return dataclasses.replace(params, rate_hz=float(shape_rate_hz))
+    return params
+
+
 def _progress(done: int, total: int, t0: float, label: str) -> None:
     elapsed = time.perf_counter() - t0
     eta = elapsed / done * (total - done) if done else float("nan")
@@ -381,19 +389,19 @@ def _progress(done: int, total: int, t0: float, label: str) -> None:
 
 
 def run_cases(cases: list[Case], params: EvalParams, workers: int = 1, progress: bool = True,
-              label: str = "eval") -> list[dict[str, Any]]:
+              label: str = "eval", shape_rate_hz: float | None = None) -> list[dict[str, Any]]:
     """Run cases (in ``workers`` processes when > 1); records come back in case order."""
     t0 = time.perf_counter()
     out: list[dict[str, Any] | None] = [None] * len(cases)
     if progress:
         _progress(0, len(cases), t0, label)
-    jobs = [(c, params) for c in cases]
+    jobs = [(c, params_for(c, params, shape_rate_hz)) for c in cases]
     # longest first, so the pool does not end on one straggler
     order = sorted(range(len(cases)), key=lambda i: -float(geometry.triangle_duration_s(cases[i].speed_m_s)))
     if workers <= 1:
         detector = _make_detector(params)
         for n, i in enumerate(order, 1):
-            out[i] = run_case(cases[i], params, detector)
+            out[i] = run_case(*jobs[i], detector)
             if progress:
                 _progress(n, len(cases), t0, label)
     else:
@@ -474,7 +482,8 @@ def format_table(summary: dict[str, Any], params: EvalParams) -> str:
     lines = []
     det = "builtin ONNX detector" if params.detector == "builtin" else "GROUND-TRUTH BOXES (--detector truth, diagnosis only)"
     lines.append(f"waggle eval: noise {summary['noise']}, {det}, camera {params.width}x{params.height} at "
-                 f"{params.rate_hz:g} Hz, code {params.code}, estimator {summary['estimator']}; "
+                 f"{params.rate_hz:g} Hz (shape trials {summary.get('settings', {}).get('shape_rate_hz', params.rate_hz):g} Hz), "
+                 f"code {params.code}, estimator {summary['estimator']}; "
                  f"{summary['cases']} direction cases ({summary['decoded']} decoded), {summary['shape_trials']} shape trials")
     lines.append("")
     hdr = (f"{'v [m/s]':>8} | {'ours: true RMSE':^29} | {'ours: paper form (1/N)sqrt(sum e^2)':^35} | "
@@ -623,6 +632,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--detector", choices=("builtin", "truth"), default="builtin",
                    help="builtin ONNX detector (default) or the renderer's ground-truth boxes (diagnosis only)")
     p.add_argument("--rate", type=float, default=None, help="camera rate [Hz] (default 30, quick 15); the messenger control runs at 60 Hz")
+    p.add_argument("--shape-rate", type=float, default=None,
+                   help="camera rate [Hz] of the shape trials only (default: --rate)")
     p.add_argument("--camera", default=None, metavar="WxH",
                    help="package camera size (default 424x240, a D435 mode near the detector's 320x256 input)")
     p.add_argument("--code", choices=("paper", "full_range"), default="paper")
@@ -660,6 +671,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"--camera: expected WxH like 640x480, got {args.camera!r}") from None
             if not (64 <= width <= 1920 and 48 <= height <= 1080):
                 raise ValueError("--camera: size outside 64x48 .. 1920x1080")
+        if args.shape_rate is not None and not 5.0 <= args.shape_rate <= 60.0:
+            raise ValueError("--shape-rate must lie in [5, 60] Hz")
         if args.workers < 1:
             raise ValueError("--workers must be >= 1")
         trials = args.shape_trials if args.shape_trials is not None else (4 if args.quick else 30)
@@ -690,11 +703,12 @@ def main(argv: list[str] | None = None) -> int:
         params = dataclasses.replace(base, noise=noise)
         t0 = time.perf_counter()
         records = run_cases(cases, params, workers=min(args.workers, max(1, len(cases))),
-                            progress=not args.no_progress, label=f"eval noise={noise}")
+                            progress=not args.no_progress, label=f"eval noise={noise}", shape_rate_hz=args.shape_rate)
         summary = summarize(records, noise, args.estimator)
         summary["wall_s"] = time.perf_counter() - t0
         summary["settings"] = {"seed": args.seed, "quick": bool(args.quick), "detector": args.detector,
-                               "rate_hz": rate, "camera": f"{width}x{height}", "code": args.code,
+                               "rate_hz": rate, "shape_rate_hz": args.shape_rate or rate,
+                               "camera": f"{width}x{height}", "code": args.code,
                                "workers": args.workers, "paper_table2_constants": PAPER_TABLE2}
         results[noise] = summary
         all_records[noise] = records
