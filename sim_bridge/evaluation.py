@@ -42,8 +42,8 @@ Cases
   circle), random orientation, turning sense, speed (of the four) and
   stand-off distance U(1.5, 4) m.
 
-``--quick`` runs 8 direction cases and 4 trials per shape with the camera at
-15 Hz (see :func:`build_cases`). The messenger's controller always runs at
+``--quick`` runs 8 direction cases with the camera at 15 Hz and 4 trials per
+shape at 10 Hz (see :func:`build_cases`). The messenger's controller always runs at
 ``control_hz`` (60 Hz), whatever the camera rate.
 
 Camera: 424x240 at 30 Hz by default, a RealSense D435 mode (the depth
@@ -623,7 +623,7 @@ def _json_safe(obj: Any) -> Any:
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="waggle eval", description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true",
-                   help="reduced grid: 8 cases + 3x4 shape trials, camera at 15 Hz")
+                   help="reduced grid: 8 cases at 15 Hz + 3x4 shape trials at 10 Hz")
     p.add_argument("--json", metavar="PATH", help="write the results object here")
     p.add_argument("--plots", metavar="DIR", help="write PNG plots (figs. 9, 11, 12, 13) here")
     p.add_argument("--seed", type=int, default=0)
@@ -633,7 +633,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="builtin ONNX detector (default) or the renderer's ground-truth boxes (diagnosis only)")
     p.add_argument("--rate", type=float, default=None, help="camera rate [Hz] (default 30, quick 15); the messenger control runs at 60 Hz")
     p.add_argument("--shape-rate", type=float, default=None,
-                   help="camera rate [Hz] of the shape trials only (default: --rate)")
+                   help="camera rate [Hz] of the shape trials only (default: --rate; quick 10)")
     p.add_argument("--camera", default=None, metavar="WxH",
                    help="package camera size (default 424x240, a D435 mode near the detector's 320x256 input)")
     p.add_argument("--code", choices=("paper", "full_range"), default="paper")
@@ -671,7 +671,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"--camera: expected WxH like 640x480, got {args.camera!r}") from None
             if not (64 <= width <= 1920 and 48 <= height <= 1080):
                 raise ValueError("--camera: size outside 64x48 .. 1920x1080")
-        if args.shape_rate is not None and not 5.0 <= args.shape_rate <= 60.0:
+        shape_rate = args.shape_rate if args.shape_rate is not None else (10.0 if args.quick else None)
+        if shape_rate is not None and not 5.0 <= shape_rate <= 60.0:
             raise ValueError("--shape-rate must lie in [5, 60] Hz")
         if args.workers < 1:
             raise ValueError("--workers must be >= 1")
@@ -703,11 +704,11 @@ def main(argv: list[str] | None = None) -> int:
         params = dataclasses.replace(base, noise=noise)
         t0 = time.perf_counter()
         records = run_cases(cases, params, workers=min(args.workers, max(1, len(cases))),
-                            progress=not args.no_progress, label=f"eval noise={noise}", shape_rate_hz=args.shape_rate)
+                            progress=not args.no_progress, label=f"eval noise={noise}", shape_rate_hz=shape_rate)
         summary = summarize(records, noise, args.estimator)
         summary["wall_s"] = time.perf_counter() - t0
         summary["settings"] = {"seed": args.seed, "quick": bool(args.quick), "detector": args.detector,
-                               "rate_hz": rate, "shape_rate_hz": args.shape_rate or rate,
+                               "rate_hz": rate, "shape_rate_hz": shape_rate or rate,
                                "camera": f"{width}x{height}", "code": args.code,
                                "workers": args.workers, "paper_table2_constants": PAPER_TABLE2}
         results[noise] = summary

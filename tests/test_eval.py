@@ -113,3 +113,11 @@ def test_bad_cli_input_exits_2(argv, capsys):
     assert ev.main(argv + ["--detector", "truth"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("waggle eval:")
+
+
+def test_shape_rate_applies_to_shape_trials_only():
+    cases = ev.build_cases(0, directions_deg=(30.0,), speeds=(0.1,), shape_trials=1)
+    base = ev.EvalParams(rate_hz=30.0)
+    rates = [ev.params_for(c, base, 15.0).rate_hz for c in cases]
+    assert rates == [30.0, 15.0, 15.0, 15.0]
+    assert ev.params_for(cases[1], base, None).rate_hz == 30.0
