@@ -94,9 +94,10 @@ class Mission:
     walk_to: tuple[float, float] = (5.0, 1.8)  # [m] where she walks while the package robot follows her
     goal_tolerance_m: float = 0.5  # [m] decoded goal error accepted
     follow_messenger_m: float = 1.0  # [m] the package robot's set distance
-    follow_human_m: float = 1.5  # [m]
+    follow_human_m: float = 3.0  # [m] (the package robot's default)
     follow_tolerance_m: float = 0.4  # [m]
     gesture_code: dict = field(default_factory=dict)  # the robots' shared gesture_code config section
+    stop_body: str = "stop_crossed"  # arms crossed: in view of the package robot's down-tilted camera at 3 m
     package_human_commands: list = field(default_factory=list)  # besides stop, what the package robot takes from a human
 
 
@@ -287,7 +288,7 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
             if now - start > sim_timeout_s:
                 raise DemoError(phase, what, f"nothing within {sim_timeout_s:.0f} s of sim time; "
                                 f"{self.m.package}: {self.judge.state(self.m.package)}, "
-                                f"{self.m.messenger}: {self.judge.state(self.m.messenger)}")
+                                f"{self.m.messenger}: {self.judge.state(self.m.messenger)}; {self.where()}")
             if time.monotonic() > self.wall_deadline:
                 raise DemoError(phase, what, "the demo's wall-time budget ran out")
             problem = self.alive_check()
@@ -317,6 +318,15 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         print(f"[sim {t:7.1f} s] {'ok  ' if ok else 'FAIL'} {name:<17} {detail}  {beliefs}", flush=True)
 
     # helpers ------------------------------------------------------------------------
+    def where(self) -> str:
+        """Where everyone truly is (x, y [m], heading [deg]), for failure messages."""
+        parts = []
+        for name in (self.m.package, self.m.messenger, self.m.human):
+            p = self.judge.pose(name)
+            if p is not None:
+                parts.append(f"{name} at ({p[0]:.2f}, {p[1]:.2f}, {math.degrees(p[2]):.0f} deg)")
+        return "truth: " + ", ".join(parts)
+
     def _distance(self, a: str, b: str) -> float:
         pa, pb = self.judge.pose(a), self.judge.pose(b)
         return math.inf if pa is None or pb is None else math.hypot(pa[0] - pb[0], pa[1] - pb[1])
@@ -348,7 +358,7 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
             st = self.judge.seen.states.get(robot)
             return st is not None and st.state == state
 
-    def _free(self, x: float, y: float, clearance_m: float = 0.45) -> bool:
+    def _free(self, x: float, y: float, clearance_m: float = 0.45, robots: bool = True) -> bool:
         st = self.static
         if not (st.x_min + clearance_m < x < st.x_max - clearance_m and st.y_min + clearance_m < y < st.y_max - clearance_m):
             return False
@@ -360,34 +370,73 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
             poly = b.footprint().astype(np.float32).reshape(-1, 1, 2)
             if cv2.pointPolygonTest(poly, (float(x), float(y)), True) > -clearance_m:
                 return False
-        for name in (self.m.package, self.m.messenger):
+        for name in (self.m.package, self.m.messenger) if robots else ():
             p = self.judge.pose(name)
             if p is not None and math.hypot(p[0] - x, p[1] - y) < 0.9:
                 return False
         return True
 
+    def _clear_walk(self, x0: float, y0: float, x1: float, y1: float, robot_clearance_m: float = 0.7) -> bool:
+        """A straight walk that keeps clear of walls and of both robots."""
+        length = math.hypot(x1 - x0, y1 - y0)
+        for s in np.linspace(0.0, 1.0, max(2, int(length / 0.2) + 1)):
+            x, y = x0 + s * (x1 - x0), y0 + s * (y1 - y0)
+            if not self._free(x, y, robots=False):
+                return False
+            for name in (self.m.package, self.m.messenger):
+                p = self.judge.pose(name)
+                if p is not None and math.hypot(p[0] - x, p[1] - y) < robot_clearance_m:
+                    return False
+        return True
+
+    def _walk(self, phase: str, x: float, y: float, heading_rad: float = math.nan, speed_m_s: float = 0.8) -> None:
+        """Walk to (x, y) and wait until there (and turned, if a heading is given)."""
+        self.judge.human(body="neutral", x=x, y=y, heading_rad=heading_rad, walk_speed_m_s=speed_m_s)
+
+        def there():
+            h = self.judge.pose(self.m.human)
+            if h is None or math.hypot(h[0] - x, h[1] - y) > 0.1:
+                return False
+            return math.isnan(heading_rad) or abs(math.remainder(h[2] - heading_rad, 2 * math.pi)) < math.radians(5)
+
+        self.wait(phase, f"the human to walk to ({x:.1f}, {y:.1f})", there, 60.0)
+
     def human_walks_in_front_of_messenger(self, phase: str) -> None:
-        """The human walks to where the messenger's camera sees her and faces it (as a person would)."""
+        """The human walks round the robots to where the messenger's camera sees her, and faces it."""
         mx, my, myaw = self.judge.pose(self.m.messenger)
         px, py, _ = self.judge.pose(self.m.package)
+        hx, hy, _ = self.judge.pose(self.m.human)
+        to_package = math.atan2(py - my, px - mx)
         best = None
-        for dist in (2.2, 2.6, 1.8, 3.0):
-            for offset_deg in (20, -20, 10, -10, 25, -25, 0):
+        # the messenger's low camera sees a person's shoulders only from about 2.6 m on
+        for dist in (2.9, 3.2, 2.7, 3.5):
+            for offset_deg in (0, 8, -8, 15, -15):
                 a = myaw + math.radians(offset_deg)
                 x, y = mx + dist * math.cos(a), my + dist * math.sin(a)
                 if not self._free(x, y):
                     continue
-                # stay out of the line between the robots so the package robot keeps seeing the messenger
-                score = -abs(math.atan2(math.sin(a - math.atan2(py - my, px - mx)), math.cos(a - math.atan2(py - my, px - mx))))
-                if best is None or score < best[0]:
-                    best = (score, x, y)
+                # a straight walk, or one via a point beside the messenger
+                routes = [[(x, y)]] + [[(mx + 1.6 * math.cos(b), my + 1.6 * math.sin(b)), (x, y)]
+                                       for b in np.radians(np.arange(0, 360, 30))]
+                for route in routes:
+                    legs = [(hx, hy)] + route
+                    if all(self._clear_walk(*legs[i], *legs[i + 1]) for i in range(len(route))):
+                        walk = sum(math.hypot(legs[i + 1][0] - legs[i][0], legs[i + 1][1] - legs[i][1])
+                                   for i in range(len(route)))
+                        # straight ahead of its camera, out of the line between the robots (the package robot
+                        # must keep seeing the messenger), and no further than needed
+                        off_line = abs(math.remainder(a - to_package, 2 * math.pi))
+                        score = walk + 0.2 * abs(offset_deg) - (3.0 if off_line > math.radians(40) else 0.0)
+                        if best is None or score < best[0]:
+                            best = (score, route)
+                        break
         if best is None:
-            raise DemoError(phase, "a free spot in front of the messenger for the human", "none free")
-        _, x, y = best
-        heading = math.atan2(my - y, mx - x)
-        self.judge.human(body="neutral", x=x, y=y, heading_rad=heading)
-        self.wait(phase, "the human to reach the messenger", lambda: self._distance(self.m.human, self.m.messenger)
-                  < math.hypot(x - mx, y - my) + 0.15, 40.0)
+            raise DemoError(phase, "a spot in front of the messenger the human can walk to", f"none; {self.where()}")
+        route = best[1]
+        for wx, wy in route[:-1]:
+            self._walk(phase, wx, wy)
+        x, y = route[-1]
+        self._walk(phase, x, y, heading_rad=math.atan2(my - y, mx - x))
         self.hold(1.0)
 
     # the phases --------------------------------------------------------------------
@@ -487,12 +536,7 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
     def follow_human(self) -> str:
         start = self.judge.pose(self.m.package)
         x, y = self.m.walk_to
-        self.judge.human(body="neutral", x=x, y=y, walk_speed_m_s=0.5)
-        def there():
-            h = self.judge.pose(self.m.human)
-            return h is not None and math.hypot(h[0] - x, h[1] - y) < 0.1
-
-        self.wait("follow_human", "the human to walk to her spot", there, 60.0)
+        self._walk("follow_human", x, y, speed_m_s=0.5)
         self.hold(8.0)
         p = self.judge.pose(self.m.package)
         moved = math.hypot(p[0] - start[0], p[1] - start[1])
@@ -503,8 +547,13 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         return f"followed the human {moved:.2f} m; now {d:.2f} m behind her (set {self.m.follow_human_m} m)"
 
     def stop(self) -> str:
+        # she turns round to face the package robot (it follows her), then gives the stop
+        hx, hy, _ = self.judge.pose(self.m.human)
+        px, py, _ = self.judge.pose(self.m.package)
+        self.judge.human(heading_rad=math.atan2(py - hy, px - hx))
+        self.hold(2.0)
         since = self.judge.now()
-        self.judge.human(body="stop")
+        self.judge.human(body=self.m.stop_body)
 
         def halted():
             with self.judge.seen.lock:

@@ -354,3 +354,20 @@ def test_plan_config_section(tmp_path):
     bad.write_text("plan:\n  speed: 3\n")
     with pytest.raises(ValueError, match="plan.speed"):
         plan_config(str(bad))
+
+
+def test_watching_keeps_the_messenger_in_view():
+    start = DWAState(2.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start)
+    out = loop.step([("messenger", 4.0, 6.7, 0.0, 0.0)])  # 40 deg to the left
+    assert loop.b.state == "watching"
+    out = loop.step([("messenger", 4.0, 6.7, 0.0, 0.0)])
+    assert out.cmd.angular > 0.0 and out.cmd.linear == 0.0 and out.in_control
+    for _ in range(100):
+        out = loop.step([("messenger", 4.0, 6.7, 0.0, 0.0)])
+        if out.cmd.angular == 0.0:
+            break
+    bearing = math.atan2(6.7 - loop.robot.y, 4.0 - loop.robot.x) - loop.robot.yaw
+    assert abs(bearing) <= math.radians(16)
+    out = loop.step([("messenger", 4.0, 6.7, 0.0, 0.0)])
+    assert out.cmd.angular == 0.0  # within view: no more turning (a drawing messenger never makes it turn)

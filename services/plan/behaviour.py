@@ -119,9 +119,10 @@ class BehaviourParams:
 
     nav: NavParams = field(default_factory=NavParams)
     follow_messenger: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=1.0))
-    # 1.5 m: close enough to follow, far enough that a person's feet stay in the (down-tilted) camera's view,
+    # 3.0 m: the down-tilted camera (0.9 m high, 15 deg down) sees a person's shoulders and chest from about
+    # 3 m on, so the person being followed can still be read (a crossed-arms stop); the feet stay in view too,
     # so box ranging without depth still works.
-    follow_human: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=1.5))
+    follow_human: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=3.0))
     messenger_labels: tuple[str, ...] = ("messenger",)
     human_labels: tuple[str, ...] = ("person",)
     obstacle_radius_m: dict[str, float] = field(default_factory=_default_radii)  # per label [m]
@@ -150,7 +151,10 @@ class BehaviourParams:
     human_commands: tuple[str, ...] = ("go_to", "follow_me", "follow_messenger")
     # After a goal, turn in place towards where the messenger was last seen, so its next gesture is in view.
     face_messenger: bool = True
-    face_tolerance_rad: float = math.radians(10.0)  # [rad] facing it this well is enough
+    face_tolerance_rad: float = math.radians(10.0)  # [rad] facing its last seen spot this well is enough
+    # While watching or receiving, turn to keep a tracked messenger within this bearing (its gestures span
+    # about +-5 deg at 2.5 m, so a drawing messenger never makes it turn).
+    keep_in_view_rad: float = math.radians(15.0)  # [rad]
     face_rate_rad_s: float = 0.8  # [rad/s] top turn rate while facing it
 
 
@@ -206,6 +210,7 @@ class Behaviour:
         self._was_controlling = False
         self._messenger_seen_at: tuple[float, float] | None = None  # [m] map frame, where it was last tracked
         self._facing = False  # turning towards the messenger's last position
+        self._turning = False  # this tick turns in place to keep the messenger in view
 
     # ------------------------------------------------------------------ state
     def _enter(self, state: str, detail: str, now: float) -> None:
@@ -416,8 +421,7 @@ class Behaviour:
         v, w, emergency = self._decide(now)
         if not (math.isfinite(v) and math.isfinite(w)):  # never publish garbage
             v, w = 0.0, 0.0
-        controlling = self.state in (GOING, FOLLOW_MESSENGER, FOLLOW_HUMAN, STOPPED) or (
-            self.state == WATCHING and self._facing)
+        controlling = self.state in (GOING, FOLLOW_MESSENGER, FOLLOW_HUMAN, STOPPED) or self._turning
         in_control = controlling or self._was_controlling
         self._was_controlling = controlling
         cmd = CmdVel(linear=float(v), angular=float(w), emergency=emergency, stamp=max(now, 0.0))
@@ -428,11 +432,14 @@ class Behaviour:
         p = self.params
         if self.state == STOPPED:
             return 0.0, 0.0, True
+        self._turning = False
+        if self.state in (WATCHING, RECEIVING):
+            w = self._face_messenger(now)
+            if w is not None:
+                self._turning = True
+                return 0.0, w, False
         if self.state == WATCHING:
             if self._facing:
-                w = self._face_messenger(now)
-                if w is not None:
-                    return 0.0, w, False
                 self._facing = False
                 self.entered_at = now  # the watch timeout counts from when it faces the spot
                 self.detail = "facing where the messenger was last seen"
@@ -479,16 +486,28 @@ class Behaviour:
         return out.v, out.w, False
 
     def _face_messenger(self, now: float) -> float | None:
-        """Turn rate [rad/s] towards the messenger's last seen position, or None once facing it."""
+        """Turn rate [rad/s] that keeps the messenger in view, or None when no turn is needed.
+
+        A tracked messenger is kept within ``keep_in_view_rad``; after a goal (``_facing``) the robot turns
+        towards where it last saw the messenger until it sees it again or faces that spot.
+        """
+        p = self.params
         pose = self.pose(now)
-        if pose is None or self._messenger_seen_at is None:
+        if pose is None:
             return None
-        mx, my = self._messenger_seen_at
-        error = math.remainder(math.atan2(my - pose.y, mx - pose.x) - pose.yaw, 2 * math.pi)
-        if abs(error) <= self.params.face_tolerance_rad:
+        fresh = [t for t in self._fresh_tracks(now) if t.msg.label in p.messenger_labels and t.msg.valid]
+        if fresh:
+            latest = max(fresh, key=lambda t: t.received).msg
+            error, tolerance = math.atan2(latest.y, latest.x), p.keep_in_view_rad
+        elif self._facing and self._messenger_seen_at is not None:
+            mx, my = self._messenger_seen_at
+            error = math.remainder(math.atan2(my - pose.y, mx - pose.x) - pose.yaw, 2 * math.pi)
+            tolerance = p.face_tolerance_rad
+        else:
             return None
-        rate = self.params.face_rate_rad_s
-        return max(-rate, min(rate, 1.5 * error))
+        if abs(error) <= tolerance:
+            return None
+        return max(-p.face_rate_rad_s, min(p.face_rate_rad_s, 1.5 * error))
 
     def _follow(self, now: float) -> tuple[float, float, bool]:
         p = self.params
