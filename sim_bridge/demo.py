@@ -389,6 +389,15 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
                     return False
         return True
 
+    def _in_sight(self, mx: float, my: float, x: float, y: float) -> bool:
+        """No robot stands in the messenger's line of sight to (x, y) (the package robot often does)."""
+        p = self.judge.pose(self.m.package)
+        if p is None:
+            return True
+        dx, dy = x - mx, y - my
+        s = max(0.0, min(1.0, ((p[0] - mx) * dx + (p[1] - my) * dy) / (dx * dx + dy * dy)))
+        return math.hypot(mx + s * dx - p[0], my + s * dy - p[1]) > 0.5
+
     def _walk(self, phase: str, x: float, y: float, heading_rad: float = math.nan, speed_m_s: float = 0.8) -> None:
         """Walk to (x, y) and wait until there (and turned, if a heading is given)."""
         self.judge.human(body="neutral", x=x, y=y, heading_rad=heading_rad, walk_speed_m_s=speed_m_s)
@@ -410,10 +419,10 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         best = None
         # the messenger's low camera sees a person's shoulders only from about 2.6 m on
         for dist in (2.9, 3.2, 2.7, 3.5):
-            for offset_deg in (0, 8, -8, 15, -15):
+            for offset_deg in (0, 8, -8, 15, -15, 22, -22):
                 a = myaw + math.radians(offset_deg)
                 x, y = mx + dist * math.cos(a), my + dist * math.sin(a)
-                if not self._free(x, y):
+                if not self._free(x, y) or not self._in_sight(mx, my, x, y):
                     continue
                 # a straight walk, or one via a point beside the messenger
                 routes = [[(x, y)]] + [[(mx + 1.6 * math.cos(b), my + 1.6 * math.sin(b)), (x, y)]

@@ -155,6 +155,7 @@ class BehaviourParams:
     # While watching or receiving, turn to keep a tracked messenger within this bearing (its gestures span
     # about +-5 deg at 2.5 m, so a drawing messenger never makes it turn).
     keep_in_view_rad: float = math.radians(15.0)  # [rad]
+    messenger_gate_m: float = 1.5  # [m] while turning back, detections farther than this from its last spot are ignored
     face_rate_rad_s: float = 0.8  # [rad/s] top turn rate while facing it
 
 
@@ -271,11 +272,16 @@ class Behaviour:
             pose = self.pose(now)
             if pose is not None:  # in this robot's own map frame, whatever frame the tracker used
                 c, s_ = math.cos(pose.yaw), math.sin(pose.yaw)
-                self._messenger_seen_at = (pose.x + c * track.x - s_ * track.y, pose.y + s_ * track.x + c * track.y)
-            self._facing = False
+                seen = (pose.x + c * track.x - s_ * track.y, pose.y + s_ * track.x + c * track.y)
+                # while turning back to it, a "messenger" far from where it was is a false detection
+                if not (self._facing and self._messenger_seen_at is not None
+                        and math.dist(seen, self._messenger_seen_at) > self.params.messenger_gate_m):
+                    self._messenger_seen_at = seen
             if self.state == IDLE:
                 self._enter(WATCHING, f"watching {label}", now)
-            elif self.state == WATCHING and math.hypot(track.vx, track.vy) >= self.params.gesture_speed_m_s:
+            elif (self.state == WATCHING and not self._turning
+                  and math.hypot(track.vx, track.vy) >= self.params.gesture_speed_m_s):
+                # (not while this robot turns: a track just picked up mid-turn has a poor velocity yet)
                 self._enter(RECEIVING, f"{label} is moving: reading its gesture", now)
         return True
 
@@ -439,10 +445,6 @@ class Behaviour:
                 self._turning = True
                 return 0.0, w, False
         if self.state == WATCHING:
-            if self._facing:
-                self._facing = False
-                self.entered_at = now  # the watch timeout counts from when it faces the spot
-                self.detail = "facing where the messenger was last seen"
             last = max((t.received for t in self._all_tracks() if t.msg.label in p.messenger_labels and t.msg.valid),
                        default=self.entered_at)
             last = max(last, self.entered_at)
@@ -472,7 +474,9 @@ class Behaviour:
         if out.status == "arrived":
             face = self.params.face_messenger and self._messenger_seen_at is not None
             if face:
-                self._enter(WATCHING, f"{out.detail}; turning to face where the messenger was last seen", now)
+                mx, my = self._messenger_seen_at
+                self._enter(WATCHING, f"{out.detail}; turning to face where the messenger was last seen "
+                                      f"({mx:.2f}, {my:.2f})", now)
             else:
                 self._enter(IDLE, out.detail, now)
             self._facing = face
@@ -488,21 +492,38 @@ class Behaviour:
     def _face_messenger(self, now: float) -> float | None:
         """Turn rate [rad/s] that keeps the messenger in view, or None when no turn is needed.
 
-        A tracked messenger is kept within ``keep_in_view_rad``; after a goal (``_facing``) the robot turns
-        towards where it last saw the messenger until it sees it again or faces that spot.
+        After a goal (``_facing``) the robot turns towards where it last saw the messenger until it faces
+        that spot; otherwise a tracked messenger (the track nearest that spot) is kept within
+        ``keep_in_view_rad``, and while a gesture is being read a lost one is looked for where it was.
         """
         p = self.params
         pose = self.pose(now)
         if pose is None:
             return None
+        seen = self._messenger_seen_at
+
+        def towards(x: float, y: float) -> float:
+            return math.remainder(math.atan2(y - pose.y, x - pose.x) - pose.yaw, 2 * math.pi)
+
         fresh = [t for t in self._fresh_tracks(now) if t.msg.label in p.messenger_labels and t.msg.valid]
-        if fresh:
-            latest = max(fresh, key=lambda t: t.received).msg
-            error, tolerance = math.atan2(latest.y, latest.x), p.keep_in_view_rad
-        elif self._facing and self._messenger_seen_at is not None:
-            mx, my = self._messenger_seen_at
-            error = math.remainder(math.atan2(my - pose.y, mx - pose.x) - pose.yaw, 2 * math.pi)
-            tolerance = p.face_tolerance_rad
+        if self._facing and seen is not None:
+            error, tolerance = towards(*seen), p.face_tolerance_rad
+            if abs(error) <= tolerance:
+                self._facing = False
+                self.entered_at = now  # the watch timeout counts from when it faces the spot
+                self.detail = "facing where the messenger was last seen"
+                return None
+        elif fresh:
+            def distance_to_seen(t: _Track) -> float:
+                if seen is None:
+                    return -t.received
+                c, s_ = math.cos(pose.yaw), math.sin(pose.yaw)
+                return math.dist((pose.x + c * t.msg.x - s_ * t.msg.y, pose.y + s_ * t.msg.x + c * t.msg.y), seen)
+
+            target = min(fresh, key=distance_to_seen).msg
+            error, tolerance = math.atan2(target.y, target.x), p.keep_in_view_rad
+        elif self.state == RECEIVING and seen is not None:
+            error, tolerance = towards(*seen), p.face_tolerance_rad
         else:
             return None
         if abs(error) <= tolerance:

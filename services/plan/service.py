@@ -253,6 +253,7 @@ class PlanService(Service):
         self._info: CameraInfo | None = None
         self._last_tick = -math.inf
         self.ticks = 0
+        self._last_state = ""
 
     def _feed(self, now: float) -> bool:
         """Hand every pending input to the behaviour; True if an emergency stop arrived."""
@@ -311,6 +312,10 @@ class PlanService(Service):
         self.processed += 1
         if decision.in_control:  # otherwise leave the base to whoever drives it (see Decision)
             self.publish(keys.cmd_vel(self.robot), decision.cmd)
+        if decision.state.state != self._last_state:
+            self.log.info("state %s -> %s at sim %.1f s: %s", self._last_state, decision.state.state, now,
+                          decision.state.detail)
+            self._last_state = decision.state.state
         self.publish(keys.behaviour_state(self.robot), decision.state)
 
 
