@@ -93,7 +93,7 @@ class Mission:
     destination: tuple[float, float] = (7.5, 4.4)  # [m] where she points (the intended goal)
     walk_to: tuple[float, float] = (5.0, 1.8)  # [m] where she walks while the package robot follows her
     goal_tolerance_m: float = 0.5  # [m] decoded goal error accepted
-    follow_messenger_m: float = 1.0  # [m] the package robot's set distance
+    follow_messenger_m: float = 1.5  # [m] the package robot's set distance (its default)
     follow_human_m: float = 3.0  # [m] (the package robot's default)
     follow_tolerance_m: float = 0.4  # [m]
     gesture_code: dict = field(default_factory=dict)  # the robots' shared gesture_code config section
@@ -396,7 +396,7 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
             return True
         dx, dy = x - mx, y - my
         s = max(0.0, min(1.0, ((p[0] - mx) * dx + (p[1] - my) * dy) / (dx * dx + dy * dy)))
-        return math.hypot(mx + s * dx - p[0], my + s * dy - p[1]) > 0.5
+        return math.hypot(mx + s * dx - p[0], my + s * dy - p[1]) > 0.4
 
     def _walk(self, phase: str, x: float, y: float, heading_rad: float = math.nan, speed_m_s: float = 0.8) -> None:
         """Walk to (x, y) and wait until there (and turned, if a heading is given)."""
@@ -419,7 +419,7 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         best = None
         # the messenger's low camera sees a person's shoulders only from about 2.6 m on
         for dist in (2.9, 3.2, 2.7, 3.5):
-            for offset_deg in (0, 8, -8, 15, -15, 22, -22):
+            for offset_deg in (0, 8, -8, 15, -15, 22, -22, 26, -26):
                 a = myaw + math.radians(offset_deg)
                 x, y = mx + dist * math.cos(a), my + dist * math.sin(a)
                 if not self._free(x, y) or not self._in_sight(mx, my, x, y):
