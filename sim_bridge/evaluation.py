@@ -512,10 +512,15 @@ def format_table(summary: dict[str, Any], params: EvalParams) -> str:
                      f"e_d {a['d_m']:6.3f} m ({alt['decoded']} decoded) -- {alt['what']}")
     lines.append("")
     acc = summary["shape_accuracy"]
-    lines.append(f"shape accuracy ({summary['shape_trials']} trials): robust {acc['robust']:.3f}, paper bands {acc['paper']:.3f}")
-    for method in ("robust", "paper"):
-        lines.append(f"  confusion ({method}), true -> predicted: " + "; ".join(
-            f"{t}: " + ", ".join(f"{p} {n}" for p, n in sorted(row.items())) for t, row in summary["confusion"][method].items()))
+    if summary["shape_trials"]:
+        lines.append(f"shape accuracy ({summary['shape_trials']} trials): robust {acc['robust']:.3f}, "
+                     f"paper bands {acc['paper']:.3f}")
+        for method in ("robust", "paper"):
+            lines.append(f"  confusion ({method}), true -> predicted: " + "; ".join(
+                f"{t}: " + ", ".join(f"{p} {n}" for p, n in sorted(row.items()))
+                for t, row in summary["confusion"][method].items()))
+    else:
+        lines.append("shape trials: none in this run")
     diag = summary.get("diagnostics")
     if diag:
         lines.append(f"diagnostics: theta drawn vs intended {diag['theta_drawn_vs_intended_rmse_deg']:.3f} deg RMS "
@@ -524,8 +529,8 @@ def format_table(summary: dict[str, Any], params: EvalParams) -> str:
                      f"true T vs eq. 1 {diag['true_T_vs_eq1_rmse_s']:.3f} s RMS")
     lines.append("")
     verdict = []
-    checks = [("shape accuracy (robust)", acc["robust"], TARGETS["shape_accuracy"], ">="),
-              ("e_theta RMSE [deg]", rm["theta_deg"], TARGETS["theta_deg"], "<="),
+    checks = [("shape accuracy (robust)", acc["robust"], TARGETS["shape_accuracy"], ">=")] if summary["shape_trials"] else []
+    checks += [("e_theta RMSE [deg]", rm["theta_deg"], TARGETS["theta_deg"], "<="),
               ("e_r RMSE [m]", abs(rm["r_m"]), TARGETS["r_m"], "<="),
               ("e_d RMSE [m]", rm["d_m"], TARGETS["d_m"], "<=")]
     for name, value, target, op in checks:
