@@ -93,7 +93,7 @@ class Mission:
     destination: tuple[float, float] = (7.5, 4.4)  # [m] where she points (the intended goal)
     walk_to: tuple[float, float] = (5.0, 1.8)  # [m] where she walks while the package robot follows her
     goal_tolerance_m: float = 0.5  # [m] decoded goal error accepted
-    follow_messenger_m: float = 1.5  # [m] the package robot's set distance (its default)
+    follow_messenger_m: float = 2.5  # [m] the package robot's set distance (its default)
     follow_human_m: float = 3.0  # [m] (the package robot's default)
     follow_tolerance_m: float = 0.4  # [m]
     gesture_code: dict = field(default_factory=dict)  # the robots' shared gesture_code config section
@@ -389,9 +389,9 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
                     return False
         return True
 
-    def _in_sight(self, mx: float, my: float, x: float, y: float) -> bool:
-        """No robot stands in the messenger's line of sight to (x, y) (the package robot often does)."""
-        p = self.judge.pose(self.m.package)
+    def _in_sight(self, mx: float, my: float, x: float, y: float, blocker: str | None = None) -> bool:
+        """The other robot does not stand in the line of sight from (mx, my) to (x, y)."""
+        p = self.judge.pose(blocker or self.m.package)
         if p is None:
             return True
         dx, dy = x - mx, y - my
@@ -412,17 +412,23 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
 
     def human_walks_in_front_of_messenger(self, phase: str) -> None:
         """The human walks round the robots to where the messenger's camera sees her, and faces it."""
-        mx, my, myaw = self.judge.pose(self.m.messenger)
-        px, py, _ = self.judge.pose(self.m.package)
+        # the messenger's low camera sees a person's shoulders only from about 2.6 m on
+        self.human_walks_in_front_of(phase, self.m.messenger, distances=(2.9, 3.2, 2.7, 3.5),
+                                     offsets=(0, 8, -8, 15, -15, 22, -22, 26, -26))
+
+    def human_walks_in_front_of(self, phase: str, robot: str, distances, offsets, face_away: bool = False) -> None:
+        """The human walks round the robots into ``robot``'s camera view, facing it (or facing away)."""
+        other = self.m.package if robot == self.m.messenger else self.m.messenger
+        mx, my, myaw = self.judge.pose(robot)
+        px, py, _ = self.judge.pose(other)
         hx, hy, _ = self.judge.pose(self.m.human)
         to_package = math.atan2(py - my, px - mx)
         best = None
-        # the messenger's low camera sees a person's shoulders only from about 2.6 m on
-        for dist in (2.9, 3.2, 2.7, 3.5):
-            for offset_deg in (0, 8, -8, 15, -15, 22, -22, 26, -26):
+        for dist in distances:
+            for offset_deg in offsets:
                 a = myaw + math.radians(offset_deg)
                 x, y = mx + dist * math.cos(a), my + dist * math.sin(a)
-                if not self._free(x, y) or not self._in_sight(mx, my, x, y):
+                if not self._free(x, y) or not self._in_sight(mx, my, x, y, blocker=other):
                     continue
                 # a straight walk, or one via a point beside the messenger
                 routes = [[(x, y)]] + [[(mx + 1.6 * math.cos(b), my + 1.6 * math.sin(b)), (x, y)]
@@ -445,7 +451,8 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         for wx, wy in route[:-1]:
             self._walk(phase, wx, wy)
         x, y = route[-1]
-        self._walk(phase, x, y, heading_rad=math.atan2(my - y, mx - x))
+        facing = math.atan2(my - y, mx - x)
+        self._walk(phase, x, y, heading_rad=facing + math.pi if face_away else facing)
         self.hold(1.0)
 
     # the phases --------------------------------------------------------------------
@@ -528,6 +535,10 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         self.wait(phase, f"the messenger to read {command}", lambda: self._commands(self.m.messenger, command, since), 20.0)
         self.hold(1.0)
         self.judge.human(body="neutral")
+        if command == "follow_me":
+            # to be followed she steps into the package robot's view while the messenger draws
+            self.human_walks_in_front_of(phase, self.m.package, distances=(3.2, 3.6), offsets=(22, -22, 28, -28),
+                                         face_away=True)
         self.draw(phase, shape, since)
         c = self.wait(phase, f"the package robot to classify a {shape}", lambda: self._shape(shape, since), 30.0)
         self.wait(phase, f"the package robot to start {state}", lambda: self._state_is(self.m.package, state), 15.0)
@@ -544,7 +555,14 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
 
     def follow_human(self) -> str:
         start = self.judge.pose(self.m.package)
+        # she walks on, away from the package robot, as far as the room lets her (at most 3 m)
+        hx, hy, heading = self.judge.pose(self.m.human)
         x, y = self.m.walk_to
+        for step in (3.0, 2.5, 2.0, 1.5):
+            cx, cy = hx + step * math.cos(heading), hy + step * math.sin(heading)
+            if self._clear_walk(hx, hy, cx, cy):
+                x, y = cx, cy
+                break
         self._walk("follow_human", x, y, speed_m_s=0.5)
         self.hold(8.0)
         p = self.judge.pose(self.m.package)

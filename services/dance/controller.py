@@ -54,7 +54,7 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from shared import geometry
 from shared.gesture_code import triangle_plan
@@ -446,6 +446,10 @@ class ApproachParams:
     range_tol_m: float = 0.08  # [m]
     settle_s: float = 1.0  # [s]
     search_rate_rad_s: float = 0.3  # [rad/s]
+    # Already this near when first seen (e.g. the package robot is following it): only turn to face it,
+    # do not back away (a following package robot would follow it forever).
+    accept_min_m: float = 1.3  # [m]
+    accept_max_m: float = 2.6  # [m]
 
 
 def bearing_range_from_box(x1: float, y1: float, x2: float, y2: float, fx: float, fy: float, cx: float,
@@ -532,12 +536,17 @@ class Approach:
 
     params: ApproachParams = field(default_factory=ApproachParams)
     _ok_since: float | None = None
+    _target_m: float | None = None  # [m] the range to settle at, chosen when first ranged
     done: bool = False
 
     def step(self, bearing_rad: float | None, range_m: float | None, t: float) -> CmdVel:
         if self.done:
             return CmdVel(stamp=max(0.0, t))
-        v, w, ok = approach_command(bearing_rad, range_m, self.params)
+        if self._target_m is None and range_m is not None and math.isfinite(range_m):
+            p = self.params
+            self._target_m = range_m if p.accept_min_m <= range_m <= p.accept_max_m else p.standoff_m
+        params = self.params if self._target_m is None else replace(self.params, standoff_m=self._target_m)
+        v, w, ok = approach_command(bearing_rad, range_m, params)
         if ok:
             self._ok_since = t if self._ok_since is None else self._ok_since
             if t - self._ok_since >= self.params.settle_s:

@@ -118,9 +118,9 @@ class BehaviourParams:
     """Everything the state machine needs to decide."""
 
     nav: NavParams = field(default_factory=NavParams)
-    # 1.5 m: near enough to follow, far enough that the messenger's camera can still see a person beside
-    # the package robot (at 1 m the package robot fills the messenger's view).
-    follow_messenger: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=1.5))
+    # 2.5 m: the distance it watches gestures from (the messenger's stand-off), so a messenger it follows can
+    # draw its next gesture where it is, and the messenger's camera still sees a person beside the package robot.
+    follow_messenger: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=2.5))
     # 3.0 m: the down-tilted camera (0.9 m high, 15 deg down) sees a person's shoulders and chest from about
     # 3 m on, so the person being followed can still be read (a crossed-arms stop); the feet stay in view too,
     # so box ranging without depth still works.
