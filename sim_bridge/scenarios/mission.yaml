@@ -2,8 +2,9 @@
 # Format: see sim_bridge/scenario.py; the `mission:` section is read by waggle demo only.
 #
 # Alice faces the messenger; her right arm points 60 deg to the right of where she faces,
-# at the `centre` station, 5 m from the package robot (the paper's code, r = k*T, cannot
-# say less than about 4.9 m at the messenger's top speed).
+# at the `conveyor` station, 5.2 m from the package robot, with no other station within
+# 60 deg of her aim (the paper's code, r = k*T, cannot say less than about 4.9 m at the
+# messenger's top speed).
 name: mission
 seed: 11
 map: builtin:testbed
@@ -13,14 +14,14 @@ robots:
     pose: [2.5, 3.0, 0]          # x [m], y [m], yaw [deg]: sees the messenger and the human
   - name: messenger
     kind: messenger
-    pose: [6.0, 1.36, 5.5]       # faces the human, 2.5 m away
+    pose: [5.75, 3.08, -1.8]     # faces the human, 2.5 m away
 humans:
   - name: alice
-    pose: [8.5, 1.6, 185.5]      # faces the messenger
+    pose: [8.25, 3.0, 178.2]     # faces the messenger
     body: neutral
     shirt: [200, 60, 40]
 mission:
   human: alice
   point_body: point_right
-  destination: centre          # (7.5, 3.0)
+  destination: conveyor        # (7.5, 4.4)
   walk_to: [10.5, 3.4]         # where she walks while the package robot follows her
