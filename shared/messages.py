@@ -286,7 +286,7 @@ class GestureTrace(Message):
         super().validate()
         _require(len(self.t) == len(self.x) == len(self.y), "GestureTrace", "t, x and y differ in length")
         _require(self.t_end >= self.t_start, "GestureTrace", "t_end before t_start")
-        _require(all(b >= a for a, b in zip(self.t, self.t[1:])), "GestureTrace", "t is not sorted")
+        _require(all(b >= a for a, b in zip(self.t, self.t[1:], strict=False)), "GestureTrace", "t is not sorted")
         _require(all(abs(v) < MAX_ABS_POSITION_M for v in self.x + self.y), "GestureTrace", "point out of range")
 
 

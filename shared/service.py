@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import collections
 import logging
+import math
 import os
 import re
 import secrets
@@ -269,16 +270,11 @@ class Inbox(Generic[M]):
 
     def take(self) -> M | None:
         """The oldest pending message (the only one, for a latest slot), or None."""
-        while True:
-            with self._lock:
-                if not self._items:
-                    return None
-                key, payload = self._items.popleft()
-            msg = self._decode(key, payload)
-            if msg is not None:
-                return msg
+        taken = self.take_with_key()
+        return None if taken is None else taken[1]
 
     def take_with_key(self) -> tuple[str, M] | None:
+        """Like :meth:`take`, with the key it arrived on."""
         while True:
             with self._lock:
                 if not self._items:
@@ -421,6 +417,31 @@ class Service:
 # --------------------------------------------------------------------------
 # Command line
 # --------------------------------------------------------------------------
+
+
+def parse_pose(text: str) -> tuple[float, float, float]:
+    """``"X,Y,YAW"`` [m, m, rad] -> three finite floats (a start pose or an odometry origin on the map).
+
+    Raises ValueError naming the problem.
+
+    >>> parse_pose("1.5,-2,0.25")
+    (1.5, -2.0, 0.25)
+    """
+    try:
+        values = tuple(float(p) for p in str(text).split(","))
+    except ValueError:
+        raise ValueError(f"--pose {text!r}: expected X,Y,YAW numbers") from None
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise ValueError(f"--pose {text!r}: expected three finite numbers X,Y,YAW")
+    return values  # type: ignore[return-value]
+
+
+def pose_arg(text: str) -> tuple[float, float, float]:
+    """:func:`parse_pose` as an argparse ``type``."""
+    try:
+        return parse_pose(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def service_parser(name: str, description: str) -> argparse.ArgumentParser:

@@ -55,7 +55,7 @@ def format_table(live, statuses) -> str:
         rejected = ", ".join(f"{k}={v}" for k, v in sorted(st.rejected.items())) or "0"
         rows.append((*triple, str(st.processed), f"{st.uptime_s:.0f}", rejected))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]) - 1)]
-    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r[:-1], widths)) + "  " + r[-1] for r in rows)
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r[:-1], widths, strict=True)) + "  " + r[-1] for r in rows)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -41,7 +41,7 @@ from services.dance.controller import (
 from shared import keys
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code
 from shared.messages import CameraInfo, CmdVel, Detections, HumanCommand, Odometry
-from shared.service import Service, Transport, run_service, service_parser
+from shared.service import Service, Transport, parse_pose, pose_arg, run_service, service_parser
 
 NAME = "dance"
 SHAPE_FOR_COMMAND = {"go_to": "triangle", "follow_messenger": "circle", "follow_me": "square"}
@@ -190,16 +190,6 @@ class DanceService(Service):
                 self.mode, self.controller = "idle", None
 
 
-def _pose_arg(text: str) -> tuple[float, float, float]:
-    try:
-        parts = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y,YAW numbers, got {text!r}") from None
-    if len(parts) != 3 or not all(math.isfinite(v) for v in parts):
-        raise argparse.ArgumentTypeError(f"expected X,Y,YAW, got {text!r}")
-    return parts[0], parts[1], parts[2]
-
-
 def _config_origin(path: str | None) -> tuple[float, float, float] | None:
     if not path:
         return None
@@ -214,8 +204,8 @@ def _config_origin(path: str | None) -> tuple[float, float, float] | None:
     if origin is None:
         return None
     try:
-        return _pose_arg(",".join(str(v) for v in origin))
-    except argparse.ArgumentTypeError as exc:
+        return parse_pose(",".join(str(v) for v in origin))
+    except ValueError as exc:
         raise ValueError(f"{path}: dance.odom_origin: {exc}") from None
 
 
@@ -223,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     """``waggle dance --robot ID [--no-approach] [--odom-origin X,Y,YAW] [--target-label L] [--standoff M]``."""
     parser = service_parser(NAME, "the messenger: approach the package robot and draw gesture shapes")
     parser.add_argument("--no-approach", action="store_true", help="skip the approach (already facing it)")
-    parser.add_argument("--odom-origin", type=_pose_arg, default=None, help="odometry frame's map pose X,Y,YAW")
+    parser.add_argument("--odom-origin", type=pose_arg, default=None, help="odometry frame's map pose X,Y,YAW")
     parser.add_argument("--target-label", default="package_robot", help="detection label of the package robot")
     parser.add_argument("--standoff", type=float, default=ApproachParams().standoff_m, help="approach distance [m]")
 

@@ -56,6 +56,7 @@ from shared.messages import (
     TrackEstimate,
 )
 from shared.service import Service, Transport, run_service, service_parser
+from shared.service import parse_pose as shared_parse_pose
 
 from .astar import PlanResult, plan_path
 from .behaviour import Behaviour, BehaviourParams, MessengerBehaviour
@@ -94,14 +95,10 @@ def parse_xy(text: str, flag: str) -> tuple[float, float]:
 
 def parse_pose(text: str) -> tuple[float, float, float]:
     """``"X,Y,YAW"`` [m, m, rad] -> a tuple of finite numbers; CliError otherwise."""
-    parts = str(text).split(",")
     try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        raise CliError(f"--pose {text!r}: expected X,Y,YAW numbers") from None
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
-        raise CliError(f"--pose {text!r}: expected three finite numbers X,Y,YAW")
-    return values  # type: ignore[return-value]
+        return shared_parse_pose(text)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
 
 
 def builtin_testbed_map(resolution: float = 0.05) -> OccupancyMap:

@@ -36,26 +36,10 @@ from services.pose.vocabulary import Station
 from shared import keys
 from shared.camera import robot_to_map
 from shared.messages import CameraInfo, HumanCommand, Image, MessageError, Odometry, PoseLandmarks
-from shared.service import Service, Transport, run_service, service_parser
+from shared.service import Service, Transport, parse_pose, run_service, service_parser
 
 NAME = "pose"
 BACKENDS = ("sim", "mediapipe")
-
-
-def parse_pose(text: str) -> tuple[float, float, float]:
-    """``"X,Y,YAW"`` [m, m, rad] -> a tuple; ValueError with a clear message otherwise.
-
-    >>> parse_pose("1.5,-2,0.25")
-    (1.5, -2.0, 0.25)
-    """
-    parts = text.split(",")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        raise ValueError(f"--pose {text!r}: expected X,Y,YAW numbers") from None
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
-        raise ValueError(f"--pose {text!r}: expected three finite numbers X,Y,YAW")
-    return values  # type: ignore[return-value]
 
 
 def parse_station(text: str) -> Station:

@@ -23,14 +23,13 @@ rejects, logged rate-limited, and yields no measurement.
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
 from services.track.depth import METHODS, DepthParams
 from services.track.pipeline import TrackParams, TrackPipeline
 from shared import keys
 from shared.messages import CameraInfo, Detections, Image, Odometry
-from shared.service import Service, Transport, run_service, service_parser
+from shared.service import Service, Transport, pose_arg, run_service, service_parser
 
 
 class TrackService(Service):
@@ -87,20 +86,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--depth-method", choices=METHODS, default="robust",
                         help="box depth estimator: robust (default) or the paper's mean")
     parser.add_argument("--min-score", type=_score, default=0.3, help="ignore boxes below this score (default 0.3)")
-    parser.add_argument("--pose", type=_pose, default=(0.0, 0.0, 0.0), metavar="X,Y,YAW",
+    parser.add_argument("--pose", type=pose_arg, default=(0.0, 0.0, 0.0), metavar="X,Y,YAW",
                         help="map pose of the odometry origin (the robot's start pose) [m, m, rad] (default 0,0,0); "
                              "gesture traces carry the observer's map pose from it, so decoded goals are map goals")
     return parser
-
-
-def _pose(text: str) -> tuple[float, float, float]:
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y,YAW numbers, got {text!r}") from None
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"expected three finite numbers X,Y,YAW, got {text!r}")
-    return values
 
 
 def params_from_args(args: argparse.Namespace) -> TrackParams:
