@@ -311,6 +311,7 @@ def run_case(case: Case, params: EvalParams, detector=None) -> dict[str, Any]:
             break
     record: dict[str, Any] = dataclasses.asdict(case)
     record.update(frames=seq, detected_frames=int(detections), gestures=len(traces), rejects=dict(rejects),
+                  segmenter_dropped=dict(pipe.segmenter.dropped),
                   true_T_s=float(t_turns_end - t_first_side), sim_s=float(world.time))
     record.update(_drawn_truth(np.array(path), case.shape))
     config = load_config()
@@ -320,6 +321,8 @@ def run_case(case: Case, params: EvalParams, detector=None) -> dict[str, Any]:
             res = classify(trace.t, trace.x, trace.y, config, method)
             record[f"shape_{method}"] = res.shape
             record[f"confidence_{method}"] = float(res.confidence)
+            if res.reason:
+                record[f"reason_{method}"] = res.reason
         record["segment_T_s"] = float(trace.t_end - trace.t_start)
         if case.shape == "triangle":
             for name, dp in (("fit", DecodeParams()), ("paper", DecodeParams(theta_method="paper", duration_method="segment"))):
