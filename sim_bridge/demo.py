@@ -548,9 +548,16 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
     def follow_messenger(self) -> str:
         self.hold(10.0)
         d = self._distance(self.m.package, self.m.messenger)
-        if abs(d - self.m.follow_messenger_m) > self.m.follow_tolerance_m or not self._state_is(self.m.package, "following_messenger"):
-            raise DemoError("follow_messenger", f"following at {self.m.follow_messenger_m} +- {self.m.follow_tolerance_m} m",
-                            f"{d:.2f} m, state {self.judge.state(self.m.package)}")
+        with self.judge.seen.lock:
+            speed = self.judge.seen.speeds.get(self.m.package, 0.0)
+        # The follower does not reverse: a messenger that stopped nearer than the set distance is held
+        # where it is (still, and never closer than 1 m); otherwise it must be at the set distance.
+        held_near = 1.0 <= d < self.m.follow_messenger_m and speed < 0.05
+        if not (abs(d - self.m.follow_messenger_m) <= self.m.follow_tolerance_m or held_near) or not self._state_is(
+                self.m.package, "following_messenger"):
+            raise DemoError("follow_messenger", f"following at {self.m.follow_messenger_m} +- {self.m.follow_tolerance_m} m "
+                            "(or holding still nearer, never under 1 m)",
+                            f"{d:.2f} m at {speed:.2f} m/s, state {self.judge.state(self.m.package)}")
         return f"following the messenger at {d:.2f} m (set {self.m.follow_messenger_m} m)"
 
     def follow_human(self) -> str:
