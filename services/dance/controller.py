@@ -448,7 +448,7 @@ class ApproachParams:
     search_rate_rad_s: float = 0.3  # [rad/s]
     # Already this near when first seen (e.g. the package robot is following it): only turn to face it,
     # do not back away (a following package robot would follow it forever).
-    accept_min_m: float = 1.3  # [m]
+    accept_min_m: float = 2.0  # [m] (nearer, the package robot sees too little of the gesture: it backs off)
     accept_max_m: float = 2.6  # [m]
 
 
