@@ -306,10 +306,11 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         try:
             detail = body()
         except DemoError as exc:
-            self.phases.append(PhaseResult(name, False, start, self.judge.now(), f"expected {exc.expected}; saw {exc.seen}"))
+            self.phases.append(PhaseResult(name, False, round(start, 2), round(self.judge.now(), 2),
+                                           f"expected {exc.expected}; saw {exc.seen}"))
             self._say(name, False, self.phases[-1].detail)
             raise
-        self.phases.append(PhaseResult(name, True, start, self.judge.now(), detail))
+        self.phases.append(PhaseResult(name, True, round(start, 2), round(self.judge.now(), 2), detail))
         self._say(name, True, detail)
 
     def _say(self, name: str, ok: bool, detail: str) -> None:
