@@ -576,7 +576,10 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         p = self.judge.pose(self.m.package)
         moved = math.hypot(p[0] - start[0], p[1] - start[1])
         d = self._distance(self.m.package, self.m.human)
-        if abs(d - self.m.follow_human_m) > self.m.follow_tolerance_m or moved < 0.5:
+        with self.judge.seen.lock:
+            speed = self.judge.seen.speeds.get(self.m.package, 0.0)
+        held_near = 1.0 <= d < self.m.follow_human_m and speed < 0.05  # she stopped; it does not reverse
+        if not (abs(d - self.m.follow_human_m) <= self.m.follow_tolerance_m or held_near) or moved < 0.5:
             raise DemoError("follow_human", f"following the human at {self.m.follow_human_m} +- {self.m.follow_tolerance_m} m",
                             f"{d:.2f} m after moving {moved:.2f} m, state {self.judge.state(self.m.package)}")
         return f"followed the human {moved:.2f} m; now {d:.2f} m behind her (set {self.m.follow_human_m} m)"
