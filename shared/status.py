@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import threading
 import time
 
 from shared import keys
@@ -20,27 +21,44 @@ from shared.zenoh_config import ZenohSettings, add_zenoh_arguments, settings_fro
 
 
 def collect(transport, wait_s: float) -> tuple[list[tuple[str, str, str]], dict[tuple[str, str, str], ServiceStatus]]:
-    """Live (robot, service, worker) triples and their latest status within ``wait_s``."""
+    """Live (robot, service, worker) triples and their latest status, gathered for up to ``wait_s``.
+
+    Peers connected through a common one learn of each other by gossip, which takes a moment, so
+    liveliness is watched over the window (not asked once), for at least half of it.
+    """
     statuses: dict[tuple[str, str, str], ServiceStatus] = {}
+    live: set[tuple[str, str, str]] = set()
+    lock = threading.Lock()
 
     def on_status(_key: str, payload: bytes) -> None:
         try:
             msg = decode(payload, ServiceStatus)
         except MessageError:
             return
-        statuses[(msg.robot, msg.service, msg.worker)] = msg
+        with lock:
+            statuses[(msg.robot, msg.service, msg.worker)] = msg
+
+    def on_alive(key: str, alive: bool) -> None:
+        try:
+            triple = keys.parse_alive(key)
+        except ValueError:
+            return
+        with lock:
+            (live.add if alive else live.discard)(triple)
 
     transport.subscribe(keys.STATUS_ALL, on_status)
-    live = []
+    transport.watch_alive(keys.ALIVE_ALL, on_alive)
+    started = time.monotonic()
     for key in transport.alive(keys.ALIVE_ALL, timeout_s=min(wait_s, 1.0)):
-        try:
-            live.append(keys.parse_alive(key))
-        except ValueError:
-            continue
-    deadline = time.monotonic() + wait_s
-    while time.monotonic() < deadline and not all(t in statuses for t in live):
+        on_alive(key, True)
+    while time.monotonic() - started < wait_s:
+        with lock:
+            complete = bool(live) and all(t in statuses for t in live)
+        if complete and time.monotonic() - started >= wait_s / 2:
+            break
         time.sleep(0.05)
-    return sorted(set(live)), statuses
+    with lock:
+        return sorted(live), dict(statuses)
 
 
 def format_table(live, statuses) -> str:
