@@ -444,6 +444,17 @@ def pose_arg(text: str) -> tuple[float, float, float]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def unit_interval_arg(text: str) -> float:
+    """An argparse ``type`` for a number in [0, 1] (scores, thresholds)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"{value} is not in [0, 1]")
+    return value
+
+
 def service_parser(name: str, description: str) -> argparse.ArgumentParser:
     """The flags every service takes; env vars give the defaults (for compose)."""
     parser = argparse.ArgumentParser(prog=f"waggle {name}", description=description)

@@ -31,7 +31,7 @@ from services.detect.postprocess import InvalidImage, PostParams
 from services.detect.share import FrameShare, peek_frame_seq
 from shared import keys
 from shared.messages import Detections, Image, MessageError, decode
-from shared.service import Service, Transport, run_service, service_parser
+from shared.service import Service, Transport, run_service, service_parser, unit_interval_arg
 
 #: Raw frames buffered between steps (all workers' frames; ~0.3 s at 30 Hz).
 RAW_BUFFER = 10
@@ -127,16 +127,6 @@ class DetectService(Service):
 # --------------------------------------------------------------------------
 
 
-def _unit_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"{value} is not in [0, 1]")
-    return value
-
-
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -155,8 +145,8 @@ def add_detector_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--weights", help="Darknet .weights (default: the .cfg path with .weights)")
     group.add_argument("--names", help="class names file, one per line (default: model metadata / builtin classes)")
     group.add_argument("--classes", help="comma-separated labels to keep (default: all)")
-    group.add_argument("--conf", type=_unit_float, default=0.4, help="confidence threshold (default 0.4)")
-    group.add_argument("--iou", type=_unit_float, default=0.45, help="NMS IoU threshold (default 0.45)")
+    group.add_argument("--conf", type=unit_interval_arg, default=0.4, help="confidence threshold (default 0.4)")
+    group.add_argument("--iou", type=unit_interval_arg, default=0.45, help="NMS IoU threshold (default 0.45)")
     group.add_argument("--layout", choices=("auto", "v5", "v8"), default="auto", help="ONNX output layout (default auto)")
     group.add_argument("--threads", type=_positive_int, default=1,
                        help="inference threads per worker (default 1: scale with more workers instead)")

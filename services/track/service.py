@@ -29,7 +29,7 @@ from services.track.depth import METHODS, DepthParams
 from services.track.pipeline import TrackParams, TrackPipeline
 from shared import keys
 from shared.messages import CameraInfo, Detections, Image, Odometry
-from shared.service import Service, Transport, pose_arg, run_service, service_parser
+from shared.service import Service, Transport, pose_arg, run_service, service_parser, unit_interval_arg
 
 
 class TrackService(Service):
@@ -70,22 +70,12 @@ class TrackService(Service):
                 self.publish(self.gesture_key, res.gesture)
 
 
-def _score(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {value}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = service_parser("track", "Track the watched robot on the ground plane and cut its motion into gestures.")
     parser.add_argument("--label", default="messenger", help="detection class to track (default messenger)")
     parser.add_argument("--depth-method", choices=METHODS, default="robust",
                         help="box depth estimator: robust (default) or the paper's mean")
-    parser.add_argument("--min-score", type=_score, default=0.3, help="ignore boxes below this score (default 0.3)")
+    parser.add_argument("--min-score", type=unit_interval_arg, default=0.3, help="ignore boxes below this score (default 0.3)")
     parser.add_argument("--pose", type=pose_arg, default=(0.0, 0.0, 0.0), metavar="X,Y,YAW",
                         help="map pose of the odometry origin (the robot's start pose) [m, m, rad] (default 0,0,0); "
                              "gesture traces carry the observer's map pose from it, so decoded goals are map goals")
