@@ -84,6 +84,19 @@ def test_follow_command_laws():
     assert follow_command(2.0, math.inf, p, limits) == (0.0, 0.0)
 
 
+def test_follow_backs_off_slowly_only_when_allowed():
+    limits = RobotLimits()  # DWA itself never reverses (min_linear_m_s = 0)
+    backing = FollowParams(set_distance_m=3.0, k_linear=1.0, max_reverse_m_s=0.2)
+    v, _ = follow_command(2.9, 0.0, backing, limits)
+    assert v == pytest.approx(-0.1)  # proportional when a little too close
+    v, _ = follow_command(1.0, 0.0, backing, limits)
+    assert v == pytest.approx(-0.2)  # capped: the camera does not see behind
+    v, _ = follow_command(1.0, 0.0, FollowParams(set_distance_m=3.0, k_linear=1.0), limits)
+    assert v == 0.0
+    v, w = follow_command(2.0, 1.2, backing, limits)
+    assert v == 0.0 and w > 0  # turns to the target before backing off sideways
+
+
 def test_approach_command_arrives_and_turns_first():
     p = ApproachParams(tolerance_m=0.1, max_speed_m_s=0.3)
     assert approach_command(0.0, 0.0, 0.0, 0.05, 0.0, p) == (0.0, 0.0, True)

@@ -120,11 +120,13 @@ class BehaviourParams:
     nav: NavParams = field(default_factory=NavParams)
     # 2.5 m: the distance it watches gestures from (the messenger's stand-off), so a messenger it follows can
     # draw its next gesture where it is, and the messenger's camera still sees a person beside the package robot.
-    follow_messenger: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=2.5))
+    # Both back off (slowly) from a target nearer than that, so a follower that overshot a stop, or a person who
+    # stepped closer, is given its distance back and stays readable.
+    follow_messenger: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=2.5, max_reverse_m_s=0.2))
     # 3.0 m: the down-tilted camera (0.9 m high, 15 deg down) sees a person's shoulders and chest from about
     # 3 m on, so the person being followed can still be read (a crossed-arms stop); the feet stay in view too,
     # so box ranging without depth still works.
-    follow_human: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=3.0))
+    follow_human: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=3.0, max_reverse_m_s=0.2))
     messenger_labels: tuple[str, ...] = ("messenger",)
     human_labels: tuple[str, ...] = ("person",)
     obstacle_radius_m: dict[str, float] = field(default_factory=_default_radii)  # per label [m]

@@ -53,7 +53,9 @@ class RobotLimits:
     """
 
     max_linear_m_s: float = 0.7  # [m/s] forward
-    min_linear_m_s: float = 0.0  # [m/s] most negative (reverse) speed; 0 = never reverse (camera faces forward)
+    # [m/s] most negative speed the planner drives on its own; 0: DWA never reverses (the camera faces forward).
+    # Following may still back off slowly from a target that came too close (FollowParams.max_reverse_m_s).
+    min_linear_m_s: float = 0.0
     max_angular_rad_s: float = 2.0  # [rad/s]
     linear_accel_m_s2: float = 1.0  # [m/s^2] normal acceleration and braking
     angular_accel_rad_s2: float = 3.0  # [rad/s^2] (the package robot, a TurtleBot 2, as simulated)

@@ -11,7 +11,9 @@ Both controllers turn a distance error into forward speed and a bearing
 error into turn rate, slow down while the bearing error is large, and clamp
 to the robot's limits. Following can add a feed-forward of the target's own
 speed along the line of sight, which removes the steady lag a pure P law
-has behind a moving target.
+has behind a moving target, and can back off slowly from a target that came
+too close (``FollowParams.max_reverse_m_s``): a person who steps towards the
+robot, or stops sooner than it could, is given room again.
 
 Examples
 --------
@@ -47,6 +49,9 @@ class FollowParams:
     deadband_m: float = 0.02  # [m] distance errors smaller than this give no forward speed
     slow_bearing_rad: float = 1.0  # [rad] forward speed falls to 0 as the bearing error reaches this
     feedforward: bool = True  # add the target's line-of-sight speed (when it is known)
+    # [m/s] back off at most this fast from a target nearer than the set distance (0: hold still instead).
+    # Slow, because the camera faces forward: only the static map is checked behind the robot.
+    max_reverse_m_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -201,7 +206,12 @@ def follow_command(range_m: float, bearing_rad: float, params: FollowParams | No
         The target's ground speed along the line of sight, away from us [m/s]
         (feed-forward; 0 when unknown).
 
-    Returns (0, 0) for non-finite inputs: never act on bad data.
+    Returns (0, 0) for non-finite inputs: never act on bad data. Nearer
+    than the set distance it stands still, or backs off at up to
+    ``params.max_reverse_m_s`` when that is set.
+
+    >>> follow_command(2.0, 0.0, FollowParams(set_distance_m=3.0, max_reverse_m_s=0.2))
+    (-0.2, 0.0)
     """
     params = params or FollowParams()
     limits = limits or RobotLimits()
@@ -214,7 +224,8 @@ def follow_command(range_m: float, bearing_rad: float, params: FollowParams | No
     ff = target_speed_m_s if (params.feedforward and math.isfinite(target_speed_m_s)) else 0.0
     v = (ff + params.k_linear * error) * _speed_scale(bearing, params.slow_bearing_rad)
     w = params.k_angular * bearing
-    return (_clamp(v, limits.min_linear_m_s, limits.max_linear_m_s),
+    v_min = min(limits.min_linear_m_s, -max(0.0, params.max_reverse_m_s))
+    return (_clamp(v, v_min, limits.max_linear_m_s),
             _clamp(w, -limits.max_angular_rad_s, limits.max_angular_rad_s))
 
 
