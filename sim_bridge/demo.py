@@ -16,7 +16,9 @@ the human and judges what the robots do:
 8. ``square``: the human orders "follow me"; the messenger draws a square; the package
    robot reads it and follows the human.
 9. ``follow_human``: the human walks away and the package robot follows.
-10. ``stop``: the human raises both arms; everything halts.
+10. ``stop``: the human crosses her arms (stop); everything halts.
+11. ``isolation``: subscribers on ``**`` in each robot's domain (liveliness all along,
+    data during phases 3-4 and 9-10) saw no key of the other robot's stack.
 
 The judge reads ground truth on the simulator's truth domain and each
 robot's published state on that robot's domain, through one session per
@@ -141,6 +143,31 @@ class Seen:
     shapes: list[Classification] = field(default_factory=list)
     goals: list[Goal] = field(default_factory=list)
     bad: int = 0
+    # isolation: per robot domain, key owner -> [samples, one example key] seen by the subscribers on ``**``
+    owners: dict[str, dict[str, list]] = field(default_factory=dict)
+
+
+def key_owner(key: str) -> str:
+    """Whose a key is: the robot id of ``waggle/<robot>/...``, else its first chunk (``sim`` for the world's own).
+
+    >>> key_owner("waggle/messenger/camera/rgb"), key_owner("sim/clock"), key_owner("waggle")
+    ('messenger', 'sim', 'waggle')
+    """
+    parts = key.split("/")
+    if parts[0] == keys.ROOT and len(parts) > 1:
+        return parts[1]
+    return parts[0]
+
+
+def isolation_breaches(domain_robot: str, owners: dict[str, list]) -> dict[str, list]:
+    """The owners seen in ``domain_robot``'s domain that are neither that robot nor the simulated world.
+
+    >>> isolation_breaches("package", {"package": [9, "waggle/package/odom"], "sim": [2, "sim/clock"]})
+    {}
+    >>> isolation_breaches("package", {"messenger": [1, "waggle/messenger/base/cmd_vel"]})
+    {'messenger': [1, 'waggle/messenger/base/cmd_vel']}
+    """
+    return {o: v for o, v in owners.items() if o not in (domain_robot, keys.SIM_ROOT)}
 
 
 class Judge:
@@ -165,6 +192,40 @@ class Judge:
         pkg = self.transports[mission.package]
         pkg.subscribe(keys.shape(mission.package), self._store(mission.package, Classification, self._on_shape))
         pkg.subscribe(keys.goal(mission.package), self._store(mission.package, Goal, self._on_goal))
+        # Isolation: in each robot's domain, liveliness on ``**`` all along and data on ``**`` during the
+        # busiest phases (every camera frame of a robot passes; the payloads are never copied or decoded).
+        self.robot_domains = (mission.package, mission.messenger)
+        self._everything: dict[str, object] = {}
+        self._handles: list = []
+        for robot in self.robot_domains:
+            self.seen.owners[robot] = {}
+            self._handles.append(self.sessions[robot].liveliness().declare_subscriber("**", self._owner_seen(robot),
+                                                                                       history=True))
+
+    def _owner_seen(self, domain: str) -> Callable:
+        def callback(sample) -> None:
+            key = str(sample.key_expr)
+            with self.seen.lock:
+                entry = self.seen.owners[domain].setdefault(key_owner(key), [0, key])
+                entry[0] += 1
+
+        return callback
+
+    def watch_everything(self, on: bool) -> None:
+        """Start (or stop) the data subscribers on ``**`` in each robot's domain."""
+        for robot in self.robot_domains:
+            handle = self._everything.pop(robot, None)
+            if handle is not None:
+                handle.undeclare()
+            if on:
+                self._everything[robot] = self.sessions[robot].declare_subscriber("**", self._owner_seen(robot))
+
+    def isolation(self) -> dict:
+        """Per robot domain: the owners of every key seen there, and the breaches (keys of another robot)."""
+        with self.seen.lock:
+            return {robot: {"owners": {o: v[0] for o, v in sorted(self.seen.owners[robot].items())},
+                            "breaches": {o: v[1] for o, v in isolation_breaches(robot, self.seen.owners[robot]).items()}}
+                    for robot in self.robot_domains}
 
     def _store(self, robot: str, cls, handler: Callable):
         def callback(_key: str, payload: bytes) -> None:
@@ -240,6 +301,9 @@ class Judge:
         return {keys.parse_alive(k)[1] for k in found}
 
     def close(self) -> None:
+        self.watch_everything(False)
+        for handle in self._handles:
+            handle.undeclare()
         for t in self.transports.values():
             t.close()
         for s in self.sessions.values():
@@ -551,13 +615,10 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         d = self._distance(self.m.package, self.m.messenger)
         with self.judge.seen.lock:
             speed = self.judge.seen.speeds.get(self.m.package, 0.0)
-        # The follower does not reverse: a messenger that stopped nearer than the set distance is held
-        # where it is (still, and never closer than 1 m); otherwise it must be at the set distance.
-        held_near = 1.0 <= d < self.m.follow_messenger_m and speed < 0.05
-        if not (abs(d - self.m.follow_messenger_m) <= self.m.follow_tolerance_m or held_near) or not self._state_is(
+        # It backs off from a messenger that stopped nearer than the set distance, so it must be at that distance.
+        if abs(d - self.m.follow_messenger_m) > self.m.follow_tolerance_m or not self._state_is(
                 self.m.package, "following_messenger"):
-            raise DemoError("follow_messenger", f"following at {self.m.follow_messenger_m} +- {self.m.follow_tolerance_m} m "
-                            "(or holding still nearer, never under 1 m)",
+            raise DemoError("follow_messenger", f"following at {self.m.follow_messenger_m} +- {self.m.follow_tolerance_m} m",
                             f"{d:.2f} m at {speed:.2f} m/s, state {self.judge.state(self.m.package)}")
         return f"following the messenger at {d:.2f} m (set {self.m.follow_messenger_m} m)"
 
@@ -578,10 +639,9 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         d = self._distance(self.m.package, self.m.human)
         with self.judge.seen.lock:
             speed = self.judge.seen.speeds.get(self.m.package, 0.0)
-        held_near = 1.0 <= d < self.m.follow_human_m and speed < 0.05  # she stopped; it does not reverse
-        if not (abs(d - self.m.follow_human_m) <= self.m.follow_tolerance_m or held_near) or moved < 0.5:
+        if abs(d - self.m.follow_human_m) > self.m.follow_tolerance_m or moved < 0.5:
             raise DemoError("follow_human", f"following the human at {self.m.follow_human_m} +- {self.m.follow_tolerance_m} m",
-                            f"{d:.2f} m after moving {moved:.2f} m, state {self.judge.state(self.m.package)}")
+                            f"{d:.2f} m at {speed:.2f} m/s after moving {moved:.2f} m, state {self.judge.state(self.m.package)}")
         return f"followed the human {moved:.2f} m; now {d:.2f} m behind her (set {self.m.follow_human_m} m)"
 
     def stop(self) -> str:
@@ -601,6 +661,19 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         self.wait("stop", "every robot to halt on the human's stop", halted, 5.0)
         heard = [r for r in (self.m.package, self.m.messenger) if self._commands(r, "stop", since)]
         return f"stop seen by {', '.join(heard) or 'nobody?'}; halted {self.judge.now() - since:.2f} s of sim time after the gesture"
+
+    def isolation(self) -> str:
+        """No key of one robot's stack was seen in the other robot's domain (``**`` subscribers)."""
+        found = self.judge.isolation()
+        for robot, seen in found.items():
+            if seen["breaches"]:
+                raise DemoError("isolation", f"no other robot's keys in {robot}'s domain",
+                                "; ".join(f"{o}'s {k}" for o, k in seen["breaches"].items()))
+            if not seen["owners"].get(robot):
+                raise DemoError("isolation", f"the subscriber on ** in {robot}'s domain to see {robot}'s own keys",
+                                f"owners {seen['owners']}")
+        return "; ".join(f"{robot}'s domain: " + ", ".join(f"{n} samples of {o}" for o, n in seen["owners"].items())
+                         for robot, seen in found.items()) + "; nothing of the other robot"
 
 
 # --------------------------------------------------------------------------
@@ -791,15 +864,20 @@ def main(argv: list[str] | None = None) -> int:
         runner.arm_offset_rad = arm_offset
         runner.run_phase("startup", lambda: runner.startup(stacks, timeout_wall_s=90.0))
         runner.run_phase("point", runner.point)
+        judge.watch_everything(True)  # both stacks at their busiest: drawing, tracking, classifying
         runner.run_phase("triangle", runner.triangle)
         runner.run_phase("decode", runner.decode_goal)
+        judge.watch_everything(False)
         runner.run_phase("go_to_goal", runner.go_to_goal)
         runner.run_phase("circle", lambda: runner.order("circle", "follow_messenger", "follow_messenger", "circle",
                                                         "following_messenger"))
         runner.run_phase("follow_messenger", runner.follow_messenger)
         runner.run_phase("square", lambda: runner.order("square", "follow_me", "follow_me", "square", "following_human"))
+        judge.watch_everything(True)
         runner.run_phase("follow_human", runner.follow_human)
         runner.run_phase("stop", runner.stop)
+        judge.watch_everything(False)
+        runner.run_phase("isolation", runner.isolation)
     except DemoError as exc:
         failure = exc
     except KeyboardInterrupt:
@@ -817,6 +895,7 @@ def main(argv: list[str] | None = None) -> int:
                 "reached": bool(runner and runner.reached),
             },
             "wall_s": round(wall_s, 1),
+            "isolation": judge.isolation() if judge is not None else None,
         }
         if failure is not None:
             report["failure"] = {"phase": failure.phase, "expected": failure.expected, "seen": failure.seen}
