@@ -437,6 +437,10 @@ class ApproachParams:
 
     standoff_m: float = 2.5  # [m]
     target_height_m: float = 1.45  # [m] the simulator's package robot (sim_bridge.models.PACKAGE_HEIGHT_M)
+    target_radius_m: float = 0.177  # [m] its footprint radius: box edges are its near surface, not its centre
+    # The builtin detector's boxes stop short of the package robot's thin mast top: they span this fraction
+    # of its height (median over renders, measured by `python -m services.dance.ranging_bench`).
+    box_height_scale: float = 0.90
     k_bearing: float = 1.5  # [1/s]
     k_range: float = 0.4  # [1/s]
     max_linear_m_s: float = 0.15  # [m/s]
@@ -502,6 +506,36 @@ def target_from_box(x1: float, y1: float, x2: float, y2: float, info, target_hei
         if ang > 1e-4:
             return bearing, float(target_height_m / (2.0 * math.tan(ang / 2.0)))
     return bearing, None
+
+
+def range_package_robot(x1: float, y1: float, x2: float, y2: float, info, params: ApproachParams | None = None
+                        ) -> tuple[float, float | None]:
+    """Bearing [rad, left positive] and centre-to-centre range [m] of the package robot from its box.
+
+    The box's height (:func:`shared.box_ranging.box_range_bearing`, with the height the detector's boxes
+    really span and the robot's radius) when neither its top nor its bottom is cut by the image edge;
+    otherwise :func:`target_from_box` (the floor under the box). From the messenger's camera 0.22 m up the
+    floor ray is about three times as sensitive to box error (``python -m services.dance.ranging_bench``).
+
+    >>> import numpy as np
+    >>> from shared.camera import intrinsics_from_fov, project
+    >>> info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12))
+    >>> p = ApproachParams(box_height_scale=1.0, target_radius_m=0.0)
+    >>> u, v, _ = project(np.array([[2.5, 0.0, 0.0], [2.5, 0.0, 1.45]]), info)
+    >>> b, r = range_package_robot(300, float(v[1]), 340, float(v[0]), info, p)
+    >>> round(b, 3), round(r, 3)
+    (0.0, 2.5)
+    """
+    from shared.box_ranging import box_range_bearing
+    from shared.messages import Box
+
+    p = params or ApproachParams()
+    where = box_range_bearing(Box(label="package_robot", x1=x1, y1=y1, x2=x2, y2=y2), info,
+                              p.target_height_m * p.box_height_scale, near_surface_m=p.target_radius_m)
+    if where.method == "height" and math.isfinite(where.range_m):
+        return where.bearing_rad, where.range_m
+    bearing, rng = target_from_box(x1, y1, x2, y2, info, p.target_height_m)
+    return bearing, (None if rng is None else rng + p.target_radius_m)
 
 
 def approach_command(bearing_rad: float | None, range_m: float | None, params: ApproachParams | None = None

@@ -24,7 +24,9 @@ moves messages.
 from __future__ import annotations
 
 import argparse
+import collections
 import math
+import statistics
 import sys
 from dataclasses import dataclass
 
@@ -35,7 +37,7 @@ from services.dance.controller import (
     DanceParams,
     compose_pose,
     plan_shape,
-    target_from_box,
+    range_package_robot,
     target_in_package_frame,
 )
 from shared import keys
@@ -46,6 +48,7 @@ from shared.service import Service, Transport, parse_pose, pose_arg, run_service
 NAME = "dance"
 SHAPE_FOR_COMMAND = {"go_to": "triangle", "follow_messenger": "circle", "follow_me": "square"}
 MAX_DETECTION_AGE_S = 0.5  # [s]
+RANGE_MEDIAN_FRAMES = 10  # about the approach's 1 s settle at the messenger's 10 Hz camera, when it stands still
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,8 @@ class DanceService(Service):
         self.last_detections: Detections | None = None
         self.camera_info: CameraInfo | None = None
         self.package_range_m = math.nan
+        # [m] the last ranges while approaching; the gesture is placed with their median (box noise)
+        self._recent_ranges: collections.deque[float] = collections.deque(maxlen=RANGE_MEDIAN_FRAMES)
 
     # -- inputs ------------------------------------------------------------
     def on_command(self, cmd: HumanCommand) -> None:
@@ -106,6 +111,7 @@ class DanceService(Service):
         self.pending = cmd
         if self.settings.approach:
             self.mode, self.approacher = "approaching", Approach(self.approach_params)
+            self._recent_ranges.clear()
             self.log.info("%s: approaching the package robot", cmd.command)
         else:
             self._start_drawing(self.clock.now())
@@ -118,7 +124,7 @@ class DanceService(Service):
         if not boxes:
             return None, None
         b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
-        return target_from_box(b.x1, b.y1, b.x2, b.y2, cam, self.approach_params.target_height_m)
+        return range_package_robot(b.x1, b.y1, b.x2, b.y2, cam, self.approach_params)
 
     # -- drawing -----------------------------------------------------------
     def _start_drawing(self, now: float) -> None:
@@ -177,7 +183,8 @@ class DanceService(Service):
         if self.mode == "approaching":
             bearing, rng = self._target_bearing_range(now)
             if rng is not None:
-                self.package_range_m = rng
+                self._recent_ranges.append(rng)
+                self.package_range_m = float(statistics.median(self._recent_ranges))
             self._send(self.approacher.step(bearing, rng, now))
             if self.approacher.done:
                 self._start_drawing(now)
