@@ -371,3 +371,31 @@ def test_watching_keeps_the_messenger_in_view():
     assert abs(bearing) <= math.radians(16)
     out = loop.step([("messenger", 4.0, 6.7, 0.0, 0.0)])
     assert out.cmd.angular == 0.0  # within view: no more turning (a drawing messenger never makes it turn)
+
+
+def test_squares_up_to_a_messenger_that_came_to_rest_then_keeps_still_while_it_draws():
+    start = DWAState(2.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start)
+    bearing_deg = lambda x, y: math.degrees(math.remainder(  # noqa: E731
+        math.atan2(y - loop.robot.y, x - loop.robot.x) - loop.robot.yaw, 2 * math.pi))
+    rest = (4.5, 5.0 + 2.5 * math.tan(math.radians(8.0)))  # 8 deg off its heading: within view, not head-on
+    for i in range(40):  # the messenger approaches...
+        loop.step([("messenger", rest[0] + 2.0 - i * 0.05, rest[1], -1.0, 0.0)])
+    assert loop.step([("messenger", *rest, -1.0, 0.0)]).cmd.angular == 0.0  # moving: only kept in view
+    turned = False
+    for _ in range(120):  # ...and stops to draw: it turns until it faces it head-on
+        out = loop.step([("messenger", *rest, 0.0, 0.0)])
+        turned |= out.cmd.angular != 0.0
+    assert turned and abs(bearing_deg(*rest)) <= 1.0 and "head-on" in loop.b.detail
+    corner = (rest[0] + 0.2, rest[1] + 0.2)  # a corner of its gesture, at rest for the turn
+    loop.step([("messenger", *corner, 0.1, 0.1)])
+    for _ in range(40):
+        assert loop.step([("messenger", *corner, 0.0, 0.0)]).cmd.angular == 0.0  # no turning mid-gesture
+    elsewhere = (rest[0] + 0.5, rest[1] - 1.2)  # it drives off (farther than any gesture reaches) and stops again
+    for i in range(20):
+        loop.step([("messenger", corner[0] + (elsewhere[0] - corner[0]) * i / 19,
+                    corner[1] + (elsewhere[1] - corner[1]) * i / 19, 0.3, -0.7)])
+    turned = False
+    for _ in range(200):
+        turned |= loop.step([("messenger", *elsewhere, 0.0, 0.0)]).cmd.angular != 0.0
+    assert turned and abs(bearing_deg(*elsewhere)) <= 1.0  # squared up to it again

@@ -66,6 +66,7 @@ True
 
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass, field
 
@@ -160,6 +161,9 @@ class BehaviourParams:
     # about +-5 deg at 2.5 m, so a drawing messenger never makes it turn).
     keep_in_view_rad: float = math.radians(15.0)  # [rad]
     messenger_gate_m: float = 1.5  # [m] while turning back, detections farther than this from its last spot are ignored
+    head_on_tolerance_rad: float = math.radians(1.0)  # [rad] squared up to a messenger at rest this well
+    head_on_range_m: float = 4.0  # [m] only a messenger at rest this near is about to draw
+    head_on_moved_m: float = 1.0  # [m] a messenger this far from where it was squared up to left (gestures are smaller)
     face_rate_rad_s: float = 0.8  # [rad/s] top turn rate while facing it
 
 
@@ -216,6 +220,14 @@ class Behaviour:
         self._messenger_seen_at: tuple[float, float] | None = None  # [m] map frame, where it was last tracked
         self._facing = False  # turning towards the messenger's last position
         self._turning = False  # this tick turns in place to keep the messenger in view
+        # Squaring up: once per gesture, when the messenger comes to rest in front of it after moving (it is
+        # about to draw), face it head-on: the direction a triangle tells is relative to this robot's heading,
+        # and the messenger assumes it faces the messenger (as in the paper).
+        self._messenger_moved = False
+        self._squaring = False
+        self._squared_up = False
+        self._squared_at: tuple[float, float] | None = None  # [m] map frame, where the messenger was squared up to
+        self.notes: collections.deque[str] = collections.deque(maxlen=16)  # things worth a log line (service drains)
 
     # ------------------------------------------------------------------ state
     def _enter(self, state: str, detail: str, now: float) -> None:
@@ -281,6 +293,11 @@ class Behaviour:
                 if not (self._facing and self._messenger_seen_at is not None
                         and math.dist(seen, self._messenger_seen_at) > self.params.messenger_gate_m):
                     self._messenger_seen_at = seen
+                if (self._squared_up and self._squared_at is not None
+                        and math.dist(seen, self._squared_at) > self.params.head_on_moved_m):
+                    self._squared_up = False  # it went somewhere else (not a gesture): square up when it stops
+            if math.hypot(track.vx, track.vy) >= self.params.gesture_speed_m_s and not self._squared_up:
+                self._messenger_moved = True
             if self.state == IDLE:
                 self._enter(WATCHING, f"watching {label}", now)
             elif (self.state == WATCHING and not self._turning
@@ -321,6 +338,7 @@ class Behaviour:
 
     def on_classification(self, result: Classification, now: float) -> bool:
         """A classified gesture. Returns True if it changed what the robot does."""
+        self._messenger_moved = self._squaring = self._squared_up = False  # square up again for the next one
         if self.state == STOPPED:
             self.detail = f"stopped: ignored a {result.shape} gesture (only a human command resumes)"
             return False
@@ -526,6 +544,21 @@ class Behaviour:
 
             target = min(fresh, key=distance_to_seen).msg
             error, tolerance = math.atan2(target.y, target.x), p.keep_in_view_rad
+            at_rest = math.hypot(target.vx, target.vy) < p.gesture_speed_m_s
+            if self._squaring and not at_rest:  # it set off before this robot faced it: keep still for the gesture
+                self._squaring, self._squared_up, self._squared_at = False, True, self._messenger_seen_at
+                self.notes.append(f"the messenger set off {math.degrees(error):+.1f} deg off head-on")
+            elif self._squaring or (not self._squared_up and self._messenger_moved and at_rest
+                                    and math.hypot(target.x, target.y) <= p.head_on_range_m):
+                if not self._squaring:
+                    self.notes.append(f"squaring up to the messenger at rest {math.hypot(target.x, target.y):.2f} m "
+                                      f"away, {math.degrees(error):+.1f} deg off")
+                self._squaring, tolerance = True, p.head_on_tolerance_rad
+                if abs(error) <= tolerance:
+                    self._squaring, self._squared_up = False, True
+                    self._squared_at = self._messenger_seen_at
+                    self.detail = f"facing the messenger head-on ({math.degrees(error):+.1f} deg)"
+                    self.notes.append(self.detail)
         elif self.state == RECEIVING and seen is not None:
             error, tolerance = towards(*seen), p.face_tolerance_rad
         else:
