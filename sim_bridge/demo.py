@@ -135,7 +135,7 @@ class Seen:
     lock: threading.Lock = field(default_factory=threading.Lock)
     sim_t: float = 0.0
     poses: dict[str, tuple[float, float, float]] = field(default_factory=dict)
-    trails: dict[str, list[tuple[float, float, float]]] = field(default_factory=dict)  # name -> [(t, x, y)]
+    trails: dict[str, list[tuple[float, float, float, float]]] = field(default_factory=dict)  # name -> [(t, x, y, yaw)]
     speeds: dict[str, float] = field(default_factory=dict)  # [m/s] from successive truth poses
     states: dict[str, BehaviourState] = field(default_factory=dict)
     commands: dict[str, list[HumanCommand]] = field(default_factory=dict)
@@ -255,7 +255,7 @@ class Judge:
                     dt = msg.stamp - trail[-1][0]
                     s.speeds[p.name] = math.hypot(p.x - trail[-1][1], p.y - trail[-1][2]) / dt
                 if not trail or msg.stamp > trail[-1][0]:
-                    trail.append((msg.stamp, p.x, p.y))
+                    trail.append((msg.stamp, p.x, p.y, p.yaw))
                 s.poses[p.name] = (p.x, p.y, p.yaw)
             s.sim_t = max(s.sim_t, msg.stamp)
 
@@ -560,7 +560,24 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         since = self.phases[-1].sim_t_start
         done = self.draw("triangle", "triangle", since)
         d = self._distance(self.m.package, self.m.messenger)
-        return f"triangle drawn (ended at sim {done.stamp:.1f} s, messenger {d:.2f} m from the package robot)"
+        return (f"triangle drawn (ended at sim {done.stamp:.1f} s, messenger {d:.2f} m from the package robot; "
+                f"{self._stance(since)})")
+
+    def _stance(self, since: float) -> str:
+        """How head-on the two robots truly stood when the messenger started its gesture (diagnostics)."""
+        with self.judge.seen.lock:
+            start = next((p.stamp for p in self.judge.seen.progress if p.stamp >= since and p.phase != "lead_still"
+                          and p.shape), None)
+            trails = {r: list(self.judge.seen.trails.get(r, [])) for r in (self.m.package, self.m.messenger)}
+        if start is None or not all(trails.values()):
+            return "stance unknown"
+        (_, px, py, pyaw), (_, mx, my, myaw) = (min(trails[r], key=lambda e: abs(e[0] - start))
+                                                for r in (self.m.package, self.m.messenger))
+        to_m, to_p = math.atan2(my - py, mx - px), math.atan2(py - my, px - mx)
+        off_p = math.degrees(math.remainder(pyaw - to_m, 2 * math.pi))
+        off_m = math.degrees(math.remainder(myaw - to_p, 2 * math.pi))
+        return (f"at its start the package robot faced it {off_p:+.1f} deg off head-on, "
+                f"it faced the package robot {off_m:+.1f} deg off, {math.hypot(px - mx, py - my):.2f} m apart")
 
     def decode_goal(self) -> str:
         since = self.phases[-2].sim_t_start

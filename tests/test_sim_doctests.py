@@ -7,7 +7,7 @@ import importlib
 
 import pytest
 
-MODULES = ["faces", "humans", "static", "scenario", "world", "render", "bridge", "topview", "dataset"]
+MODULES = ["faces", "humans", "static", "scenario", "world", "render", "bridge", "topview", "dataset", "demo"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -1,0 +1,48 @@
+"""`waggle demo`, the README's main job, for real: the sim bridge and both robots' stacks as 12 processes
+over zenoh on loopback, the whole mission, within its wall-time budget.
+
+It also is the isolation test: during the demo, subscribers on ``**`` in each robot's domain record
+whose keys pass there (see ``sim_bridge.demo.Judge.isolation``); the report must show each robot's own
+keys and none of the other's. Takes as long as the demo (about 2.5 minutes here).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from sim_bridge.demo import isolation_breaches, key_owner
+
+REPO = Path(__file__).resolve().parent.parent
+PHASES = ["startup", "point", "triangle", "decode", "go_to_goal", "circle", "follow_messenger", "square",
+          "follow_human", "stop", "isolation"]
+
+
+def test_isolation_check_names_the_other_robots_keys():
+    owners = {"package": [5, "waggle/package/camera/rgb"], "messenger": [1, "waggle/messenger/base/cmd_vel"],
+              "sim": [3, "sim/clock"]}
+    assert isolation_breaches("package", owners) == {"messenger": [1, "waggle/messenger/base/cmd_vel"]}
+    assert isolation_breaches("messenger", owners) == {"package": [5, "waggle/package/camera/rgb"]}
+    assert key_owner("waggle/package/alive/plan/1a2b") == "package"
+
+
+def test_waggle_demo_runs_the_whole_mission(tmp_path):
+    out = tmp_path / "demo"
+    proc = subprocess.run([sys.executable, "-m", "shared.cli", "demo", "--out", str(out)], cwd=REPO,
+                          capture_output=True, text=True, timeout=360)
+    report_path = out / "report.json"
+    assert report_path.is_file(), proc.stdout[-3000:] + proc.stderr[-3000:]
+    report = json.loads(report_path.read_text())
+    assert proc.returncode == 0, (proc.stdout[-4000:], proc.stderr[-2000:])
+    assert report["success"] is True
+    assert [p["name"] for p in report["phases"]] == PHASES and all(p["ok"] for p in report["phases"])
+    assert report["goal"]["error_m"] < 0.5 and report["goal"]["reached"]
+    assert report["wall_s"] <= 180.0
+    for robot, other in (("package", "messenger"), ("messenger", "package")):
+        seen = report["isolation"][robot]
+        assert seen["owners"].get(robot, 0) > 100  # the subscriber on ** really saw the robot's own traffic
+        assert other not in seen["owners"] and seen["breaches"] == {}
+    assert (out / "topview.png").stat().st_size > 1000
+    assert "SUCCESS" in proc.stdout and "[sim" in proc.stdout  # one progress line per phase
