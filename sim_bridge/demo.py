@@ -27,7 +27,7 @@ simulator's ``sim/control/human/<name>`` key (event-driven, like a person who
 waits to see what the robots do). Robots learn nothing from the judge.
 
 Output: one progress line per phase (sim time and what each robot
-believes), ``report.json`` and ``topview.png`` in ``--out``. Exit 0 on
+believes), ``report.json``, ``topview.png`` and ``gestures.json`` (every classified trace) in ``--out``. Exit 0 on
 success; otherwise 1 with the failed phase, what was expected and what was
 seen. The mission geometry (who gestures, where she points, where she walks)
 comes from the scenario's ``mission:`` section (see ``sim_bridge/scenarios/mission.yaml``).
@@ -594,7 +594,38 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
             raise DemoError("decode", f"a goal within {self.m.goal_tolerance_m} m of ({self.intended[0]:.2f}, {self.intended[1]:.2f})",
                             f"({g.x:.2f}, {g.y:.2f}), {err:.2f} m off (r={g.r_m:.2f} m, theta={math.degrees(g.theta_rad):.1f} deg, T={g.duration_s:.2f} s)")
         return (f"triangle (confidence {shape.confidence:.2f}) -> goal ({g.x:.2f}, {g.y:.2f}): r={g.r_m:.2f} m, "
-                f"theta={math.degrees(g.theta_rad):.1f} deg, T={g.duration_s:.2f} s; {err:.2f} m from intended")
+                f"theta={math.degrees(g.theta_rad):.1f} deg, T={g.duration_s:.2f} s; {err:.2f} m from intended; "
+                f"{self._direction_budget(shape, g)}")
+
+    def _direction_budget(self, shape: Classification, goal: Goal) -> str:
+        """Where a direction error came from (diagnostics, from ground truth): the theta the intended goal
+        needed from where the package robot truly stood, the theta the messenger truly drew (its true path
+        over the gesture, in the package robot's true frame, fitted as the decoder fits) and the decoded one."""
+        from services.decode.decoder import DecodeError, decode_arrays
+
+        trace = shape.trace
+        with self.judge.seen.lock:
+            package = list(self.judge.seen.trails.get(self.m.package, []))
+            messenger = [e for e in self.judge.seen.trails.get(self.m.messenger, [])
+                         if trace.t_start <= e[0] <= trace.t_end]
+        if len(messenger) < 20 or not package:
+            return "direction budget unknown"
+        _, px, py, pyaw = min(package, key=lambda e: abs(e[0] - trace.t_end))
+        c, s_ = math.cos(pyaw), math.sin(pyaw)
+        t = np.array([e[0] for e in messenger])
+        dx, dy = np.array([e[1] - px for e in messenger]), np.array([e[2] - py for e in messenger])
+        try:
+            drawn = decode_arrays(t, c * dx + s_ * dy, -s_ * dx + c * dy, trace.t_start, trace.t_end).theta_rad
+        except DecodeError:
+            return "direction budget unknown"
+        needed = math.atan2(self.intended[1] - py, self.intended[0] - px) - pyaw
+
+        def deg(a: float) -> float:
+            return math.degrees(math.remainder(a, 2 * math.pi))
+
+        return (f"theta needed {deg(needed):.1f}, drawn {deg(drawn):.1f}, decoded {deg(goal.theta_rad):.1f} deg "
+                f"(messenger {deg(drawn - needed):+.1f}, package robot {deg(goal.theta_rad - drawn):+.1f}); "
+                f"r needed {math.hypot(self.intended[0] - px, self.intended[1] - py):.2f} m")
 
     def go_to_goal(self) -> str:
         self.wait("go_to_goal", "the package robot to set off for the goal",
@@ -696,6 +727,19 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
 # --------------------------------------------------------------------------
 # Output
 # --------------------------------------------------------------------------
+
+
+def write_gestures(path: Path, judge: Judge) -> None:
+    """Every gesture the package robot classified, with its trace (observer frame), for replaying the decoder
+    offline (``services.decode.decoder.decode_trace``)."""
+    import dataclasses
+
+    with judge.seen.lock:
+        shapes = list(judge.seen.shapes)
+        goals = list(judge.seen.goals)
+    out = [{"shape": c.shape, "confidence": c.confidence, "stamp": c.stamp, "trace": dataclasses.asdict(c.trace)}
+           for c in shapes]
+    path.write_text(json.dumps({"gestures": out, "goals": [dataclasses.asdict(g) for g in goals]}, default=float))
 
 
 def write_topview(path: Path, static, judge: Judge, intended, decoded) -> None:
@@ -917,6 +961,10 @@ def main(argv: list[str] | None = None) -> int:
         if failure is not None:
             report["failure"] = {"phase": failure.phase, "expected": failure.expected, "seen": failure.seen}
         if judge is not None:
+            try:
+                write_gestures(out_dir / "gestures.json", judge)
+            except OSError as exc:
+                log.warning("could not write the gesture traces: %s", exc)
             try:
                 write_topview(out_dir / "topview.png", static, judge, report["goal"]["intended"], report["goal"]["decoded"])
             except Exception as exc:  # noqa: BLE001 - the report matters more than the picture

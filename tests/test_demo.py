@@ -45,4 +45,7 @@ def test_waggle_demo_runs_the_whole_mission(tmp_path):
         assert seen["owners"].get(robot, 0) > 100  # the subscriber on ** really saw the robot's own traffic
         assert other not in seen["owners"] and seen["breaches"] == {}
     assert (out / "topview.png").stat().st_size > 1000
+    gestures = json.loads((out / "gestures.json").read_text())["gestures"]
+    assert {"triangle", "circle", "square"} <= {g["shape"] for g in gestures}
+    assert all(len(g["trace"]["t"]) == len(g["trace"]["x"]) > 20 for g in gestures if g["shape"] != "unknown")
     assert "SUCCESS" in proc.stdout and "[sim" in proc.stdout  # one progress line per phase
