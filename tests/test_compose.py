@@ -17,7 +17,9 @@ and a crashed container is restarted. Projects are always taken down.
 The demo test runs ``waggle demo`` with every service in a container: the
 stacks the demo resolves from compose.yaml are started with ``docker compose
 up`` (one project each), the mission and the judge run here, and it checks
-report.json like the demo's own test. It takes as long as the demo (1-3 min).
+report.json like the demo's own test (tests/test_demo.py): success, the goal
+within 0.5 m, and the isolation seen by subscribers on ``**`` in each robot's
+domain during the demo. It takes as long as the demo (about 2.5 min).
 """
 
 from __future__ import annotations
@@ -256,8 +258,9 @@ def test_demo_through_docker_compose(docker, tmp_path, monkeypatch):
     report = json.loads((out / "report.json").read_text())
     passed = [p["name"] for p in report["phases"] if p["ok"]]
     assert "startup" in passed, json.dumps(report.get("failure"))  # every service came up in its container
-    if not report["success"]:
-        # Known open work (issue 7): the whole mission does not yet succeed every run; say how far it got.
-        pytest.xfail(f"demo in containers got through {', '.join(passed)}; then: {json.dumps(report.get('failure'))}")
-    assert code == 0
+    assert report["success"] and code == 0, (
+        f"demo in containers got through {', '.join(passed)}; then: {json.dumps(report.get('failure'))}")
     assert report["goal"]["error_m"] < 0.5 and report["goal"]["reached"]
+    for robot, other in (("package", "messenger"), ("messenger", "package")):  # isolation, during the demo
+        assert report["isolation"][robot]["owners"].get(robot, 0) > 100
+        assert other not in report["isolation"][robot]["owners"]
