@@ -69,6 +69,7 @@ log = logging.getLogger("waggle.demo")
 DEFAULT_SCENARIO = Path(__file__).with_name("scenarios") / "mission.yaml"
 PACKAGE_SERVICES = ("pose", "detect", "track", "classify", "decode", "plan")
 MESSENGER_SERVICES = ("pose", "detect", "track", "dance", "plan")
+CLEARANCE_CELL_M = 0.05  # [m] cell of the judge's wall-distance field (where the human can walk)
 
 
 class DemoError(RuntimeError):
@@ -339,6 +340,7 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         self.arm_offset_rad = 0.0  # direction of the pointing arm relative to her heading [rad]
         self.decoded: tuple[float, float] | None = None
         self.reached = False
+        self._clearance: np.ndarray | None = None  # [m] per cell of CLEARANCE_CELL_M, built on first use
 
     # waiting -----------------------------------------------------------------
     def wait(self, phase: str, what: str, predicate: Callable[[], object], sim_timeout_s: float):
@@ -427,19 +429,35 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         st = self.static
         if not (st.x_min + clearance_m < x < st.x_max - clearance_m and st.y_min + clearance_m < y < st.y_max - clearance_m):
             return False
-        import cv2
-
-        for b in st.boxes:
-            if not b.is_solid:
-                continue
-            poly = b.footprint().astype(np.float32).reshape(-1, 1, 2)
-            if cv2.pointPolygonTest(poly, (float(x), float(y)), True) > -clearance_m:
-                return False
+        if self._clearance_m(x, y) <= clearance_m:
+            return False
         for name in (self.m.package, self.m.messenger) if robots else ():
             p = self.judge.pose(name)
             if p is not None and math.hypot(p[0] - x, p[1] - y) < 0.9:
                 return False
         return True
+
+    def _clearance_m(self, x: float, y: float) -> float:
+        """Distance [m] from (x, y) to the nearest solid wall or box (a distance field built once: a real map
+        has thousands of boxes, too many to test one by one for every candidate walk)."""
+        if self._clearance is None:
+            import cv2
+
+            st = self.static
+            cols, rows = int(math.ceil((st.x_max - st.x_min) / CLEARANCE_CELL_M)), int(math.ceil((st.y_max - st.y_min) / CLEARANCE_CELL_M))
+            free = np.full((rows, cols), 255, dtype=np.uint8)
+            for b in st.boxes:
+                if b.is_solid:
+                    cells = np.round((b.footprint()[:, :2] - (st.x_min, st.y_min)) / CLEARANCE_CELL_M).astype(np.int32)
+                    cv2.fillPoly(free, [cells], 0)
+            self._clearance = cv2.distanceTransform(free, cv2.DIST_L2, 5) * CLEARANCE_CELL_M
+        st = self.static
+        col = int((x - st.x_min) / CLEARANCE_CELL_M)
+        row = int((y - st.y_min) / CLEARANCE_CELL_M)
+        rows, cols = self._clearance.shape
+        if not (0 <= row < rows and 0 <= col < cols):
+            return 0.0
+        return float(self._clearance[row, col])
 
     def _clear_walk(self, x0: float, y0: float, x1: float, y1: float, robot_clearance_m: float = 0.7) -> bool:
         """A straight walk that keeps clear of walls and of both robots."""
@@ -663,10 +681,13 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         d = self._distance(self.m.package, self.m.messenger)
         with self.judge.seen.lock:
             speed = self.judge.seen.speeds.get(self.m.package, 0.0)
-        # It backs off from a messenger that stopped nearer than the set distance, so it must be at that distance.
-        if abs(d - self.m.follow_messenger_m) > self.m.follow_tolerance_m or not self._state_is(
+        # It does not back away from the messenger (which comes up to it to gesture): a messenger that stopped
+        # nearer than the set distance is held where it is (still, and never closer than 1 m).
+        held_near = 1.0 <= d < self.m.follow_messenger_m and speed < 0.05
+        if not (abs(d - self.m.follow_messenger_m) <= self.m.follow_tolerance_m or held_near) or not self._state_is(
                 self.m.package, "following_messenger"):
-            raise DemoError("follow_messenger", f"following at {self.m.follow_messenger_m} +- {self.m.follow_tolerance_m} m",
+            raise DemoError("follow_messenger", f"following at {self.m.follow_messenger_m} +- {self.m.follow_tolerance_m} m "
+                            "(or holding still nearer, never under 1 m)",
                             f"{d:.2f} m at {speed:.2f} m/s, state {self.judge.state(self.m.package)}")
         return f"following the messenger at {d:.2f} m (set {self.m.follow_messenger_m} m)"
 
@@ -879,6 +900,11 @@ def main(argv: list[str] | None = None) -> int:
         if needed not in starts:
             print(f"waggle demo: scenario {source} has no robot {needed!r}", file=sys.stderr)
             return 2
+    if mission.human not in world.human_names:
+        print(f"waggle demo: scenario {source} has no human {mission.human!r} (humans: "
+              f"{', '.join(world.human_names) or 'none'}); its `mission:` section names who gestures "
+              f"(see sim_bridge/scenarios/mission.yaml)", file=sys.stderr)
+        return 2
     arm_offset = pointing_arm_offset(world, mission)
     del world
 
