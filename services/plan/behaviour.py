@@ -121,12 +121,13 @@ class BehaviourParams:
     nav: NavParams = field(default_factory=NavParams)
     # 2.5 m: the distance it watches gestures from (the messenger's stand-off), so a messenger it follows can
     # draw its next gesture where it is, and the messenger's camera still sees a person beside the package robot.
-    # Both back off (slowly) from a target nearer than that, so a follower that overshot a stop, or a person who
-    # stepped closer, is given its distance back and stays readable.
-    follow_messenger: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=2.5, max_reverse_m_s=0.2))
+    # It does not back away from a nearer messenger: the messenger comes up to it on purpose, to gesture (the
+    # two would chase each other across the floor).
+    follow_messenger: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=2.5))
     # 3.0 m: the down-tilted camera (0.9 m high, 15 deg down) sees a person's shoulders and chest from about
     # 3 m on, so the person being followed can still be read (a crossed-arms stop); the feet stay in view too,
-    # so box ranging without depth still works.
+    # so box ranging without depth still works. It backs off (slowly) from a person nearer than that, so after
+    # overshooting her stop, or when she steps closer, she gets her room back and stays readable.
     follow_human: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=3.0, max_reverse_m_s=0.2))
     messenger_labels: tuple[str, ...] = ("messenger",)
     human_labels: tuple[str, ...] = ("person",)
