@@ -75,11 +75,13 @@ from shared.gesture_code import GestureCode
 SPEEDS = (0.05, 0.08, 0.1, 0.2)  # [m/s] the paper's
 DIRECTIONS_DEG = tuple(float(d) for d in np.linspace(-150.0, 150.0, 16))  # 20° apart: includes ±30°
 SHAPES = ("triangle", "square", "circle")
-#: direction/distance estimators scored: the decoder's default, the paper's eqs. 8-9 + segmenter T, and a candidate
+#: direction/distance estimators scored: the paper's eqs. 8-9 + segmenter T (the decoder's default), the triangle
+#: fit, and a candidate
 ESTIMATORS = ("fit", "paper", "vertices")
-ESTIMATOR_TEXT = {"fit": "decoder default: triangle fit (ends median, area centroid) and motion-timed T",
-                  "paper": "paper: eqs. 8-9 (5+5 end points, point mean) and the segmenter's T",
-                  "vertices": "candidate: theta from the three fitted corners, T as the default"}
+DEFAULT_ESTIMATOR = "paper"
+ESTIMATOR_TEXT = {"fit": "triangle fit (ends median, area centroid) and motion-timed T",
+                  "paper": "decoder default: the paper's eqs. 8-9 (5+5 end points, point mean) and the segmenter's T",
+                  "vertices": "candidate: theta from the three fitted corners, T as the fit"}
 PAPER_TABLE2 = {  # constants quoted from the paper (Table 2, simulation column): NOT results
     "per_speed": {"0.05": (5.295, 0.391), "0.08": (6.378, 0.371), "0.1": (7.621, 0.343), "0.2": (8.542, 0.292)},
     "average": (6.959, 0.349),
@@ -325,7 +327,8 @@ def run_case(case: Case, params: EvalParams, detector=None) -> dict[str, Any]:
                 record[f"reason_{method}"] = res.reason
         record["segment_T_s"] = float(trace.t_end - trace.t_start)
         if case.shape == "triangle":
-            for name, dp in (("fit", DecodeParams()), ("paper", DecodeParams(theta_method="paper", duration_method="segment"))):
+            for name, dp in (("fit", DecodeParams(theta_method="fit", duration_method="motion")),
+                             ("paper", DecodeParams(theta_method="paper", duration_method="segment"))):
                 try:
                     d = decode_trace(trace, code, dp)
                 except DecodeError as exc:
@@ -426,7 +429,7 @@ def _errors_block(errors: list[dict[str, float]]) -> tuple[dict[str, float], dic
     return rm, pf
 
 
-def summarize(records: list[dict[str, Any]], noise: str, estimator: str = "fit") -> dict[str, Any]:
+def summarize(records: list[dict[str, Any]], noise: str, estimator: str = DEFAULT_ESTIMATOR) -> dict[str, Any]:
     """The ``--json`` object for one noise setting (fields of the issue, plus extras)."""
     directions = [r for r in records if r["kind"] == "direction"]
     shapes = [r for r in records if r["kind"] == "shape"]
@@ -648,7 +651,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--shape-trials", type=int, default=None, help="trials per shape (default 30, quick 4)")
     p.add_argument("--directions", default=None, help="comma-separated directions [deg] (default: the 16)")
     p.add_argument("--speeds", default=None, help="comma-separated speeds [m/s] (default: the paper's 4)")
-    p.add_argument("--estimator", choices=ESTIMATORS, default="fit",
+    p.add_argument("--estimator", choices=ESTIMATORS, default=DEFAULT_ESTIMATOR,
                    help="estimator whose errors fill the main fields (all are reported)")
     p.add_argument("--records", metavar="PATH", help="also write every case's record (JSON lines)")
     p.add_argument("--table", metavar="PATH", help="also write the printed table(s) to this text file")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import doctest
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -107,9 +108,16 @@ def _grid(noise, seed=0, thetas=THETAS):
             yield v, th, synth_trace("triangle", rng, noise=noise, theta_rad=th, speed_m_s=v)
 
 
+FIT = DecodeParams(theta_method="fit", duration_method="motion")
+
+
+def test_the_default_is_the_papers_estimator_and_segment_timing():
+    assert (DecodeParams().theta_method, DecodeParams().duration_method) == ("paper", "segment")
+
+
 def test_noise_free_decoding_is_exact_for_both_estimators():
     for v, th, tr in _grid(NoiseModel.off(), thetas=THETAS[::2]):
-        d = decode_arrays(tr.t, tr.x, tr.y, tr.t_gesture_start, tr.t_gesture_end, PAPER)
+        d = decode_arrays(tr.t, tr.x, tr.y, tr.t_gesture_start, tr.t_gesture_end, PAPER, FIT)
         assert float(geometry.angle_errors_deg(d.theta_rad, th)) == pytest.approx(0.0, abs=0.2)
         assert float(geometry.angle_errors_deg(decoder.theta_paper(tr.x, tr.y), th)) == pytest.approx(0.0, abs=0.2)
         assert d.duration_method == "motion"
@@ -124,8 +132,8 @@ def test_with_noise_the_fit_beats_the_papers_estimator():
     noise = NoiseModel().scaled(0.7)
     e_fit, e_corner, e_paper, e_r, e_seg = [], [], [], [], []
     for _v, th, tr in _grid(noise, seed=11, thetas=THETAS[::2]):
-        d = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], PAPER)
-        c = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], PAPER, DecodeParams(vertex_from="fit"))
+        d = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], PAPER, FIT)
+        c = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], PAPER, replace(FIT, vertex_from="fit"))
         e_fit.append(float(geometry.angle_errors_deg(d.theta_rad, th)))
         e_corner.append(float(geometry.angle_errors_deg(c.theta_rad, th)))
         e_paper.append(float(geometry.angle_errors_deg(decoder.theta_paper(tr.x, tr.y), th)))
@@ -142,7 +150,7 @@ def test_with_noise_the_fit_beats_the_papers_estimator():
 def test_goal_from_the_observer_pose():
     tr = synth_trace("triangle", np.random.default_rng(2), noise=NoiseModel.off(), theta_rad=math.radians(90),
                      speed_m_s=0.1)
-    d = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], FULL, observer_x=1.0, observer_y=2.0,
+    d = decode_arrays(tr.t, tr.x, tr.y, tr.t_gesture_start, tr.t_gesture_end, FULL, observer_x=1.0, observer_y=2.0,
                       observer_yaw=math.pi / 2)
     # 24 s with the full-range code is 10/18*(24-18) = 3.33 m, at yaw + theta = 180 degrees
     assert d.r_m == pytest.approx(10.0 / 3.0, abs=0.01)
@@ -152,16 +160,19 @@ def test_goal_from_the_observer_pose():
 
 def test_segment_duration_is_available():
     tr = synth_trace("triangle", np.random.default_rng(4), noise=NoiseModel.off(), theta_rad=0.2, speed_m_s=0.08)
-    d = decode_arrays(tr.t, tr.x, tr.y, tr.t_gesture_start, tr.t_gesture_end, PAPER,
-                      DecodeParams(duration_method="segment"))
+    d = decode_arrays(tr.t, tr.x, tr.y, tr.t_gesture_start, tr.t_gesture_end, PAPER)
     assert d.duration_method == "segment" and d.duration_s == pytest.approx(27.0)
 
 
 def test_too_short_traces_cannot_be_decoded():
     with pytest.raises(DecodeError, match="too few"):
         decode_arrays([0, 1, 2], [2, 2.1, 2.0], [0, 0.1, 0.0], 0, 2)
-    with pytest.raises(DecodeError):
-        decode_arrays(np.linspace(0, 20, 100), np.full(100, 2.0), np.zeros(100), 0, 20)  # never moved
+    for params in (DecodeParams(), FIT):
+        with pytest.raises(DecodeError):
+            decode_arrays(np.linspace(0, 20, 100), np.full(100, 2.0), np.zeros(100), 0, 20, params=params)  # never moved
+        with pytest.raises(DecodeError, match="barely moved"):  # a robot that only jittered in place
+            decode_arrays(np.linspace(0, 20, 100), 2.0 + 0.02 * np.sin(np.arange(100)), np.zeros(100), 0, 20,
+                          params=params)
 
 
 def test_docstring_examples_run():
@@ -180,7 +191,9 @@ def _classification(shape, confidence=0.95, n=None, observer=(1.0, 2.0, 0.0), se
     t, x, y = tr.t, tr.x, tr.y
     if n is not None:
         t, x, y = t[:n], x[:n], y[:n]
-    trace = GestureTrace(t=t.tolist(), x=x.tolist(), y=y.tolist(), t_start=float(t[0]), t_end=float(t[-1]),
+    t_end = float(min(t[-1], tr.t_gesture_end))
+    trace = GestureTrace(t=t.tolist(), x=x.tolist(), y=y.tolist(), t_start=min(float(tr.t_gesture_start), t_end),
+                         t_end=t_end,
                          observer_x=observer[0], observer_y=observer[1], observer_yaw=observer[2], stamp=float(t[-1]))
     return Classification(shape=shape, confidence=confidence, extent=0.5, trace=trace, stamp=float(t[-1]))
 

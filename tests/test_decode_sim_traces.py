@@ -49,8 +49,8 @@ def test_recorded_triangles_decode_theta_and_duration():
         t, x, y, meta = _load(path)
         if meta["shape"] != "triangle":
             continue
-        d = decode_arrays(t, x, y, meta["t_start"], meta["t_end"], code, DecodeParams(),
-                          *meta["observer"])
+        d = decode_arrays(t, x, y, meta["t_start"], meta["t_end"], code,
+                          DecodeParams(theta_method="fit", duration_method="motion"), *meta["observer"])
         th = math.radians(meta["theta_deg"])
         e_fit.append(float(geometry.angle_errors_deg(d.theta_rad, th)))
         e_paper.append(float(geometry.angle_errors_deg(theta_paper(x, y), th)))

@@ -2,13 +2,20 @@
 
 Direction θ (observer frame)
 ----------------------------
-``paper``
+``paper`` (default)
     Eq. 8–9 via :func:`shared.geometry.direction_rad`: the centroid is the
     mean of all observed points, the start/end vertex the mean of the first
     5 and last 5 points, ``θ = atan2(vertex − centroid)``. Both means are
     raw: a depth outlier among the 10 end points moves the vertex, and the
-    centroid is weighted by where the robot dwelt.
-``fit`` (default)
+    centroid is weighted by where the robot dwelt. Yet on the realistic
+    pipeline it scored best: 1.14° RMS in the full evaluation (64 cases,
+    rendered RGB-D, builtin detector; ``docs/eval/full.txt``) against the
+    fit's 1.44°, and on 8 triangles recorded in ``waggle demo`` runs
+    1.57° RMS from the direction the messenger told against the fit's 2.71°
+    (``python tools/replay_gestures.py``). The fit is the choice for noisier
+    traces than the simulator's (synthetic grid below: 2.85° vs 6.16°). A
+    trace that barely moved is refused (eqs. 8–9 would return a direction).
+``fit``
     Fit the triangle the messenger drew, with its timing. First a geometric
     fit: the trace is despiked (running median in time), the three corners
     are the largest triangle inscribed in the cleaned contour's hull,
@@ -34,10 +41,11 @@ Direction θ (observer frame)
 
 Duration T
 ----------
-``segment``
+``segment`` (default)
     ``t_end − t_start`` of the GestureTrace, as the segmenter cut it (the
     track service adds the unseen last corner turn, so this is eq. 1's T).
-``motion`` (default)
+    Full evaluation: e_r 0.027 m RMS (motion: 0.040 m).
+``motion``
     From the trajectory fit, independently of where the segmenter cut: the
     model robot stands on the start vertex, leaves at ``t_leave``, drives
     each side in τ = a/v and stands (2π/3)/ω_δ at each corner;
@@ -53,7 +61,7 @@ Examples
 >>> from services.classify.synthetic import synth_trace, NoiseModel
 >>> tr = synth_trace("triangle", np.random.default_rng(0), noise=NoiseModel.off(), theta_rad=np.radians(60),
 ...                  speed_m_s=0.1)
->>> d = decode_arrays(tr.t, tr.x, tr.y, t_start=tr.t[0], t_end=tr.t[-1])
+>>> d = decode_arrays(tr.t, tr.x, tr.y, t_start=tr.t_gesture_start, t_end=tr.t_gesture_end)
 >>> round(float(np.degrees(d.theta_rad)), 1), round(d.duration_s, 2), round(d.r_m, 3)   # T = 24 s, r = k·T
 (60.0, 24.0, 6.667)
 """
@@ -71,6 +79,9 @@ from shared.gesture_code import GestureCode
 
 THETA_METHODS = ("fit", "paper")
 DURATION_METHODS = ("motion", "segment")
+
+
+MIN_EXTENT_FRACTION = 0.5  # a trace smaller than this fraction of the side cannot be a triangle
 
 
 class DecodeError(ValueError):
@@ -112,8 +123,8 @@ class DecodeParams:
         this radius [m] (see :func:`_ends`).
     """
 
-    theta_method: str = "fit"
-    duration_method: str = "motion"
+    theta_method: str = "paper"
+    duration_method: str = "segment"
     min_points: int = 12
     vertex_points: int = geometry.VERTEX_END_POINTS
     median_window_s: float = 0.7  # [s]
@@ -419,6 +430,9 @@ def decode_arrays(t, x, y, t_start: float, t_end: float, code: GestureCode | Non
     t, x, y = t[ok], x[ok], y[ok]
     if t.size < p.min_points:
         raise DecodeError(f"too few points ({t.size} < {p.min_points})")
+    extent = float(max(np.ptp(x), np.ptp(y)))
+    if extent < MIN_EXTENT_FRACTION * code.side_m:  # eqs. 8-9 would still return a direction: refuse it
+        raise DecodeError(f"the trace spans {extent:.3f} m, not a triangle of {code.side_m} m sides (it barely moved)")
     fit = None
     if p.theta_method == "fit" or p.duration_method == "motion":
         fit = fit_triangle(t, x, y, p)

@@ -73,11 +73,13 @@ class DecodeService(Service):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``waggle decode --robot ID [--theta-method fit|paper] [--duration-method motion|segment] ...``."""
+    """``waggle decode --robot ID [--theta-method paper|fit] [--duration-method segment|motion] ...``."""
     parser = service_parser(NAME, "decode triangle gestures into map goals")
-    parser.add_argument("--theta-method", choices=THETA_METHODS, default="fit", help="direction estimator (default fit)")
-    parser.add_argument("--duration-method", choices=DURATION_METHODS, default="motion",
-                        help="duration estimator (default motion)")
+    defaults = DecodeParams()
+    parser.add_argument("--theta-method", choices=THETA_METHODS, default=defaults.theta_method,
+                        help=f"direction estimator (default {defaults.theta_method}: the paper's eqs. 8-9)")
+    parser.add_argument("--duration-method", choices=DURATION_METHODS, default=defaults.duration_method,
+                        help=f"duration estimator (default {defaults.duration_method})")
     parser.add_argument("--min-confidence", type=float, default=0.7, help="least classifier confidence (default 0.7)")
 
     def factory(transport: Transport, args: argparse.Namespace) -> DecodeService:

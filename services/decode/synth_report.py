@@ -24,6 +24,7 @@ import argparse
 import math
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +35,9 @@ from services.classify.synthetic import NoiseModel, synth_trace
 from services.decode.decoder import DecodeError, DecodeParams, decode_arrays, theta_paper
 from shared import geometry
 from shared.gesture_code import GestureCode
+
+#: the triangle-fit decoder this report studies (the decoder's default is the paper's eqs. 8-9)
+FIT = DecodeParams(theta_method="fit", duration_method="motion")
 
 SHAPES = ("triangle", "square", "circle")
 SPEEDS = (0.05, 0.08, 0.1, 0.2)
@@ -132,7 +136,7 @@ def report(seed: int, per_shape: int, out=sys.stdout) -> None:
                     fails += 1
                     continue
                 e_fit.append(float(geometry.angle_errors_deg(d.theta_rad, th)))
-                dc = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], code, DecodeParams(vertex_from="fit"))
+                dc = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], code, replace(FIT, vertex_from="fit"))
                 e_corner.append(float(geometry.angle_errors_deg(dc.theta_rad, th)))
                 e_pap.append(float(geometry.angle_errors_deg(theta_paper(tr.x, tr.y), th)))
                 e_r.append(d.r_m - r_true)
@@ -158,10 +162,10 @@ def report_recorded(directory: Path, out=sys.stdout) -> None:
     w = out.write
     w(f"\n== 5. {len(files)} traces recorded from the simulator pipeline ({directory}) ==\n")
     right = {"robust": 0, "paper": 0}
-    variants = (("fit (vertex from the ends)", DecodeParams()),
-                ("fit (vertex from the trajectory fit)", DecodeParams(vertex_from="fit")),
-                ("fit (vertex and centroid from the side lines)", DecodeParams(vertex_from="lines")),
-                ("fit (ends, mean shift 0.03 m onto the dwell)", DecodeParams(vertex_radius_m=0.03)))
+    variants = (("fit (vertex from the ends)", FIT),
+                ("fit (vertex from the trajectory fit)", replace(FIT, vertex_from="fit")),
+                ("fit (vertex and centroid from the side lines)", replace(FIT, vertex_from="lines")),
+                ("fit (ends, mean shift 0.03 m onto the dwell)", replace(FIT, vertex_radius_m=0.03)))
     e = {name: [] for name, _ in variants}
     e["paper eqs. 8-9"] = []
     e_t = {"motion": [], "segment": []}
@@ -177,7 +181,7 @@ def report_recorded(directory: Path, out=sys.stdout) -> None:
         for name, dp in variants:
             d = decode_arrays(t, x, y, meta["t_start"], meta["t_end"], code, dp)
             e[name].append(float(geometry.angle_errors_deg(d.theta_rad, th)))
-            if dp == DecodeParams():
+            if dp == FIT:
                 e_t["motion"].append(d.duration_s - eq1)
         e["paper eqs. 8-9"].append(float(geometry.angle_errors_deg(theta_paper(x, y), th)))
         e_t["segment"].append(meta["t_end"] - meta["t_start"] - eq1)
