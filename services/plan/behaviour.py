@@ -645,6 +645,7 @@ class MessengerBehaviour:
         self.params = params or BehaviourParams()
         self.state = IDLE
         self.detail = "waiting for a human command"
+        self.notes: collections.deque[str] = collections.deque(maxlen=16)  # as Behaviour's (none yet)
 
     def on_command(self, command: HumanCommand, now: float) -> bool:
         p = self.params

@@ -304,9 +304,8 @@ class PlanService(Service):
 
     def tick(self, now: float) -> None:
         decision = self.behaviour.tick(now)
-        notes = getattr(self.behaviour, "notes", None)
-        while notes:
-            self.log.info("at sim %.1f s: %s", now, notes.popleft())
+        while self.behaviour.notes:
+            self.log.info("at sim %.1f s: %s", now, self.behaviour.notes.popleft())
         self._last_tick = now
         self.ticks += 1
         self.processed += 1
