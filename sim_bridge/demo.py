@@ -581,16 +581,22 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
         return (f"triangle drawn (ended at sim {done.stamp:.1f} s, messenger {d:.2f} m from the package robot; "
                 f"{self._stance(since)})")
 
+    def _truth_at(self, name: str, stamp: float) -> tuple[float, float, float] | None:
+        """Where ``name`` truly was (x, y [m], yaw [rad]) at the truth sample nearest ``stamp``."""
+        with self.judge.seen.lock:
+            trail = self.judge.seen.trails.get(name)
+            return min(trail, key=lambda e: abs(e[0] - stamp))[1:] if trail else None
+
     def _stance(self, since: float) -> str:
         """How head-on the two robots truly stood when the messenger started its gesture (diagnostics)."""
         with self.judge.seen.lock:
             start = next((p.stamp for p in self.judge.seen.progress if p.stamp >= since and p.phase != "lead_still"
                           and p.shape), None)
-            trails = {r: list(self.judge.seen.trails.get(r, [])) for r in (self.m.package, self.m.messenger)}
-        if start is None or not all(trails.values()):
+        package, messenger = ((self._truth_at(r, start) if start is not None else None)
+                              for r in (self.m.package, self.m.messenger))
+        if package is None or messenger is None:
             return "stance unknown"
-        (_, px, py, pyaw), (_, mx, my, myaw) = (min(trails[r], key=lambda e: abs(e[0] - start))
-                                                for r in (self.m.package, self.m.messenger))
+        (px, py, pyaw), (mx, my, myaw) = package, messenger
         to_m, to_p = math.atan2(my - py, mx - px), math.atan2(py - my, px - mx)
         off_p = math.degrees(math.remainder(pyaw - to_m, 2 * math.pi))
         off_m = math.degrees(math.remainder(myaw - to_p, 2 * math.pi))
@@ -623,12 +629,12 @@ class Mission_Runner:  # noqa: N801 - reads as "the mission runner"
 
         trace = shape.trace
         with self.judge.seen.lock:
-            package = list(self.judge.seen.trails.get(self.m.package, []))
             messenger = [e for e in self.judge.seen.trails.get(self.m.messenger, [])
                          if trace.t_start <= e[0] <= trace.t_end]
-        if len(messenger) < 20 or not package:
+        package = self._truth_at(self.m.package, trace.t_end)
+        if len(messenger) < 20 or package is None:
             return "direction budget unknown"
-        _, px, py, pyaw = min(package, key=lambda e: abs(e[0] - trace.t_end))
+        px, py, pyaw = package
         c, s_ = math.cos(pyaw), math.sin(pyaw)
         t = np.array([e[0] for e in messenger])
         dx, dy = np.array([e[1] - px for e in messenger]), np.array([e[2] - py for e in messenger])
