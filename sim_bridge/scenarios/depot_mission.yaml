@@ -12,6 +12,8 @@ robots:
   - name: package
     kind: package
     pose: [4.0, 7.5, 0]          # x [m], y [m], yaw [deg]: sees the messenger and the human
+    # 15 Hz, as in the full evaluation (waggle eval); 30 Hz leaves a 2-core machine short of the 1.5x sim rate
+    camera: {rate_hz: 15}
   - name: messenger
     kind: messenger
     pose: [7.25, 7.58, -1.8]     # faces the human, 2.5 m away

@@ -12,6 +12,8 @@ robots:
   - name: package
     kind: package
     pose: [2.5, 3.0, 0]          # x [m], y [m], yaw [deg]: sees the messenger and the human
+    # 15 Hz, as in the full evaluation (waggle eval); 30 Hz leaves a 2-core machine short of the 1.5x sim rate
+    camera: {rate_hz: 15}
   - name: messenger
     kind: messenger
     pose: [5.75, 3.08, -1.8]     # faces the human, 2.5 m away
