@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import math
 
 import numpy as np
@@ -12,6 +11,7 @@ from services.classify import calibrate, classifier, features, synthetic, trace_
 from services.classify.classifier import classify, classify_paper, load_config
 from services.classify.synthetic import NoiseModel, synth_trace
 from shared import geometry
+from tests.examples import assert_examples_pass
 
 CONFIG = load_config()
 
@@ -219,8 +219,7 @@ def test_synthetic_noise_off_is_exact():
 
 @pytest.mark.parametrize("module", [features, classifier, synthetic, trace_io, calibrate])
 def test_docstring_examples_run(module):
-    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    assert result.attempted > 0 and result.failed == 0
+    assert_examples_pass(module)
 
 
 def test_calibrate_from_labelled_trace_files(tmp_path, capsys):

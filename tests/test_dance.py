@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import math
 
 import numpy as np
@@ -25,6 +24,7 @@ from shared import geometry, keys
 from shared.gesture_code import GestureCode
 from shared.messages import CmdVel, GestureProgress, HumanCommand, Odometry, encode
 from shared.service import InProcessBus, Service
+from tests.examples import assert_examples_pass
 
 NOISY = UnicycleParams(odom_scale_sigma=0.01, odom_turn_sigma=0.005, odom_heading_walk_rad_sqrt_s=0.002)
 DT = 1.0 / 30.0
@@ -183,8 +183,7 @@ def test_target_in_package_frame_head_on():
 
 def test_docstring_examples_run():
     for module in (controller, unicycle):
-        result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-        assert result.attempted > 0 and result.failed == 0
+        assert_examples_pass(module)
 
 
 # --------------------------------------------------------------------------

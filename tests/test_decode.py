@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import math
 from dataclasses import replace
 
@@ -17,6 +16,7 @@ from shared import geometry, gesture_code, keys
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code, triangle_plan, vertex_direction
 from shared.messages import Classification, GestureTrace, Goal, encode
 from shared.service import InProcessBus, Service
+from tests.examples import assert_examples_pass
 
 PAPER = GestureCode()
 FULL = GestureCode(name="full_range")
@@ -177,8 +177,7 @@ def test_too_short_traces_cannot_be_decoded():
 
 def test_docstring_examples_run():
     for module in (decoder, gesture_code):
-        result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-        assert result.attempted > 0 and result.failed == 0
+        assert_examples_pass(module)
 
 
 # --------------------------------------------------------------------------

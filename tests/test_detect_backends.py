@@ -28,6 +28,7 @@ from services.detect.postprocess import (
     yolo_output_rows,
 )
 from services.detect.tinymodels import write_tiny_darknet, write_tiny_onnx
+from tests.examples import assert_examples_pass
 
 needs_onnx = pytest.mark.skipif(importlib.util.find_spec("onnx") is None,
                                 reason="the onnx package (dev/train extra) builds the tiny test models")
@@ -258,11 +259,4 @@ def test_tiny_images_of_odd_sizes_work(tmp_path):
 
 @pytest.mark.parametrize("module", ["postprocess", "backends", "share", "dataset_io", "metrics"])
 def test_module_doctests(module):
-    import doctest
-    import importlib
-
-    mod = importlib.import_module(f"services.detect.{module}")
-    result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    assert result.failed == 0
-    if module != "backends":
-        assert result.attempted > 0
+    assert_examples_pass(f"services.detect.{module}", require_examples=module != "backends")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import json
 import math
 import signal
@@ -31,14 +30,13 @@ from shared.messages import (
     encode,
 )
 from shared.service import InProcessBus
+from tests.examples import assert_examples_pass
 
 
 @pytest.mark.parametrize("module", [costmap, astar, dwa, follow, navigate, behaviour, plan_service])
 def test_doctests(module):
     # pytest's testpaths do not collect services/, so the examples in the docstrings are run here.
-    failures, tried = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    assert failures == 0
-    assert tried > 0
+    assert_examples_pass(module)
 
 
 @pytest.fixture

@@ -8,7 +8,6 @@ jitter and body size, per-frame landmark noise, several positions and headings.
 from __future__ import annotations
 
 import dataclasses
-import doctest
 import math
 import zlib
 
@@ -41,6 +40,7 @@ from services.pose.vocabulary import (
 )
 from shared.camera import intrinsics_from_fov
 from shared.messages import HumanCommand, MessageError, PoseLandmarks, decode, encode
+from tests.examples import assert_examples_pass
 
 CAMERA = intrinsics_from_fov(640, 480, hfov_deg=69.0, mount_height_m=1.0, tilt_down_rad=0.05)
 FPS = 30.0
@@ -366,8 +366,7 @@ def test_every_named_pose_is_documented():
 
 @pytest.mark.parametrize("module", [services.pose.vocabulary, services.pose.skeleton, services.pose.reader, services.pose.service])
 def test_doctests(module):
-    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    assert result.attempted > 0 and result.failed == 0
+    assert_examples_pass(module)
 
 
 def test_pose_pictures_are_drawn(tmp_path):

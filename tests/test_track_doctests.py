@@ -2,17 +2,13 @@
 
 from __future__ import annotations
 
-import doctest
-import importlib
-
 import pytest
+
+from tests.examples import assert_examples_pass
 
 MODULES = ["depth", "ground", "kalman", "segment", "simulate"]
 
 
 @pytest.mark.parametrize("name", MODULES)
 def test_docstring_examples(name):
-    module = importlib.import_module(f"services.track.{name}")
-    result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS)
-    assert result.attempted > 0, f"services.track.{name} has no examples"
-    assert result.failed == 0
+    assert_examples_pass(f"services.track.{name}")
