@@ -33,6 +33,11 @@ def _track(phases, distance_m: float, rng, lateral_m: float = 0.0):
     return t, truth, meas, est
 
 
+def _feed_all(seg: GestureSegmenter, t, est, meas) -> list:
+    """Feed a whole filtered track (every sample valid) to ``seg``; what each call returned."""
+    return [seg.feed(ti, x, y, True, (mx, my)) for ti, (x, y), (mx, my) in zip(t, est, meas, strict=True)]
+
+
 @pytest.mark.parametrize("v_m_s", [0.05, 0.08, 0.1, 0.2])
 def test_duration_within_a_tenth_of_a_second(v_m_s):
     rng = np.random.default_rng(int(v_m_s * 1000))
@@ -92,7 +97,7 @@ def test_a_short_nudge_is_not_a_gesture():
     phases = [Phase(6.0, 0.0, 0.0), Phase(1.0, 0.1, 0.0), Phase(8.0, 0.0, 0.0)]
     t, truth, meas, est = _track(phases, 2.0, rng)
     seg = GestureSegmenter()
-    out = [seg.feed(ti, x, y, True, (mx, my)) for ti, (x, y), (mx, my) in zip(t, est, meas, strict=True)]
+    out = _feed_all(seg, t, est, meas)
     assert not any(out)
     assert seg.dropped["path too short"] == 1
 
@@ -166,6 +171,6 @@ def test_driving_somewhere_and_stopping_is_not_a_gesture():
     phases = [Phase(7.0, 0.0, 0.0), Phase(10.0, 0.15, 0.0), Phase(8.0, 0.0, 0.0)]
     t, truth, meas, est = _track(phases, 3.0, rng)
     seg = GestureSegmenter()
-    out = [seg.feed(ti, x, y, True, (mx, my)) for ti, (x, y), (mx, my) in zip(t, est, meas, strict=True)]
+    out = _feed_all(seg, t, est, meas)
     assert not any(out)
     assert seg.dropped["not a closed shape"] == 1
