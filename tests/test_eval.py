@@ -61,7 +61,7 @@ def test_same_seed_same_result_other_seed_differs(tiny):
     _, records = tiny
     first = records[0]
     case = ev.build_cases(3, directions_deg=(30.0,), speeds=(0.2,), shape_trials=0)[0]
-    again = ev._json_safe(ev.run_case(case, TINY_PARAMS))
+    again = ev.json_safe(ev.run_case(case, TINY_PARAMS))
     strip = lambda r: {k: v for k, v in r.items() if k not in ("wall_s", "noise")}  # noqa: E731
     assert strip(again) == strip(first)
     other = ev.build_cases(4, directions_deg=(30.0,), speeds=(0.2,), shape_trials=0)[0]
@@ -121,3 +121,20 @@ def test_shape_rate_applies_to_shape_trials_only():
     rates = [ev.params_for(c, base, 15.0).rate_hz for c in cases]
     assert rates == [30.0, 15.0, 15.0, 15.0]
     assert ev.params_for(cases[1], base, None).rate_hz == 30.0
+
+
+def test_development_and_report_grids_share_no_direction_and_no_seed():
+    # defaults are chosen on the development grid and scored on the report grid: the two must not overlap
+    (dev_seed, dev_dirs), (rep_seed, rep_dirs) = ev.SPLITS["development"], ev.SPLITS["report"]
+    assert rep_dirs == ev.DIRECTIONS_DEG and len(rep_dirs) == 16
+    assert not set(dev_dirs) & set(rep_dirs) and dev_seed != rep_seed
+    dev = ev.build_cases(dev_seed, shape_trials=5, directions_deg=dev_dirs)
+    rep = ev.build_cases(rep_seed, shape_trials=5, directions_deg=rep_dirs)
+    assert not {c.seed for c in dev} & {c.seed for c in rep}
+    assert {c.theta_deg for c in rep if c.kind == "shape"} != {c.theta_deg for c in dev if c.kind == "shape"}
+
+
+def test_json_records_the_split_and_the_machine(tiny):
+    doc, _ = tiny
+    assert doc["settings"]["split"] == "report" and doc["settings"]["seed"] == 3  # --seed overrides the split's
+    assert doc["machine"]["cores"] >= 1 and len(doc["machine"]["load_avg"]) == 3

@@ -1,0 +1,184 @@
+"""Write ``docs/results.md`` from the JSON that ``waggle eval``, ``waggle bench`` and ``waggle trials`` wrote.
+
+Nothing here measures or types a figure: every number in the page is read from a JSON file named in it, and
+each section says the command that made its file and the machine and load it ran on. Missing files are listed
+as missing, never filled in.
+
+Usage::
+
+    python tools/write_results.py [--docs docs] [--out docs/results.md] [--check]
+
+``--check`` exits 1 when the page on disk differs from what the JSON gives (a test runs it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+#: The evaluation runs the page reports: (file under docs/, title, role, the command that wrote it).
+EVAL_RUNS = (
+    ("eval/development.json", "Development grid", "development",
+     "waggle eval --split development --noise default --rate 15 --shape-rate 10 --workers 2 "
+     "--json docs/eval/development.json --records docs/eval/development_cases.jsonl"),
+    ("eval/report.json", "Report grid", "report",
+     "waggle eval --split report --noise default --rate 15 --shape-rate 10 --workers 2 --json docs/eval/report.json "
+     "--plots docs/eval --records docs/eval/report_cases.jsonl --table docs/eval/report.txt"),
+    ("eval/approach.json", "Report grid, messenger approaching by itself (`--approach`)", "report",
+     "waggle eval --approach --split report --noise default --rate 15 --workers 2 --json docs/eval/approach.json "
+     "--records docs/eval/approach_cases.jsonl"),
+    ("eval/noise_off.json", "Report directions with noise off", "report",
+     "waggle eval --split report --noise off --rate 15 --shape-trials 0 --workers 2 --json docs/eval/noise_off.json"),
+)
+BENCH_FILE = ("bench/bench.json", "waggle bench --json docs/bench/bench.json")
+TRIALS_GLOB = "trials/*.json"
+
+
+def _load(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def _machine(doc: dict) -> str:
+    m = doc.get("machine")
+    if not m:
+        return "machine not recorded"
+    la, end = m.get("load_avg") or [None] * 3, m.get("load_avg_end")
+    load = f"load average {la[0]} at the start" + (f", {end[0]} at the end" if end else "")
+    return f"{m.get('cores')} cores ({m.get('cpu')}), {m.get('memory_gib')} GiB; {load} (1-min); {m.get('utc')} UTC"
+
+
+def _f(v, nd: int = 3) -> str:
+    return "-" if v is None else f"{v:.{nd}f}"
+
+
+def eval_section(doc: dict, title: str, role: str, command: str, source: str) -> list[str]:
+    s = doc.get("settings", {})
+    out = [f"### {title}", "",
+           f"`{command}`", "",
+           f"Source `docs/{source}`; {doc['cases']} direction cases ({doc['decoded']} decoded), "
+           f"{doc['shape_trials']} shape trials; split **{s.get('split', '?')}** (seed {s.get('seed')}; "
+           + ("defaults are chosen here" if role == "development" else "nothing was chosen on these cases")
+           + f"); noise {doc['noise']}; camera {s.get('camera')} at {s.get('rate_hz')} Hz "
+           f"(shape trials {s.get('shape_rate_hz')} Hz); {s.get('workers')} workers, "
+           f"{doc.get('total_wall_s', doc.get('wall_s', 0)):.0f} s wall; {_machine(doc)}.", ""]
+    paper = s.get("paper_table2_constants") or {}
+    out += ["| v [m/s] | e_θ [deg] | e_r [m] | e_d [m] | paper form e_θ | paper form e_d | "
+            "paper Table 2 e_θ (quoted) | paper Table 2 e_d (quoted) |",
+            "|---|---|---|---|---|---|---|---|"]
+    for v, block in doc.get("per_speed", {}).items():
+        rm, pf = block["rmse"], block["paper_form"]
+        p = (paper.get("per_speed") or {}).get(v) or [None, None]
+        out.append(f"| {v} | {_f(rm['theta_deg'])} | {_f(rm['r_m'])} | {_f(rm['d_m'])} | {_f(pf['theta_deg'], 4)} | "
+                   f"{_f(pf['d_m'], 4)} | {_f(p[0])} | {_f(p[1])} |")
+    rm, pf, pa = doc["rmse"], doc["paper_form"], paper.get("average") or [None, None]
+    out.append(f"| **all** | **{_f(rm['theta_deg'])}** | **{_f(rm['r_m'])}** | **{_f(rm['d_m'])}** | "
+               f"{_f(pf['theta_deg'], 4)} | {_f(pf['d_m'], 4)} | {_f(pa[0])} | {_f(pa[1])} |")
+    out += ["", f"Errors are true RMSE sqrt(mean e²) of the estimator `{doc['estimator']}` (the decoder's default); "
+            "the paper's printed form (1/N)·sqrt(Σe²) is beside it, and the paper's Table 2 numbers are quoted, "
+            "not measured.", ""]
+    out += ["| estimator | e_θ [deg] | e_r [m] | e_d [m] | decoded | what |", "|---|---|---|---|---|---|"]
+    for name, est in doc.get("estimators", {}).items():
+        r = est["rmse"]
+        mark = " (default)" if name == doc["estimator"] else ""
+        out.append(f"| {name}{mark} | {_f(r['theta_deg'])} | {_f(r['r_m'])} | {_f(r['d_m'])} | {est['decoded']} | "
+                   f"{est['what']} |")
+    if doc.get("shape_trials"):
+        acc = doc["shape_accuracy"]
+        out += ["", f"Shape accuracy over {doc['shape_trials']} trials: robust classifier **{acc['robust']:.3f}**, "
+                f"the paper's bands {acc['paper']:.3f}. Confusion (true → predicted), robust: "
+                + "; ".join(f"{t}: " + ", ".join(f"{p} {n}" for p, n in sorted(row.items()))
+                            for t, row in doc["confusion"]["robust"].items()) + "."]
+    d = doc.get("diagnostics")
+    if d:
+        out += ["", f"Where the direction error comes from: the messenger drew the triangle "
+                f"{d['theta_drawn_vs_intended_rmse_deg']:.3f}° RMS off the intended direction (its odometry), and the "
+                f"package robot read it {d['theta_decoded_vs_drawn_rmse_deg']:.3f}° RMS off what was drawn "
+                f"(perception); T decoded vs true {d['T_decoded_vs_true_rmse_s']:.3f} s RMS."]
+    return out + [""]
+
+
+def bench_section(doc: dict) -> list[str]:
+    out = ["## Speed (`waggle bench`)", "", f"`{BENCH_FILE[1]}`; {_machine(doc)}.", "",
+           "| figure | median | spread | unit | what |", "|---|---|---|---|---|"]
+    for name, fig in doc.get("figures", {}).items():
+        spread = fig.get("spread")
+        spread_s = f"{spread[0]:.3g}–{spread[1]:.3g}" if spread else "-"
+        out.append(f"| `{name}` | {fig['value']:.3g} | {spread_s} | {fig.get('unit', '')} | {fig.get('what', '')} |")
+    return out + [""]
+
+
+def trials_section(path: Path, doc: dict) -> list[str]:
+    out = [f"### `{path.name}`", "", f"`{doc.get('command', 'waggle trials')}`; {_machine(doc)}.", "",
+           f"{doc['succeeded']} of {doc['missions']} missions succeeded (rate {doc['success_rate']:.2f}); "
+           f"goal error p50 {_f((doc.get('goal_error_m') or {}).get('p50'), 2)} m, "
+           f"max {_f((doc.get('goal_error_m') or {}).get('max'), 2)} m; {doc.get('wall_s', 0):.0f} s wall.", "",
+           "| phase | ok | failed |", "|---|---|---|"]
+    for phase, tally in doc.get("by_phase", {}).items():
+        out.append(f"| {phase} | {tally['ok']} | {tally['failed']} |")
+    if doc.get("failures"):
+        out += ["", "Failures: " + "; ".join(f"seed {f['seed']} in {f['phase']}: {f['reason']}"
+                                               for f in doc["failures"]) + "."]
+    return out + [""]
+
+
+def render(docs: Path) -> str:
+    lines = ["# Results", "",
+             "Generated by `python tools/write_results.py` from the JSON files named below; do not edit by hand. "
+             "Every figure was measured by the command shown with its section, on the machine and load it names.",
+             "", "## The paper's experiment (`waggle eval`)", "",
+             "Defaults (the decoder's estimator, the classifier's threshold) are chosen on the **development** grid "
+             "(seed 1, directions -140…140° in 40° steps) and reported on the **report** grid (seed 0, the paper's 16 "
+             "directions -150…150° in 20° steps): the two share no direction and no seed.", ""]
+    missing = []
+    for source, title, role, command in EVAL_RUNS:
+        doc = _load(docs / source)
+        if doc is None:
+            missing.append(f"docs/{source} (`{command}`)")
+            continue
+        lines += eval_section(doc, title, role, command, source)
+    bench = _load(docs / BENCH_FILE[0])
+    if bench is None:
+        missing.append(f"docs/{BENCH_FILE[0]} (`{BENCH_FILE[1]}`)")
+    else:
+        lines += bench_section(bench)
+    trials = sorted(docs.glob(TRIALS_GLOB))
+    if trials:
+        lines += ["## Random missions (`waggle trials`)", ""]
+        for path in trials:
+            doc = _load(path)
+            if doc is not None:
+                lines += trials_section(path, doc)
+    if missing:
+        lines += ["## Not measured yet", ""] + [f"- {m}" for m in missing] + [""]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python tools/write_results.py", description=__doc__.splitlines()[0])
+    p.add_argument("--docs", default=str(REPO / "docs"), help="folder holding eval/, bench/, trials/ (default docs)")
+    p.add_argument("--out", default=None, help="page to write (default DOCS/results.md)")
+    p.add_argument("--check", action="store_true", help="only check that the page matches the JSON (exit 1 if not)")
+    args = p.parse_args(argv)
+    docs = Path(args.docs)
+    out = Path(args.out) if args.out else docs / "results.md"
+    text = render(docs)
+    if args.check:
+        if not out.is_file() or out.read_text() != text:
+            print(f"{out}: out of date with the JSON under {docs}; run python tools/write_results.py",
+                  file=sys.stderr)
+            return 1
+        return 0
+    out.write_text(text)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
