@@ -48,6 +48,7 @@ from collections.abc import Callable, Iterable
 from typing import Any, Generic, Protocol, TypeVar
 
 from shared import keys
+from shared.args import ArgumentParser
 from shared.clock import StampClock
 from shared.messages import Clock, Message, MessageError, ServiceStatus, decode, encode
 from shared.zenoh_config import ZenohSettings, add_zenoh_arguments, settings_from_args
@@ -457,7 +458,7 @@ def unit_interval_arg(text: str) -> float:
 
 def service_parser(name: str, description: str) -> argparse.ArgumentParser:
     """The flags every service takes; env vars give the defaults (for compose)."""
-    parser = argparse.ArgumentParser(prog=f"waggle {name}", description=description)
+    parser = ArgumentParser(prog=f"waggle {name}", description=description)
     parser.add_argument("--robot", default=os.environ.get("WAGGLE_ROBOT"), help="robot id (env WAGGLE_ROBOT)")
     parser.add_argument("--worker", default=os.environ.get("WAGGLE_WORKER"), help="worker id (env WAGGLE_WORKER; default host-pid)")
     parser.add_argument("--config", default=os.environ.get("WAGGLE_CONFIG"), help="robot config YAML (env WAGGLE_CONFIG)")
