@@ -196,8 +196,8 @@ def test_config_round_trip_and_validation(tmp_path):
 
 def test_shipped_config_is_calibrated():
     cal = CONFIG.calibration
-    assert cal["held_out"]["accuracy"] >= 0.97
-    assert cal["held_out"]["accuracy"] > cal["paper_accuracy_held_out"]
+    assert cal["report"]["accuracy"] >= 0.97
+    assert cal["report"]["accuracy"] > cal["paper_accuracy_report"]
 
 
 def test_calibrate_cli_writes_a_loadable_config(tmp_path, capsys):
@@ -206,7 +206,7 @@ def test_calibrate_cli_writes_a_loadable_config(tmp_path, capsys):
     cfg = load_config(out)
     assert set(cfg.robust.classes) == {"triangle", "square", "circle"}
     assert cfg.calibration["seed"] == 3 and "single_feature_accuracy" in cfg.calibration
-    assert "held-out accuracy" in capsys.readouterr().out
+    assert "report-set accuracy" in capsys.readouterr().out
     assert calibrate.main(["--trials", "2", "--quiet"]) == 2
 
 
@@ -224,14 +224,14 @@ def test_docstring_examples_run(module):
 
 def test_calibrate_from_labelled_trace_files(tmp_path, capsys):
     rng = np.random.default_rng(9)
-    for i in range(12):
+    for i in range(15):  # 5 per shape in each of the three sets: the fit needs len(FEATURES) + 2
         for shape in ("triangle", "square", "circle"):
             tr = synth_trace(shape, rng, noise=NoiseModel().scaled(0.5), speed_m_s=0.1)
             trace_io.write_trace_csv(tmp_path / f"{shape}_{i:02d}.csv", tr.t, tr.x, tr.y)
     out = tmp_path / "cfg.json"
     assert calibrate.main(["--traces", str(tmp_path), "--out", str(out), "--quiet"]) == 0
     cfg = load_config(out)
-    assert cfg.calibration["source"] == "files" and cfg.calibration["held_out"]["accuracy"] >= 0.9
+    assert cfg.calibration["source"] == "files" and cfg.calibration["report"]["accuracy"] >= 0.9
     (tmp_path / "hexagon_01.csv").write_text("t,x,y\n0,0,0\n")
     assert calibrate.main(["--traces", str(tmp_path), "--out", str(out), "--quiet"]) == 2
     assert "must start with" in capsys.readouterr().err
