@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -80,13 +81,15 @@ def test_robust_with_noise_jitter_outliers_and_gaps_at_every_15_degrees(shape):
     for rot in ROTATIONS:
         for s in SCALES:
             for st in STARTS[:2]:
-                r = classify(*make_trace(shape, rot, s, st, rng, jitter_m=0.04 * s, outliers=4, gap=(rot // 15) % 2 == 0),
-                             CONFIG)
+                gap = (rot // 15) % 2 == 0
+                r = classify(*make_trace(shape, rot, s, st, rng, jitter_m=0.04 * s, outliers=4, gap=gap), CONFIG)
                 results.append(r.shape == shape)
                 low_conf += r.confidence < 0.9
     accuracy = float(np.mean(results))
-    # every rotation, scale and start point: nearly always right
+    # every rotation, scale and start point: nearly always right, and sure of it (noise this size is no reason to
+    # doubt; measured 0, 1 and 0 of the 144 traces per shape below 0.9)
     assert accuracy >= 0.98, accuracy
+    assert low_conf <= 0.05 * len(results), f"{low_conf} of {len(results)} answers below 0.9 confidence"
 
 
 def test_robust_on_simulated_messenger_traces():
@@ -194,10 +197,52 @@ def test_config_round_trip_and_validation(tmp_path):
         load_config(bad)
 
 
-def test_shipped_config_is_calibrated():
+def test_shipped_config_report_figures_are_recomputed_from_its_record():
+    """Redraw the report set from the seed and size the config records; the shipped model must score what it says."""
     cal = CONFIG.calibration
-    assert cal["report"]["accuracy"] >= 0.97
-    assert cal["report"]["accuracy"] > cal["paper_accuracy_report"]
+    rec = cal["sets"]["report"]
+    assert len({cal["sets"][role]["seed"] for role in calibrate.ROLES}) == 3  # three independent draws
+    trials = rec["traces_per_shape"]["circle"]
+    assert set(rec["traces_per_shape"].values()) == {trials} == {cal["trials_per_shape"]}
+    params = calibrate.CalibrationParams(trials=trials, noise_scales=tuple(cal["noise_scales"]))
+    report_set = calibrate.simulate_features(rec["seed"], trials, params, CONFIG.robust.prep)
+    got = calibrate.evaluate(report_set, CONFIG.robust)
+    one_trace = 1.0 / len(report_set)  # one borderline trace may flip with another platform's floating point
+    for key in ("accuracy", "wrong", "unknown"):
+        assert got[key] == pytest.approx(cal["report"][key], abs=one_trace + 5e-5), (key, got, cal["report"])
+    assert sum(f is None for _, f, *_ in report_set) == rec["rejected_traces"]
+    assert got["accuracy"] >= 0.97 and got["accuracy"] > cal["paper_accuracy_report"]
+
+
+def test_small_calibration_follows_its_data_and_classifies_a_fresh_set():
+    prep = CONFIG.robust.prep
+    params = calibrate.CalibrationParams(trials=20)
+    cfg, report = calibrate.calibrate(seed=11, trials=20, params=params)
+    sets = {role: calibrate.simulate_features(report["sets"][role]["seed"], 20, params, prep)
+            for role in calibrate.ROLES}
+    # the record is true: the models are the calibration set's means, the threshold the selection set's least cost
+    for shape in classifier.SHAPES:
+        rows = np.array([f.vector(classifier.FEATURES) for s, f, *_ in sets["calibration"]
+                         if s == shape and f is not None])
+        assert cfg.robust.classes[shape].mean == pytest.approx(rows.mean(axis=0))
+
+    def cost(thr):
+        res = calibrate.evaluate(sets["selection"], dataclasses.replace(cfg.robust, threshold=thr))
+        return calibrate.WRONG_COST * res["wrong"] + calibrate.UNKNOWN_COST * res["unknown"]
+
+    assert cost(cfg.robust.threshold) == pytest.approx(min(cost(float(t)) for t in params.thresholds))
+    assert report["report"] == {k: round(v, 4) for k, v in calibrate.evaluate(sets["report"], cfg.robust).items()}
+    # a set none of the three saw
+    fresh = calibrate.simulate_features(99, 30, params, prep)
+    res = calibrate.evaluate(fresh, cfg.robust)
+    assert res["accuracy"] >= 0.9 and res["wrong"] <= 0.03, res  # measured 0.94-0.99 for seeds 0-4
+    # the models come from the labels: calibrated with squares called circles, it calls fresh squares circles
+    swapped = {"square": "circle", "circle": "square", "triangle": "triangle"}
+    relabelled = tuple([(swapped[s], *rest) for s, *rest in sets[role]] for role in calibrate.ROLES)
+    liar, _ = calibrate.calibrate(trials=20, params=params, samples=relabelled)
+    squares = [row for row in fresh if row[0] == "square"]
+    said = [classifier.classify_features(f, liar.robust).shape for _, f, *_ in squares if f is not None]
+    assert said.count("circle") >= 0.8 * len(squares), said
 
 
 def test_calibrate_cli_writes_a_loadable_config(tmp_path, capsys):
