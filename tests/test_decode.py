@@ -12,6 +12,7 @@ from services.classify.synthetic import NoiseModel, synth_trace
 from services.decode import decoder
 from services.decode import service as decode_service
 from services.decode.decoder import DecodeError, DecodeParams, decode_arrays
+from services.track.segment import SegmentParams, segment_track
 from shared import geometry, gesture_code, keys
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code, triangle_plan, vertex_direction
 from shared.messages import Classification, GestureTrace, Goal, encode
@@ -158,10 +159,32 @@ def test_goal_from_the_observer_pose():
     assert d.code == "full_range"
 
 
-def test_segment_duration_is_available():
-    tr = synth_trace("triangle", np.random.default_rng(4), noise=NoiseModel.off(), theta_rad=0.2, speed_m_s=0.08)
-    d = decode_arrays(tr.t, tr.x, tr.y, tr.t_gesture_start, tr.t_gesture_end, PAPER)
-    assert d.duration_method == "segment" and d.duration_s == pytest.approx(27.0)
+#: The synthetic messenger changes speed instantly (the paper's profile): no ramp correction in the segmenter.
+INSTANT_SPEED = SegmentParams(accel_m_s2=math.inf, decel_m_s2=math.inf)
+#: Sensing jitter only (no drift, dropouts, outliers or bias), at 30 Hz: the D435-like depth noise at 2 m.
+JITTER = replace(NoiseModel(), scale_sigma=0.0, heading_walk_rad_sqrt_m=0.0, dropout_per_s=0.0, outlier_prob=0.0,
+                 bias_sigma_m=0.0, rate_hz=30.0)
+
+
+@pytest.mark.parametrize("v, T", SPEEDS_T)
+@pytest.mark.parametrize("noise, tol_s", [(NoiseModel.off(), 0.02), (JITTER, 0.25)], ids=["noise-free", "jitter"])
+def test_segment_duration_of_a_whole_trace(v, T, noise, tol_s):
+    """The segmenter finds start and end in a whole trace, still before and after; T is eq. 1's.
+
+    Tolerances: noise-free, the hinge fit lands within its 2 ms search step (a 15 Hz frame is 67 ms);
+    with 2.4 cm depth jitter at 2 m, unfiltered, within 0.25 s (0.07 m of the paper's code; measured at most
+    0.15 s over 24 traces).
+    """
+    tr = synth_trace("triangle", np.random.default_rng(int(v * 100)), noise=noise, theta_rad=0.2, speed_m_s=v,
+                     range_m=2.0, bearing_rad=0.0, pad_s=(8.0, 6.0))  # 8 s still, alignment turn ... 6 s still
+    assert tr.t_gesture_end - tr.t_gesture_start == pytest.approx(T)  # the truth, from the generator
+    (g,) = segment_track(tr.t, tr.x, tr.y, measured_x=tr.x, measured_y=tr.y, params=INSTANT_SPEED)
+    assert tr.t[0] < g.t_start - 8.0 and g.t_end < tr.t[-1]  # it was given more than the gesture
+    d = decode_arrays(g.t, g.x, g.y, g.t_start, g.t_end, PAPER)
+    assert d.duration_method == "segment"
+    assert d.duration_s == pytest.approx(T, abs=tol_s)
+    assert g.t_start == pytest.approx(tr.t_gesture_start, abs=tol_s)
+    assert d.r_m == pytest.approx(PAPER.decode(T), abs=PAPER.k_m_s * tol_s)
 
 
 def test_too_short_traces_cannot_be_decoded():
