@@ -48,13 +48,19 @@ def frame(seq: int, rgb=SMALL) -> bytes:
 class Collector:
     def __init__(self, bus: InProcessBus) -> None:
         self.by_seq: dict[int, list[str]] = collections.defaultdict(list)
-        self.lock = threading.Lock()
+        self.lock = threading.Condition()
         bus.transport().subscribe(keys.detections(ROBOT), self._on)
 
     def _on(self, _key, payload):
         msg = decode(payload, Detections)
         with self.lock:
             self.by_seq[msg.frame_seq].append(msg.worker)
+            self.lock.notify_all()
+
+    def wait_for(self, seq: int, timeout_s: float) -> bool:
+        """Block until frame ``seq``'s detections arrived (True) or ``timeout_s`` passed (False)."""
+        with self.lock:
+            return self.lock.wait_for(lambda: seq in self.by_seq, timeout=timeout_s)
 
 
 def test_two_workers_split_every_frame_exactly_once_and_take_over():
@@ -119,19 +125,20 @@ def test_threaded_run_loops_process_each_frame_once():
     threads = [threading.Thread(target=w.run, kwargs={"idle_timeout_s": 0.01}, daemon=True) for w in workers]
     for t in threads:
         t.start()
+    # Each frame is sent once the previous one came out, so no worker can fall behind and drop its own
+    # (that is the overload test's subject): what is left to check is the threads' split, not their speed.
     for seq in range(90):
         camera.publish(keys.rgb(ROBOT), frame(seq))
-        time.sleep(0.004)
-    deadline = time.monotonic() + 3.0
-    while len(out.by_seq) < 90 and time.monotonic() < deadline:
-        time.sleep(0.01)
+        assert out.wait_for(seq, timeout_s=10.0), f"frame {seq} never came out of the threaded workers"
     for w in workers:
         w.stop()
     for t in threads:
-        t.join(timeout=2.0)
+        t.join(timeout=10.0)
+    assert not any(t.is_alive() for t in threads)
     assert sorted(out.by_seq) == list(range(90))
     assert all(len(v) == 1 for v in out.by_seq.values())
-    assert {w.processed for w in workers} == {30}
+    assert {w.processed for w in workers} == {30}  # three live workers own every third frame each
+    assert not any(w.rejects for w in workers), [dict(w.rejects) for w in workers]
 
 
 def test_bad_frames_are_counted_and_never_crash():
@@ -212,12 +219,18 @@ def test_zenoh_two_processes_split_and_takeover_within_1s(tmp_path, free_port):
     session = zenoh.open(ZenohSettings(listen=[endpoint], multicast=False).to_config())
     by_seq: dict[int, list[str]] = collections.defaultdict(list)
     seen_at: dict[int, float] = {}
-    lock = threading.Lock()
+    lock = threading.Condition()
 
     def on_det(sample):
         msg = decode(sample.payload.to_bytes(), Detections)
         with lock:
             by_seq[msg.frame_seq].append(msg.worker)
+            lock.notify_all()
+
+    def came_out(seqs, timeout_s=10.0) -> bool:
+        """Wait until every frame in ``seqs`` has detections; False if some still have none after ``timeout_s``."""
+        with lock:
+            return lock.wait_for(lambda: all(s in by_seq for s in seqs), timeout=timeout_s)
 
     sub = session.declare_subscriber(keys.detections(ROBOT), on_det)
     pub = session.declare_publisher(keys.rgb(ROBOT))
@@ -252,7 +265,7 @@ def test_zenoh_two_processes_split_and_takeover_within_1s(tmp_path, free_port):
                 time.sleep(period)
 
         send(50)
-        time.sleep(0.5)
+        came_out(range(50))  # the assert below names any frame that did not
         with lock:
             steady = {s: list(by_seq.get(s, [])) for s in range(50)}
         assert all(len(w) == 1 for w in steady.values()), {s: w for s, w in steady.items() if len(w) != 1}
@@ -262,7 +275,7 @@ def test_zenoh_two_processes_split_and_takeover_within_1s(tmp_path, free_port):
         t_kill = time.monotonic()
         first_after_kill = seq
         send(50)  # 2 s
-        time.sleep(0.5)
+        assert came_out([seq - 1]), "the survivor never processed the last frame"  # it works in order
         with lock:
             after = {s: list(by_seq.get(s, [])) for s in range(first_after_kill, seq)}
         missed = [s for s, w in after.items() if not w]
