@@ -7,26 +7,17 @@ import importlib.util
 import numpy as np
 import pytest
 
-from services.detect.backends import BUILTIN_CLASSES, BUILTIN_MODEL, BuiltinDetector
+from services.detect.backends import BUILTIN_CLASSES, BuiltinDetector
 from services.detect.dataset_io import DatasetWriter, read_dataset
 from services.detect.postprocess import PostParams, iou_matrix
-
-has_sim = importlib.util.find_spec("sim_bridge.dataset") is not None
-needs_sim = pytest.mark.skipif(not has_sim, reason="sim_bridge.dataset not available")
-needs_model = pytest.mark.skipif(not BUILTIN_MODEL.is_file(), reason="builtin model not trained yet")
+from services.detect.tools import EVAL_SEED, TRAIN_MIN_VISIBLE, export_dataset, scene_frames
 
 
 def _frames(n, seed):
-    from services.detect.tools import scene_frames
-
     return list(scene_frames(n, seed))
 
 
-@needs_sim
-@needs_model
 def test_builtin_finds_the_messenger_on_fresh_renders():
-    from services.detect.tools import EVAL_SEED
-
     det = BuiltinDetector(params=PostParams(conf_threshold=0.3))
     assert tuple(det.names[:3]) == BUILTIN_CLASSES
     hits = total = false_pos = 0
@@ -46,10 +37,7 @@ def test_builtin_finds_the_messenger_on_fresh_renders():
     assert false_pos <= max(2, total // 10), f"{false_pos} false messenger boxes"
 
 
-@needs_sim
 def test_export_dataset_writes_yolo_labels_that_match_the_renders(tmp_path):
-    from services.detect.tools import TRAIN_MIN_VISIBLE, export_dataset, scene_frames
-
     export_dataset(tmp_path / "ds", frames=4, seed=3)
     names, samples = read_dataset(tmp_path / "ds")
     assert names == list(BUILTIN_CLASSES)

@@ -19,9 +19,8 @@ from services.plan.service import builtin_testbed_map
 from shared.camera import map_to_robot
 from shared.maps import load_map
 from shared.messages import Goal, HumanCommand, TrackEstimate, decode, encode
-
-world_mod = pytest.importorskip("sim_bridge.world")
-World = world_mod.World
+from sim_bridge import world as world_mod
+from sim_bridge.world import World
 
 PERFECT_ODOMETRY = {"scale_error": 0.0, "heading_drift_deg_per_m": 0.0, "turn_scale_error": 0.0, "slip_std": 0.0,
                     "noise_dist_m_per_sqrt_m": 0.0, "noise_yaw_deg_per_sqrt_m": 0.0, "noise_yaw_deg_per_sqrt_rad": 0.0}

@@ -20,9 +20,7 @@ from services.pose.reader import CommandReader
 from services.pose.vocabulary import all_poses
 from shared.camera import intrinsics_from_fov
 from shared.messages import PoseLandmarks
-
-humans = pytest.importorskip("sim_bridge.humans", reason="simulator humans not available")
-render = pytest.importorskip("sim_bridge.render", reason="simulator renderer not available")
+from sim_bridge import humans, render
 
 CAMERA = intrinsics_from_fov(640, 480, hfov_deg=69.0, mount_height_m=1.0, tilt_down_rad=0.05)
 TRIALS = 6

@@ -117,7 +117,6 @@ def _zenoh_session(connect: str):
 
 
 def test_zenoh_domains_are_isolated():
-    pytest.importorskip("zenoh")
     from shared.service import ZenohTransport
     from sim_bridge.bridge import open_domain_sessions
 

@@ -1,4 +1,4 @@
-"""Box depth estimators against ground truth (synthetic ray-cast frames and, when present, the simulator's renderer)."""
+"""Box depth estimators against ground truth (synthetic ray-cast frames and the simulator's renderer)."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from services.track.depth import DepthParams, DepthUnavailable, box_depth, clip_
 from services.track.ground import GroundParams, ground_measurement
 from services.track.simulate import Scene, render_cylinder_depth
 from shared.camera import intrinsics_from_fov
+from sim_bridge import models, render
 
 INFO = intrinsics_from_fov(640, 480, 69.0, mount_height_m=0.9, tilt_down_rad=math.radians(15.0), has_depth=True)
 RADIUS, HEIGHT = 0.075, 0.2
@@ -110,8 +111,6 @@ def test_clip_box_partially_outside():
 
 def test_rendered_simulator_frames():
     """The simulator's own renderer (sim_bridge/render.py): messenger at 1, 2 and 4 m."""
-    render = pytest.importorskip("sim_bridge.render")
-    models = pytest.importorskip("sim_bridge.models")
     renderer = render.Renderer(INFO, render.RenderParams())
     rng = np.random.default_rng(0)
     for distance in (1.0, 2.0, 4.0):
