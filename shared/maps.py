@@ -1,10 +1,15 @@
-"""ROS map_server occupancy maps (YAML + PGM/PNG), loaded into numpy.
+"""ROS map_server occupancy maps (YAML + PGM/PNG), loaded into numpy, and the maps shipped with waggle.
 
 Follows the map_server conventions: ``image``, ``resolution`` [m/cell],
 ``origin`` [x, y, yaw] of the lower-left pixel, ``negate``,
 ``occupied_thresh``, ``free_thresh`` and ``mode`` (trinary, scale, raw).
 Row 0 of :attr:`OccupancyMap.grid` is the *bottom* of the map (y grows
 with the row index), unlike the image, whose first row is the top.
+
+``--map testbed`` (:data:`TESTBED`) names the simulator's testbed hall, shipped
+as an ordinary map_server map in ``shared/maps_data/`` (written by
+``python -m sim_bridge.export_map testbed shared/maps_data``; a test checks the
+shipped files still equal what the simulator's geometry gives).
 
 Examples
 --------
@@ -14,6 +19,8 @@ Examples
 (1, 0)
 >>> m.cell_to_world(1, 0)
 (1.25, 2.75)
+>>> load_testbed_map().grid.shape  # 15.4 m x 6.4 m at 0.05 m/cell
+(128, 308)
 """
 
 from __future__ import annotations
@@ -29,6 +36,12 @@ import yaml
 FREE = 0
 OCCUPIED = 100
 UNKNOWN = -1
+
+#: ``--map`` name of the simulator's testbed hall (its map file is :data:`TESTBED_MAP`).
+TESTBED = "testbed"
+#: Maps shipped inside the package (installed as package data).
+MAPS_DATA = Path(__file__).with_name("maps_data")
+TESTBED_MAP = MAPS_DATA / "testbed.yaml"
 
 
 class MapError(ValueError):
@@ -169,3 +182,61 @@ def load_map(yaml_path: str | os.PathLike) -> OccupancyMap:
             grid[between] = np.clip(np.rint(scaled[between]), 1, 99).astype(np.int8)
     return OccupancyMap(grid=grid, resolution=resolution, origin_x=origin_x, origin_y=origin_y,
                         origin_yaw=origin_yaw, source=str(path))
+
+
+def load_testbed_map() -> OccupancyMap:
+    """The simulator's testbed hall from the shipped :data:`TESTBED_MAP`; its ``source`` is "testbed"."""
+    occupancy = load_map(TESTBED_MAP)
+    occupancy.source = TESTBED
+    return occupancy
+
+
+def load_any_map(spec: str | os.PathLike) -> OccupancyMap:
+    """A map_server YAML path, or ``testbed`` (:func:`load_testbed_map`). Raises :class:`MapError` naming the
+    file and field."""
+    return load_testbed_map() if str(spec) == TESTBED else load_map(spec)
+
+
+#: map_saver's grey levels: free 254, occupied 0, unknown 205 (trinary, negate 0).
+_PGM_LEVELS = {FREE: 254, OCCUPIED: 0, UNKNOWN: 205}
+
+
+def save_map(occupancy: OccupancyMap, yaml_path: str | os.PathLike, comment: str = "") -> Path:
+    """Write ``occupancy`` as a map_server map: ``<name>.yaml`` and a binary ``<name>.pgm`` beside it.
+
+    Trinary only (every cell FREE, OCCUPIED or UNKNOWN), as ROS's map_saver
+    writes it; :func:`load_map` reads it back cell for cell. The bytes depend
+    only on the map (and ``comment``, written as ``#`` lines at the top of the
+    YAML), so a regenerated file can be compared with a shipped one. Returns
+    the YAML path.
+
+    >>> import tempfile
+    >>> grid = np.array([[0, 100, -1]], dtype=np.int8)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     back = load_map(save_map(OccupancyMap(grid, resolution=0.5, origin_x=-1.0), Path(d) / "m.yaml"))
+    >>> back.grid.tolist(), back.origin_x
+    ([[0, 100, -1]], -1.0)
+    """
+    yaml_path = Path(yaml_path)
+    grid = np.asarray(occupancy.grid)
+    if not np.isin(grid, list(_PGM_LEVELS)).all():
+        raise ValueError(f"{yaml_path}: only trinary maps (cells 0, 100, -1) can be saved")
+    pixels = np.full(grid.shape, _PGM_LEVELS[UNKNOWN], dtype=np.uint8)
+    pixels[grid == FREE] = _PGM_LEVELS[FREE]
+    pixels[grid == OCCUPIED] = _PGM_LEVELS[OCCUPIED]
+    pixels = pixels[::-1]  # grid row 0 is the bottom of the map, image row 0 the top
+    image_path = yaml_path.with_suffix(".pgm")
+    header = f"P5\n{grid.shape[1]} {grid.shape[0]}\n255\n".encode("ascii")
+    image_path.write_bytes(header + np.ascontiguousarray(pixels).tobytes())
+    origin = ", ".join(repr(float(v)) for v in (occupancy.origin_x, occupancy.origin_y, occupancy.origin_yaw))
+    lines = [f"# {line}" for line in comment.splitlines()] + [
+        f"image: {image_path.name}",
+        "mode: trinary",
+        f"resolution: {float(occupancy.resolution)!r}",  # repr: the shortest text that reads back exactly
+        f"origin: [{origin}]",
+        "negate: 0",
+        "occupied_thresh: 0.65",
+        "free_thresh: 0.196",
+    ]
+    yaml_path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return yaml_path
