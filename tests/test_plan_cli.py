@@ -13,10 +13,12 @@ import cv2
 import pytest
 
 from services.plan import astar, behaviour, costmap, dwa, follow, navigate
+from services.plan import cli as plan_cli
 from services.plan import service as plan_service
 from services.plan.bench import default_map_path
 from services.plan.service import PlanService, main
 from shared import cli, keys
+from shared.maps import load_testbed_map
 from shared.messages import (
     BehaviourState,
     Classification,
@@ -33,7 +35,7 @@ from shared.service import InProcessBus
 from tests.examples import assert_examples_pass
 
 
-@pytest.mark.parametrize("module", [costmap, astar, dwa, follow, navigate, behaviour, plan_service])
+@pytest.mark.parametrize("module", [costmap, astar, dwa, follow, navigate, behaviour, plan_cli])
 def test_doctests(module):
     # pytest's testpaths do not collect services/, so the examples in the docstrings are run here.
     assert_examples_pass(module)
@@ -132,7 +134,7 @@ def test_cli_malformed_map_names_file_and_field(capsys, tmp_path):
 class Harness:
     def __init__(self):
         self.bus = InProcessBus()
-        self.svc = PlanService(self.bus.transport(), "pkg", plan_service.builtin_testbed_map(),
+        self.svc = PlanService(self.bus.transport(), "pkg", load_testbed_map(),
                                plan_service.BehaviourParams(start_pose=(2.0, 3.0, 0.0)), worker="w0")
         self.io = self.bus.transport()
         self.cmds: list[CmdVel] = []
@@ -278,7 +280,7 @@ def test_messenger_role_never_drives_but_enforces_the_stop():
     from shared.messages import GestureProgress
 
     bus = InProcessBus()
-    svc = PlanService(bus.transport(), "messenger", plan_service.builtin_testbed_map(), role="messenger", worker="w")
+    svc = PlanService(bus.transport(), "messenger", load_testbed_map(), role="messenger", worker="w")
     io = bus.transport()
     cmds, states = [], []
     io.subscribe(keys.cmd_vel("messenger"), lambda k, p: cmds.append(decode(p, CmdVel)))

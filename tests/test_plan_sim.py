@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 
 from services.plan.behaviour import Behaviour, BehaviourParams
-from services.plan.service import builtin_testbed_map
 from shared.camera import map_to_robot
-from shared.maps import load_map
+from shared.maps import load_map, load_testbed_map
 from shared.messages import Goal, HumanCommand, TrackEstimate, decode, encode
 
 world_mod = pytest.importorskip("sim_bridge.world")
@@ -121,7 +120,7 @@ def test_testbed_scenario_past_the_messenger_and_a_walking_human(seed):
     scenario = yaml.safe_load(example_path("testbed").read_text())
     scenario["robots"][0]["odometry"] = PERFECT_ODOMETRY
     world = World.from_scenario(scenario, seed=seed)
-    b = Behaviour(builtin_testbed_map(), BehaviourParams(start_pose=world.spawn_pose("package")))
+    b = Behaviour(load_testbed_map(), BehaviourParams(start_pose=world.spawn_pose("package")))
     loop = SimLoop(world, b)
     loop.control()
     assert b.on_goal(Goal(x=12.0, y=4.3), world.time), b.detail
@@ -135,7 +134,7 @@ def test_testbed_scenario_past_the_messenger_and_a_walking_human(seed):
 def test_emergency_stop_from_full_speed_within_0_2_s_in_the_simulator():
     world = World.from_scenario({"robots": [{"name": "package", "kind": "package", "pose": [1.0, 3.0, 0],
                                              "odometry": PERFECT_ODOMETRY}]}, seed=5)
-    b = Behaviour(builtin_testbed_map(), BehaviourParams(start_pose=world.spawn_pose("package")))
+    b = Behaviour(load_testbed_map(), BehaviourParams(start_pose=world.spawn_pose("package")))
     loop = SimLoop(world, b)
     loop.control()
     assert b.on_goal(Goal(x=13.5, y=3.0), world.time), b.detail
@@ -171,7 +170,7 @@ def test_following_a_walking_human_in_the_simulator():
                                {"t": 32.0, "x": 11.8, "y": 3.6}]}],
     }
     world = World.from_scenario(scenario, seed=11)
-    b = Behaviour(builtin_testbed_map(), BehaviourParams(start_pose=world.spawn_pose("package")))
+    b = Behaviour(load_testbed_map(), BehaviourParams(start_pose=world.spawn_pose("package")))
     loop = SimLoop(world, b)
     loop.control()
     assert b.on_command(HumanCommand(command="follow_me", confidence=0.9, human="alice"), world.time)
@@ -205,7 +204,7 @@ def test_service_e_stop_through_the_bus_within_0_2_s():
     world = World.from_scenario({"robots": [{"name": "package", "kind": "package", "pose": [1.0, 3.0, 0],
                                              "odometry": PERFECT_ODOMETRY}]}, seed=2)
     bus = InProcessBus()
-    svc = PlanService(bus.transport(), "package", builtin_testbed_map(),
+    svc = PlanService(bus.transport(), "package", load_testbed_map(),
                       BehaviourParams(start_pose=world.spawn_pose("package")), worker="t")
     bridge = bus.transport()
     applied = []
