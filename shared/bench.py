@@ -16,7 +16,7 @@ import time
 #: name -> (module with main(argv) -> int, what it measures)
 BENCHMARKS: dict[str, tuple[str, str]] = {
     "render": ("sim_bridge.bench", "simulator RGB-D render ms/frame (640x480)"),
-    "detect": ("services.detect.bench", "builtin detector ms/frame (640x480)"),
+    "detect": ("sim_bridge.checks.detect_bench", "builtin detector ms/frame (640x480)"),
     "track": ("services.track.bench", "frame-in to track-estimate-out latency through zenoh"),
     "plan": ("services.plan.bench", "A* corner to corner on depot.yaml, one DWA step"),
     "pose": ("services.pose.bench", "MediaPipe pose frames/s (640x480)"),

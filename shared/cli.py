@@ -27,7 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "up": ("shared.supervisor", "run a robot's services as supervised local processes"),
     "demo": ("sim_bridge.demo", "run the whole simulated mission end to end (the main job)"),
     "eval": ("sim_bridge.evaluation", "reproduce and beat the paper's experiment (Table 2)"),
-    "detector": ("services.detect.tools", "train / evaluate / export the builtin detector"),
+    "detector": ("sim_bridge.detector", "train / evaluate / export the builtin detector"),
     "bench": ("shared.bench", "run the speed benchmarks and print their figures"),
 }
 

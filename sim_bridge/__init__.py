@@ -15,6 +15,9 @@ Modules
 * :mod:`sim_bridge.topview` -- top-view PNG, MP4/GIF, camera frame dumps.
 * :mod:`sim_bridge.dataset` -- random rendered frames for detector training.
 * :mod:`sim_bridge.bench` -- the render/physics benchmark (``waggle bench render``).
+* :mod:`sim_bridge.detector` -- ``waggle detector train|eval|export-dataset`` on rendered frames.
+* :mod:`sim_bridge.export_map` -- the testbed as the map file the robots plan on (shared/maps_data).
+* :mod:`sim_bridge.checks` -- checks and benchmarks of the services that need the simulator.
 
 Quick start (in process, no network)::
 

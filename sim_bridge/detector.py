@@ -1,10 +1,14 @@
 """``waggle detector``: export a training set, train the builtin model, evaluate any backend.
 
+The frames are the simulator's random scenes (:func:`sim_bridge.dataset.random_scene_frames`); writing
+them as a dataset and scoring a detector on them is :mod:`services.detect.tools`, training on a YOLO
+folder :mod:`services.detect.train`, neither of which needs the simulator.
+
 Subcommands
 -----------
 ``export-dataset --out DIR [--frames N] [--seed S]``
-    Render simulator frames (:func:`sim_bridge.dataset.random_scene_frames`)
-    and write them as a YOLO/Darknet dataset (see :mod:`services.detect.dataset_io`).
+    Render simulator frames and write them as a YOLO/Darknet dataset
+    (see :mod:`services.detect.dataset_io`).
 ``train [--data DIR | --frames N --seed S] [--out FILE.onnx] [--max-minutes M]``
     Train the builtin network on a YOLO dataset (``--data``: yours, e.g.
     labelled photos; default: export fresh renders first) and export ONNX
@@ -21,14 +25,14 @@ import argparse
 import os
 import sys
 import tempfile
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
-from services.detect.backends import BUILTIN_CLASSES, BUILTIN_MODEL, ModelLoadError
-from services.detect.dataset_io import DatasetError, DatasetWriter
+from services.detect.backends import BUILTIN_MODEL, ModelLoadError
+from services.detect.dataset_io import DatasetError
+from services.detect.tools import EVAL_MIN_VISIBLE, TRAIN_MIN_VISIBLE, Frame, box_tuple, evaluate, write_dataset
 
 #: Seeds: training renders use TRAIN_SEED.., evaluation EVAL_SEED (disjoint scenes).
 TRAIN_SEED = 1
@@ -40,37 +44,13 @@ def _fail(prog: str, text: str) -> int:
     return 2
 
 
-#: Training labels keep objects at least this visible (less is a sliver behind a crate).
-TRAIN_MIN_VISIBLE = 0.15
-#: Evaluation counts objects at least this visible; less visible ones are "difficult" (VOC): ignored.
-EVAL_MIN_VISIBLE = 0.3
-
-GtTuple = tuple[str, float, float, float, float, float]
-
-
-def box_tuple(box) -> GtTuple:
-    """(label, x1, y1, x2, y2, visible_fraction) from a ground-truth box object or tuple."""
-    if isinstance(box, (tuple, list)):
-        label, x1, y1, x2, y2 = box[:5]
-        visible = box[5] if len(box) > 5 else 1.0
-        return str(label), float(x1), float(y1), float(x2), float(y2), float(visible)
-    return (str(box.label), float(box.x1), float(box.y1), float(box.x2), float(box.y2),
-            float(getattr(box, "visible_fraction", 1.0)))
-
-
-def scene_frames(n: int, seed: int, **kwargs) -> Iterator[tuple[np.ndarray, list[GtTuple]]]:
+def scene_frames(n: int, seed: int, **kwargs) -> Iterator[Frame]:
     """(rgb, boxes) from the simulator's random scenes (``sim_bridge.dataset``): poses 0.8-6 m,
-    crates as occluders, colour/light jitter; boxes as :func:`box_tuple`."""
+    crates as occluders, colour/light jitter; boxes as :func:`services.detect.tools.box_tuple`."""
     from sim_bridge.dataset import random_scene_frames
 
     for rgb, _depth, boxes in random_scene_frames(n, seed, **kwargs):
         yield rgb, [box_tuple(b) for b in boxes]
-
-
-def _progress_line(done: int, total: int, t0: float, what: str) -> str:
-    elapsed = time.monotonic() - t0
-    eta = elapsed / max(done, 1) * (total - done)
-    return f"{what} {done}/{total} ({done / max(elapsed, 1e-9):.1f}/s, ETA {int(eta) // 60}:{int(eta) % 60:02d})"
 
 
 def export_dataset(out: Path, frames: int, seed: int, valid_fraction: float = 0.0, every: int = 200,
@@ -79,20 +59,7 @@ def export_dataset(out: Path, frames: int, seed: int, valid_fraction: float = 0.
 
     Objects less visible than ``min_visible`` get no label line.
     """
-    writer = DatasetWriter(out, BUILTIN_CLASSES)
-    t0 = time.monotonic()
-    counts = dict.fromkeys(BUILTIN_CLASSES, 0)
-    for k, (rgb, boxes) in enumerate(scene_frames(frames, seed)):
-        boxes = [b[:5] for b in boxes if b[5] >= min_visible]
-        writer.add(rgb, boxes)
-        for label, *_ in boxes:
-            if label in counts:
-                counts[label] += 1
-        if (k + 1) % every == 0 or k + 1 == frames:
-            print(_progress_line(k + 1, frames, t0, "rendered"), flush=True)
-    data = writer.finish(valid_fraction)
-    print(f"wrote {len(writer.stems)} images to {out} (objects: {counts}); index {data}", flush=True)
-    return data
+    return write_dataset(out, scene_frames(frames, seed), frames, valid_fraction, every, min_visible, "rendered")
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -123,31 +90,6 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def evaluate(detector, frames: int, seed: int, every: int = 100, min_visible: float = EVAL_MIN_VISIBLE) -> dict:
-    """AP50 per class of ``detector`` on ``frames`` fresh renders; also the inference times [ms].
-
-    ``ap``: objects less visible than ``min_visible`` are difficult (ignored:
-    neither a miss nor, when detected, a false positive); ``ap_all``: every
-    object counts.
-    """
-    from services.detect.metrics import ap_per_class
-
-    dets, gts, times = [], [], []
-    t0 = time.monotonic()
-    for k, (rgb, boxes) in enumerate(scene_frames(frames, seed)):
-        t = time.perf_counter()
-        found = detector.detect(rgb)
-        times.append((time.perf_counter() - t) * 1000.0)
-        dets.append([(b.label, b.score, (b.x1, b.y1, b.x2, b.y2)) for b in found])
-        gts.append([(label, (x1, y1, x2, y2), visible < min_visible) for label, x1, y1, x2, y2, visible in boxes])
-        if (k + 1) % every == 0 or k + 1 == frames:
-            print(_progress_line(k + 1, frames, t0, "evaluated"), flush=True)
-    classes = [c for c in detector.names if c in BUILTIN_CLASSES] or list(detector.names)
-    every_box = [[(label, box, False) for label, box, _ in frame] for frame in gts]
-    return {"ap": ap_per_class(dets, gts, classes), "ap_all": ap_per_class(dets, every_box, classes),
-            "ms": np.asarray(times), "frames": len(gts)}
-
-
 def cmd_eval(args: argparse.Namespace) -> int:
     from services.detect.metrics import format_table
     from services.detect.service import detector_from_args
@@ -158,7 +100,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         return _fail("waggle detector eval", str(exc))
     print(f"evaluating {detector.describe()} on {args.frames} fresh simulator frames (seed {args.seed}, "
           f"conf >= {args.conf})", flush=True)
-    result = evaluate(detector, args.frames, args.seed)
+    result = evaluate(detector, scene_frames(args.frames, args.seed), args.frames)
     print()
     print(f"AP50 on {result['frames']} fresh simulator frames, seed {args.seed} (training renders use seed "
           f"{TRAIN_SEED}); objects less than {EVAL_MIN_VISIBLE:.0%} visible are 'difficult' (ignored, VOC rule):")
@@ -169,7 +111,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     ms = result["ms"]
     print(f"detect() during eval at conf >= {args.conf} (AP needs the whole precision/recall curve, so NMS sees "
           f"many weak boxes): median {np.median(ms):.2f} ms, p90 {np.percentile(ms, 90):.2f} ms, load average "
-          f"{os.getloadavg()[0]:.1f}; the speed figure is services/detect/bench.py's")
+          f"{os.getloadavg()[0]:.1f}; the speed figure is sim_bridge/checks/detect_bench.py's")
     if args.require_messenger_ap is not None:
         ap = result["ap"].get("messenger")
         if ap is None or not ap.ap >= args.require_messenger_ap:

@@ -1,6 +1,6 @@
 """Regression on traces recorded from the simulator pipeline (tests/data/traces/sim).
 
-Recorded with ``python -m services.decode.capture_sim tests/data/traces/sim --seed 5`` (rendered depth,
+Recorded with ``python -m sim_bridge.checks.decode_capture_sim tests/data/traces/sim --seed 5`` (rendered depth,
 ground-truth boxes, Kalman track, segmentation; 15 Hz camera). Each ``.json`` holds the case: intended
 shape, θ and speed, the segment window and the observer pose.
 """
@@ -57,6 +57,6 @@ def test_recorded_triangles_decode_theta_and_duration():
         e_t.append(d.duration_s - float(geometry.triangle_duration_s(meta["speed_m_s"])))
         assert d.duration_method == "motion" and math.isfinite(d.goal_x)
     assert len(e_fit) >= 10
-    # the messenger's own odometry error (about 1.4 deg RMS, services.dance.sim_check) is included
+    # the messenger's own odometry error (about 1.4 deg RMS, sim_bridge.checks.dance_sim_check) is included
     assert geometry.rmse(e_fit) < 1.6 and geometry.rmse(e_paper) < 1.6
     assert geometry.rmse(e_t) < 0.2 and abs(np.mean(e_t)) < 0.1

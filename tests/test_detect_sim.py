@@ -17,7 +17,7 @@ needs_model = pytest.mark.skipif(not BUILTIN_MODEL.is_file(), reason="builtin mo
 
 
 def _frames(n, seed):
-    from services.detect.tools import scene_frames
+    from sim_bridge.detector import scene_frames
 
     return list(scene_frames(n, seed))
 
@@ -25,7 +25,7 @@ def _frames(n, seed):
 @needs_sim
 @needs_model
 def test_builtin_finds_the_messenger_on_fresh_renders():
-    from services.detect.tools import EVAL_SEED
+    from sim_bridge.detector import EVAL_SEED
 
     det = BuiltinDetector(params=PostParams(conf_threshold=0.3))
     assert tuple(det.names[:3]) == BUILTIN_CLASSES
@@ -48,7 +48,8 @@ def test_builtin_finds_the_messenger_on_fresh_renders():
 
 @needs_sim
 def test_export_dataset_writes_yolo_labels_that_match_the_renders(tmp_path):
-    from services.detect.tools import TRAIN_MIN_VISIBLE, export_dataset, scene_frames
+    from services.detect.tools import TRAIN_MIN_VISIBLE
+    from sim_bridge.detector import export_dataset, scene_frames
 
     export_dataset(tmp_path / "ds", frames=4, seed=3)
     names, samples = read_dataset(tmp_path / "ds")

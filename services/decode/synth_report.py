@@ -15,7 +15,7 @@
 Sections 1–4 are not the simulator evaluation (``waggle eval``): those traces
 come from the synthetic model, not from rendered RGB-D through detect and
 track. Section 5 reads traces recorded from the simulator pipeline
-(``python -m services.decode.capture_sim``, stored in tests/data/traces/sim).
+(``python -m sim_bridge.checks.decode_capture_sim``, stored in tests/data/traces/sim).
 """
 
 from __future__ import annotations
@@ -151,7 +151,7 @@ def report(seed: int, per_shape: int, out=sys.stdout) -> None:
 
 
 def report_recorded(directory: Path, out=sys.stdout) -> None:
-    """Section 5: traces recorded from the simulator pipeline (``services.decode.capture_sim``)."""
+    """Section 5: traces recorded from the simulator pipeline (``sim_bridge.checks.decode_capture_sim``)."""
     import json
 
     from services.classify.trace_io import read_trace

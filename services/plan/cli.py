@@ -140,3 +140,7 @@ def main(argv: list[str]) -> int:
         print(f"waggle plan: invalid: {result.reason}", file=sys.stderr)
         return 2
     return 0 if result.ok else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main(sys.argv[1:]))

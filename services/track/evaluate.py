@@ -1,7 +1,7 @@
 """Accuracy of gesture timing: eq. 1's T recovered by the segmenter on many simulated triangles.
 
 ``python -m services.track.evaluate [--trials N] [--distance M ...] [--noise-scale S]``
-``python -m services.track.evaluate --depth`` (box depth on the simulator's rendered frames instead)
+(box depth on the simulator's rendered frames: ``python -m sim_bridge.checks.track_depth_report``)
 
 For each of the paper's speeds (0.05, 0.08, 0.1, 0.2 m/s) and each observer
 distance, it simulates ``--trials`` triangles with the paper's profile (a
@@ -60,57 +60,18 @@ def one_trial(v_m_s: float, distance_m: float, rng: np.random.Generator, noise_s
     return gestures[0].duration_s - (t1 - t0)
 
 
-def depth_report(frames: int = 20) -> int:
-    """Robust vs the paper's mean on the simulator's rendered frames (sim_bridge.render): ground error and jitter."""
-    try:
-        from sim_bridge import models, render
-    except ImportError as exc:  # pragma: no cover - the simulator is part of the repo
-        print(f"simulator renderer not available: {exc}", file=sys.stderr)
-        return 1
-    from services.track.depth import DepthParams, box_depth
-    from services.track.ground import GroundParams, ground_measurement
-    from shared.camera import intrinsics_from_fov
-
-    info = intrinsics_from_fov(640, 480, 69.0, mount_height_m=0.9, tilt_down_rad=math.radians(15.0), has_depth=True)
-    renderer = render.Renderer(info, render.RenderParams())
-    radius = GroundParams().radius_for("messenger")
-    rng = np.random.default_rng(0)
-    print(f"messenger on sim_bridge.render frames (640x480, D435 noise), {frames} frames per pose; "
-          "ground error = |estimated - true centre|, jitter = frame-to-frame std of the estimate")
-    print(f"{'dist':>5} {'lat':>5} {'yaw':>5} | {'robust err':>10} {'jitter':>7} | {'mean err':>8} {'jitter':>7} [m]")
-    for distance in (1.0, 2.0, 3.0, 4.0):
-        for lateral, yaw in ((0.0, math.pi), (0.3, math.pi / 2), (-0.4, 0.7)):
-            faces = models.robot_faces("messenger").transformed(distance, lateral, yaw, obj=1)
-            obj = render.DynamicObject("messenger", "m", faces, centre=(distance, lateral, 0.1))
-            got = {"robust": [], "mean": []}
-            for _ in range(frames):
-                frame = renderer.render((0.0, 0.0, 0.0), [obj], rng=rng)
-                b = next(b for b in frame.boxes if b.label == "messenger")
-                for method in got:
-                    est = box_depth(frame.depth_mm, (b.x1, b.y1, b.x2, b.y2), DepthParams(method=method))
-                    m = ground_measurement(est.u_px, est.v_px, est.z_m, info, radius)
-                    got[method].append((m.x_m, m.y_m))
-            cells = []
-            for method in ("robust", "mean"):
-                xy = np.array(got[method])
-                err = float(np.mean(np.hypot(xy[:, 0] - distance, xy[:, 1] - lateral)))
-                jitter = float(np.sqrt(np.sum(xy.var(axis=0))))
-                cells.append(f"{err:>{10 if method == 'robust' else 8}.4f} {jitter:>7.4f}")
-            print(f"{distance:>5.1f} {lateral:>5.1f} {yaw:>5.2f} | {cells[0]} | {cells[1]}", flush=True)
-    return 0
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m services.track.evaluate", description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=20, help="triangles per speed and distance (default 20)")
     parser.add_argument("--distance", type=float, nargs="+", default=[1.5, 2.0, 3.0], help="observer distances [m]")
     parser.add_argument("--noise-scale", type=float, default=1.0, help="multiplier on the D435 depth noise")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--depth", action="store_true",
-                        help="instead: robust vs mean box depth on the simulator's rendered frames")
+    parser.add_argument("--depth", action="store_true", help=argparse.SUPPRESS)  # moved: see below
     args = parser.parse_args(argv)
-    if args.depth:
-        return depth_report()
+    if args.depth:  # the rendered-frame report needs the simulator, so it lives beside it now
+        print("python -m services.track.evaluate: --depth moved to python -m sim_bridge.checks.track_depth_report",
+              file=sys.stderr)
+        return 2
     if args.trials < 1 or any(not 0.3 <= d <= 8.0 for d in args.distance) or args.noise_scale < 0:
         parser.error("need --trials >= 1, distances in [0.3, 8] m and --noise-scale >= 0")
     rng = np.random.default_rng(args.seed)

@@ -48,7 +48,8 @@ def _default_radii() -> dict[str, float]:
     # Distance from the visible near surface to the target's centre [m].
     # messenger: TurtleBot3 Burger-sized box 0.138 m long x 0.178 m wide (0.069 head-on, 0.089 side-on), but
     # the median of the box's inner region also takes its lidar and mast, nearer its centre: 0.06 m puts the
-    # estimate on the centre of the simulator's messenger within 1-2 cm at 1-4 m (evaluate --depth);
+    # estimate on the centre of the simulator's messenger within 1-2 cm at 1-4 m
+    # (python -m sim_bridge.checks.track_depth_report);
     # package_robot: TurtleBot2 (r = 0.177 m); person: a torso's half depth.
     return {"messenger": 0.06, "package_robot": 0.177, "person": 0.12}
 

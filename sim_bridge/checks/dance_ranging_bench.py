@@ -1,6 +1,6 @@
 """How well the messenger ranges the package robot it approaches, from its camera's detection boxes.
 
-    python -m services.dance.ranging_bench [--frames 5] [--seed 0]
+    python -m sim_bridge.checks.dance_ranging_bench [--frames 5] [--seed 0]
 
 The messenger has no depth camera; its camera sits 0.22 m above the floor. It renders the messenger's view
 of the package robot in the simulator at stand-off distances around 2.5 m (several offsets and package

@@ -1,6 +1,6 @@
 """Check the messenger's triangles in the pymunk world (noisy odometry, TurtleBot3 limits), no cameras.
 
-``python -m services.dance.sim_check [--control-hz 60] [--seed 0]`` drives :class:`DanceController`
+``python -m sim_bridge.checks.dance_sim_check [--control-hz 60] [--seed 0]`` drives :class:`DanceController`
 in :class:`sim_bridge.world.World` (the ``waggle eval`` scenario: observer and messenger 2.5 m apart,
 head-on) for 6 directions × 2 speeds and prints, per case and as RMS, the direction of the triangle
 *really drawn* (true poses, observer frame; :func:`services.decode.decoder.fit_triangle`) against the
@@ -62,7 +62,8 @@ def run(control_hz: float, seed: int, params: DanceParams | None = None, out=sys
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m services.dance.sim_check", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m sim_bridge.checks.dance_sim_check",
+                                     description=__doc__.splitlines()[0])
     parser.add_argument("--control-hz", type=float, default=60.0)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)

@@ -1,6 +1,6 @@
 """Record GestureTraces from the simulator pipeline, for calibration and regression tests.
 
-``python -m services.decode.capture_sim OUT_DIR [--seed N] [--directions N] [--shape-trials N]``
+``python -m sim_bridge.checks.decode_capture_sim OUT_DIR [--seed N] [--directions N] [--shape-trials N]``
 runs cases of ``waggle eval`` (:func:`sim_bridge.evaluation.run_case`: rendered RGB-D, ground-truth
 boxes, Kalman track, segmentation; 15 Hz camera, 60 Hz control) and writes, per case,
 ``<shape>_<index>.csv`` (t,x,y, observer frame) and ``<shape>_<index>.json`` (the case, the segment
@@ -71,7 +71,8 @@ def capture(out: Path, seed: int, directions: int, shape_trials: int) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m services.decode.capture_sim", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m sim_bridge.checks.decode_capture_sim",
+                                     description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path)
     parser.add_argument("--seed", type=int, default=5)
     parser.add_argument("--directions", type=int, default=16, help="direction cases drawn from the 64")

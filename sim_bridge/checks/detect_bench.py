@@ -1,6 +1,6 @@
 """Speed of the builtin detector: ms per 640x480 frame, and throughput with N worker processes.
 
-``python -m services.detect.bench`` prints
+``python -m sim_bridge.checks.detect_bench`` (``waggle bench detect``) prints
 
 1. the median (and p90) time of ``BuiltinDetector.detect`` on 640x480
    simulator frames, everything included (letterbox, inference, decode, NMS),
@@ -31,7 +31,7 @@ from services.detect.postprocess import PostParams
 def bench_frames(n: int, seed: int) -> list[np.ndarray]:
     """Simulator frames if the renderer is there, else (said so) noise frames."""
     try:
-        from services.detect.tools import scene_frames
+        from sim_bridge.detector import scene_frames
 
         return [rgb for rgb, _ in scene_frames(n, seed)]
     except ImportError as exc:
@@ -122,7 +122,8 @@ def scaling(n_workers: int, frames: list[np.ndarray], seconds: float, rate_hz: f
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m services.detect.bench", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m sim_bridge.checks.detect_bench",
+                                     description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=300, help="timed calls (default 300)")
     parser.add_argument("--frames", type=int, default=30, help="distinct simulator frames to cycle over")
     parser.add_argument("--seed", type=int, default=777)
