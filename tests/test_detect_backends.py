@@ -257,6 +257,6 @@ def test_tiny_images_of_odd_sizes_work(tmp_path):
 # ---------------------------------------------------------------- the modules' own examples
 
 
-@pytest.mark.parametrize("module", ["postprocess", "backends", "share", "dataset_io", "metrics"])
+@pytest.mark.parametrize("module", ["postprocess", "backends", "share", "dataset_io", "metrics", "tools"])
 def test_module_doctests(module):
     assert_examples_pass(f"services.detect.{module}", require_examples=module != "backends")
