@@ -26,8 +26,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("sim_bridge.cli", "run the pymunk simulator bridge for a scenario"),
     "up": ("shared.supervisor", "run a robot's services as supervised local processes"),
     "demo": ("sim_bridge.demo", "run the whole simulated mission end to end (the main job)"),
-    "eval": ("sim_bridge.evaluation", "reproduce and beat the paper's experiment (Table 2)"),
-    "detector": ("services.detect.tools", "train / evaluate / export the builtin detector"),
+    "eval": ("sim_bridge.evaluation.cli", "reproduce and beat the paper's experiment (Table 2)"),
+    "detector": ("sim_bridge.detector", "train / evaluate / export the builtin detector"),
     "bench": ("shared.bench", "run the speed benchmarks and print their figures"),
 }
 

@@ -10,7 +10,8 @@ import pytest
 from services.detect.backends import BUILTIN_CLASSES, BuiltinDetector
 from services.detect.dataset_io import DatasetWriter, read_dataset
 from services.detect.postprocess import PostParams, iou_matrix
-from services.detect.tools import EVAL_SEED, TRAIN_MIN_VISIBLE, export_dataset, scene_frames
+from services.detect.tools import TRAIN_MIN_VISIBLE
+from sim_bridge.detector import EVAL_SEED, export_dataset, scene_frames
 
 
 def _frames(n, seed):
