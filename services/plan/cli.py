@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from shared.args import ArgumentParser
 from shared.maps import MapError, OccupancyMap, load_any_map
 
 from .astar import PlanResult, plan_path
@@ -37,7 +38,7 @@ class CliError(Exception):
     """Bad command-line input: printed as one line, exit status 2."""
 
 
-class _OneLineParser(argparse.ArgumentParser):
+class _OneLineParser(ArgumentParser):  # points of any sign: --from -12,-23.5
     def error(self, message: str):  # noqa: D401 - argparse API
         raise CliError(message)
 
