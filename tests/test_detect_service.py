@@ -19,6 +19,7 @@ from services.detect.postprocess import PostParams, check_rgb
 from services.detect.service import DetectService, main
 from shared import keys
 from shared.messages import Box, Detections, Image, decode, encode
+from shared.procs import stop_process
 from shared.service import InProcessBus
 
 ROBOT = "r1"
@@ -275,11 +276,7 @@ def test_zenoh_two_processes_split_and_takeover_within_1s(tmp_path, free_port):
             if p.poll() is None:
                 p.send_signal(signal.SIGTERM)
         for p in procs.values():
-            try:
-                p.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5.0)
+            stop_process(p, grace_s=5.0, signum=None)
         for f in logs.values():
             f.close()
         sub.undeclare()

@@ -18,6 +18,7 @@ import pytest
 
 from shared import keys
 from shared.messages import GestureTrace, Goal, decode, encode
+from shared.procs import stop_process
 from shared.service import ZenohTransport, open_session
 from shared.zenoh_config import ZenohSettings
 
@@ -68,9 +69,7 @@ def two_services(free_port):
         yield endpoint, procs
     finally:
         for p in procs:
-            if p.poll() is None:
-                p.kill()
-            p.wait(timeout=5)
+            stop_process(p, grace_s=5.0)
 
 
 def test_two_services_pass_a_message_and_report_status(two_services):

@@ -29,6 +29,7 @@ from shared.messages import (
     decode,
     encode,
 )
+from shared.procs import stop_process
 from shared.service import InProcessBus
 from tests.examples import assert_examples_pass
 
@@ -223,9 +224,7 @@ def test_service_process_starts_and_stops_on_sigterm(free_port):
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=10) == 0
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(timeout=5)
+        stop_process(proc, grace_s=5.0)
 
 
 def test_service_follows_a_box_when_there_is_no_depth():

@@ -14,6 +14,7 @@ from services.pose.skeleton import human_landmarks
 from shared import keys
 from shared.camera import intrinsics_from_fov
 from shared.messages import HumanCommand, Image, Odometry, PoseLandmarks, decode, encode
+from shared.procs import stop_process
 from shared.service import InProcessBus
 
 ROBOT = "messenger"
@@ -230,12 +231,7 @@ def test_zenoh_process_end_to_end(free_port):
                 time.sleep(0.05)
             assert any(s.rejected.get("bad PoseLandmarks", 0) >= 1 for s in statuses), "bad landmarks not in the status"
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
+        stop_process(proc, grace_s=5.0)
     assert proc.returncode == 0, proc.stderr.read().decode()[-2000:]
 
 

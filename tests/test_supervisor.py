@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from shared.cli import COMMANDS
+from shared.procs import stop_process
 from shared.supervisor import (
     BackoffPolicy,
     ComposeError,
@@ -252,7 +253,7 @@ def test_sigterm_is_forwarded_and_shutdown_is_clean(tmp_path):
         out, _ = proc.communicate(timeout=15.0)
     finally:
         if proc.poll() is None:
-            proc.kill()
+            stop_process(proc, grace_s=5.0)
             proc.communicate()
     assert proc.returncode == 0, out.decode(errors="replace")
     assert stopped.read_text() == "SIGTERM"

@@ -18,6 +18,7 @@ from services.track.simulate import Scene, render_cylinder_depth
 from shared import keys
 from shared.camera import intrinsics_from_fov
 from shared.messages import Box, CameraInfo, Detections, Image, Odometry, TrackEstimate, encode
+from shared.procs import stop_process
 from shared.service import InProcessBus, Service
 
 W, H = 160, 120
@@ -261,12 +262,7 @@ def test_zenoh_process_end_to_end(free_port):
             assert got, "no TrackEstimate within 20 s"
             assert got[0].x == pytest.approx(2.0, abs=0.05)
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
+        stop_process(proc, grace_s=5.0)
     assert proc.returncode == 0, proc.stderr.read().decode()[-2000:]
 
 

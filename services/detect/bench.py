@@ -26,6 +26,7 @@ import numpy as np
 
 from services.detect.backends import BUILTIN_MODEL, BuiltinDetector
 from services.detect.postprocess import PostParams
+from shared.procs import stop_process
 
 
 def bench_frames(n: int, seed: int) -> list[np.ndarray]:
@@ -111,11 +112,7 @@ def scaling(n_workers: int, frames: list[np.ndarray], seconds: float, rate_hz: f
         for p in procs:
             p.send_signal(signal.SIGTERM)
         for p in procs:
-            try:
-                p.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5.0)
+            stop_process(p, grace_s=5.0, signum=None)
         sub.undeclare()
         pub.undeclare()
         session.close()

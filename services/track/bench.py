@@ -32,6 +32,8 @@ import time
 
 import numpy as np
 
+from shared.procs import stop_process
+
 
 def _free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
@@ -149,12 +151,7 @@ def main(argv: list[str] | None = None) -> int:
                     next_t = time.perf_counter()
             time.sleep(0.5)
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
+        stop_process(proc, grace_s=5.0)
 
     measured_from = first + args.warmup
     vals = np.array([v for k, v in sorted(latency_ms.items()) if k >= measured_from])

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
+from shared.procs import stop_process
 from shared.supervisor.compose_file import ServiceSpec
 
 log = logging.getLogger("waggle.up")
@@ -243,13 +244,8 @@ class Supervisor:
             proc = worker.proc
             if proc is None:
                 continue
-            try:
-                proc.wait(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                log.warning("%s did not stop within %.0f s; killing it", worker.name, grace)
-                proc.kill()
-                proc.wait()
-            worker.returncode = proc.returncode
+            worker.returncode = stop_process(proc, grace_s=deadline - time.monotonic(), signum=None,
+                                             kill_wait_s=None, name=worker.name)
         for worker in self.workers:
             worker.proc = None
             worker.done = True
