@@ -32,7 +32,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run a robot's services (as defined in compose.yaml) as supervised local processes.")
     parser.add_argument("services", nargs="*", metavar="SERVICE", help="services to run (default: all of the robot's)")
     parser.add_argument("--robot", help="robot id; reads deploy/<robot>.env next to the compose file if present")
-    parser.add_argument("--profile", help="compose profile (default: COMPOSE_PROFILES of the env file, else the robot id)")
+    parser.add_argument("--profile",
+                        help="compose profile (default: COMPOSE_PROFILES of the env file, else the robot id)")
     parser.add_argument("--compose", metavar="FILE", help="compose file (default: $WAGGLE_COMPOSE or ./compose.yaml)")
     parser.add_argument("--env-file", metavar="FILE", help="env file (default: deploy/<robot>.env)")
     parser.add_argument("--scale", action="append", default=[], metavar="SERVICE=N", help="replicas of a service")

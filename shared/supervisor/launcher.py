@@ -116,7 +116,8 @@ class ComposeLauncher:
         proc = subprocess.run(cmd, env={**os.environ, **project.environ}, capture_output=True, text=True,
                               timeout=self.timeout_s, cwd=self.compose_path.parent)
         if check and proc.returncode != 0:
-            raise RuntimeError(f"{shlex.join(cmd)} exited {proc.returncode}: {(proc.stderr or proc.stdout).strip()[-2000:]}")
+            output = (proc.stderr or proc.stdout).strip()[-2000:]
+            raise RuntimeError(f"{shlex.join(cmd)} exited {proc.returncode}: {output}")
         return proc
 
     def start(self) -> None:
