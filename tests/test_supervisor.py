@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import io
 import logging
 import os
+import re
 import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -263,6 +266,149 @@ def test_sigterm_is_forwarded_and_shutdown_is_clean(tmp_path):
 def _yaml_str(text: str) -> str:
     """A YAML double-quoted scalar for ``text``."""
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+
+
+# ---------------------------------------------------------------- configuration errors are fatal, crashes are not
+
+# A long-running sibling: it must be stopped along with the failed service, not left to run its course.
+SLEEPER = """\
+sleeper:
+  entrypoint: [python3, -c, "import time; time.sleep(600)"]
+  restart: always
+  profiles: [t]
+"""
+
+
+def _assert_gone(pid: int) -> None:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return
+    os.kill(pid, signal.SIGKILL)
+    pytest.fail(f"pid {pid} outlived its supervisor")
+
+
+def _run_in_thread(sup: Supervisor, timeout_s: float) -> int:
+    """``sup.run()``, failing the test (after stopping everything) if it has not returned within ``timeout_s``."""
+    result: list[int] = []
+    thread = threading.Thread(target=lambda: result.append(sup.run(poll_s=0.02)), daemon=True)
+    thread.start()
+    thread.join(timeout_s)
+    if thread.is_alive():
+        sup.request_stop(signal.SIGKILL)
+        thread.join(10.0)
+        pytest.fail(f"Supervisor.run() was still supervising {timeout_s:.0f} s after a service exited 2; "
+                    f"restarts: {[(e.worker, e.returncode) for e in sup.events]}")
+    return result[0]
+
+
+def test_a_service_exiting_2_is_not_restarted_and_run_stops_everything_and_returns_2(tmp_path):
+    """Exit 2 is fatal whatever the restart policy; the line is stderr's last, not the last line of output."""
+    child = ("import sys; print('stdout, block-buffered to the file: written last'); "
+             "print('bad --pose', file=sys.stderr); sys.exit(2)")
+    compose = write_compose(tmp_path, textwrap.dedent(f"""\
+    late:
+      entrypoint: [python3, -c, {_yaml_str(child)}]
+      restart: always
+      profiles: [t]
+    """) + SLEEPER)
+    sup = Supervisor(load_stack(compose, profile="t", environ={}).services, backoff=BackoffPolicy(0.05),
+                     log_dir=tmp_path / "logs")
+    code = _run_in_thread(sup, timeout_s=60.0)  # generous for a loaded machine: without the feature it never ends
+    assert code == 2
+    assert sup.failure == "late: bad --pose"
+    assert sup.events == []  # nothing was restarted
+    assert [w.restarts for w in sup.workers] == [0, 0]
+    assert {w.name: w.returncode for w in sup.workers} == {"late-1": 2, "sleeper-1": -signal.SIGTERM}
+    # The log file still gets both streams.
+    text = (tmp_path / "logs" / "late-1.log").read_text()
+    assert "bad --pose" in text and "stdout, block-buffered" in text
+
+
+def test_check_reports_the_failure_to_a_runner_that_drives_the_supervisor_itself(tmp_path, caplog):
+    """`check()` = one step + `failure`; it leaves stopping to its caller, and the first failure is the one kept."""
+    compose = write_compose(tmp_path, textwrap.dedent("""\
+    bad:
+      entrypoint: [python3, -c, "import sys; print('first', file=sys.stderr); sys.exit(2)"]
+      restart: unless-stopped
+      profiles: [t]
+    silent:
+      entrypoint: [python3, -c, "import sys; sys.exit(2)"]
+      restart: on-failure
+      profiles: [t]
+    """) + SLEEPER)
+    sup = Supervisor(load_stack(compose, profile="t", environ={}).services, backoff=BackoffPolicy(0.05),
+                     stream=io.BytesIO())
+    sup.start()
+    try:
+        bad, silent, sleeper = sup.workers
+        bad.proc.wait(timeout=30.0)
+        assert sup.check() == "bad: first"  # step() reaps in order: bad's is the first failure even if both ended
+        if silent.proc is not None:
+            silent.proc.wait(timeout=30.0)
+        assert sup.check() == "bad: first"  # the second one does not replace the first
+        assert bad.done and bad.proc is None and bad.restart_at is None
+        assert silent.done and silent.returncode == 2 and silent.restart_at is None
+        assert sleeper.proc is not None and sleeper.proc.poll() is None  # check() stops nothing itself
+        pid = sleeper.proc.pid
+    finally:
+        sup.stop(grace_s=5.0)
+    assert sleeper.returncode == -signal.SIGTERM
+    _assert_gone(pid)
+    assert sup.events == []
+    assert "silent-1 exited with code 2" in caplog.text and "printed nothing on stderr" in caplog.text
+
+
+def test_a_usage_error_stops_waggle_up_with_exit_2_and_its_error_line(tmp_path):
+    """End to end: `waggle up` prints one line naming the service and argparse's error, and exits 2."""
+    compose = write_compose(tmp_path, textwrap.dedent("""\
+    plan:
+      command: [plan, --robot, pkg, --pose]
+      restart: always
+      profiles: [t]
+    """) + SLEEPER)
+    proc = subprocess.Popen([sys.executable, "-m", "shared.cli", "up", "--profile", "t", "--compose", str(compose),
+                             "--backoff-initial", "0.05", "--log-level", "INFO"],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(REPO)})
+    try:
+        out, err = proc.communicate(timeout=60.0)  # generous: without the feature it would run for ever
+    except subprocess.TimeoutExpired:
+        stop_process(proc, grace_s=5.0)
+        out, err = proc.communicate()
+        pytest.fail("waggle up was still running 60 s after a service's usage error:\n" + err[-3000:])
+    assert proc.returncode == 2, err[-3000:]
+    assert err.splitlines()[-1] == "waggle up: plan: waggle plan: error: argument --pose: expected one argument"
+    assert "restarting plan" not in err
+    assert "plan-1 | usage: waggle plan" in out  # the service's stderr still comes through on stdout, prefixed
+    _assert_gone(int(re.search(r"started sleeper-1 \(pid (\d+)\)", err).group(1)))
+
+
+def test_a_crash_with_exit_1_is_still_restarted(tmp_path):
+    child = "import sys; print('Traceback: something broke', file=sys.stderr); sys.exit(1)"
+    compose = write_compose(tmp_path, f"""\
+    crasher:
+      entrypoint: [python3, -c, {_yaml_str(child)}]
+      restart: always
+      profiles: [t]
+    """)
+    sup = Supervisor(load_stack(compose, profile="t", environ={}).services,
+                     backoff=BackoffPolicy(0.05, 2.0, 0.2, reset_after_s=30.0), log_dir=tmp_path / "logs")
+    sup.start()
+    try:
+        worker = sup.workers[0]
+        for _ in range(3):
+            worker.proc.wait(timeout=30.0)
+            assert sup.check() is None
+            assert worker.restart_at is not None and not worker.done
+            sup.step(now=worker.restart_at)  # its restart is due: started again
+            assert worker.proc is not None
+    finally:
+        sup.stop(grace_s=5.0)
+    assert [(e.returncode, e.attempt) for e in sup.events] == [(1, 1), (1, 2), (1, 3)]
+    assert worker.restarts == 3
+    assert sup.failure is None
+    assert (tmp_path / "logs" / "crasher-1.log").read_text().count("something broke") >= 3
 
 
 # ---------------------------------------------------------------- the compose launcher (fake docker CLI)

@@ -26,6 +26,9 @@ What it does:
   (``unless-stopped``/``always``: any exit; ``on-failure``: non-zero; ``no``:
   never), after an exponential backoff that resets once a process has run
   for a while, and logs every restart;
+* does not restart a service that exits 2, a usage or configuration error
+  (see :mod:`shared.supervisor.process`): it stops every service and exits
+  2, printing one line with the service's name and its last error line;
 * forwards SIGINT/SIGTERM to all children, waits for them (the compose
   ``stop_grace_period``, default 10 s) and kills whatever is left.
 
@@ -65,11 +68,11 @@ from shared.supervisor.compose_file import (
     service_spec,
 )
 from shared.supervisor.launcher import ComposeLauncher, ComposeProject
-from shared.supervisor.process import BackoffPolicy, RestartEvent, Supervisor, should_restart
+from shared.supervisor.process import CONFIG_ERROR_EXIT, BackoffPolicy, RestartEvent, Supervisor, should_restart
 
 __all__ = [
-    "RESTART_POLICIES", "BackoffPolicy", "ComposeError", "ComposeLauncher", "ComposeProject", "RestartEvent",
-    "ServiceSpec", "Stack", "StackSource", "Supervisor", "build_parser", "default_compose_path", "interpolate",
-    "load_compose", "load_stack", "main", "parse_duration_s", "read_env_file", "select_services", "service_spec",
-    "should_restart",
+    "CONFIG_ERROR_EXIT", "RESTART_POLICIES", "BackoffPolicy", "ComposeError", "ComposeLauncher", "ComposeProject",
+    "RestartEvent", "ServiceSpec", "Stack", "StackSource", "Supervisor", "build_parser", "default_compose_path",
+    "interpolate", "load_compose", "load_stack", "main", "parse_duration_s", "read_env_file", "select_services",
+    "service_spec", "should_restart",
 ]

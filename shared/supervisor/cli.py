@@ -75,8 +75,11 @@ def main(argv: list[str] | None = None) -> int:
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        return supervisor.run()
+        code = supervisor.run()
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+    if supervisor.failure is not None:  # a usage or configuration error: stopped everything, exits 2
+        print(f"waggle up: {supervisor.failure}", file=sys.stderr)
+    return code
 

@@ -1,4 +1,23 @@
-"""Supervision: run services as child processes and restart them with backoff, as compose's policies say."""
+"""Supervision: run services as child processes and restart them with backoff, as compose's policies say.
+
+Configuration errors are not restarted. In this project exit code 2
+(:data:`CONFIG_ERROR_EXIT`) means a usage or configuration error: argparse's
+usage errors exit 2, and so does every ``waggle`` command that rejects an
+option, a config file, a map or a model ("one line naming the option, exit
+2"). Running the same command line against the same files again cannot fix
+that, so a service that exits 2 is fatal: :class:`Supervisor` does not restart
+it, whatever its restart policy, and records :attr:`Supervisor.failure`;
+:meth:`Supervisor.run` (``waggle up``) then stops every service and returns 2.
+
+"At start" is therefore "exit code 2, at any time", not "within the first N
+seconds": every place a waggle service returns 2 comes before its loop runs
+(parsing its arguments, loading its config, map or model), so the two agree
+on the real services, while a time window would make the verdict depend on
+how loaded the machine is (a service that imports onnxruntime on two busy
+cores can need seconds to reach its argument parser) and would add a knob.
+Any other ending -- a crash (1, an uncaught exception), a signal, a program
+that cannot be started (127) -- is restarted with backoff, as before.
+"""
 
 from __future__ import annotations
 
@@ -19,6 +38,9 @@ from shared.procs import stop_process
 from shared.supervisor.compose_file import ServiceSpec
 
 log = logging.getLogger("waggle.up")
+
+#: The exit code of a usage or configuration error (argparse's too): fatal, never restarted.
+CONFIG_ERROR_EXIT = 2
 
 
 @dataclass(frozen=True)
@@ -75,7 +97,7 @@ class RestartEvent:
 
 
 class _Worker:
-    """One replica of one service: its process, backoff state and output pump."""
+    """One replica of one service: its process, backoff state and output pumps."""
 
     def __init__(self, spec: ServiceSpec, index: int) -> None:
         self.spec = spec
@@ -88,8 +110,11 @@ class _Worker:
         self.restarts = 0
         self.done = False
         self.returncode: int | None = None
-        self.pump: threading.Thread | None = None
+        self.pumps: list[threading.Thread] = []  # the current run's: stderr's, and stdout's unless it goes to a file
         self.log_file: IO[bytes] | None = None
+        # The current run's last non-blank stderr line, in a list of one that each run gets afresh, so that
+        # a pump left over from an earlier run (a grandchild holding its pipe) cannot overwrite it.
+        self.last_error: list[bytes] = [b""]
 
 
 class Supervisor:
@@ -111,6 +136,18 @@ class Supervisor:
     env : mapping, optional
         Base environment of the children (default ``os.environ``); each
         service's compose ``environment`` is laid over it.
+
+    Attributes
+    ----------
+    failure : str or None
+        Set when a service exited with :data:`CONFIG_ERROR_EXIT` (a usage or
+        configuration error, see the module docstring): one line, the
+        service's name and the last line it wrote to stderr, e.g.
+        ``plan: waggle plan: error: argument --pose: expected one argument``. That service is not
+        restarted; :meth:`run` stops the others and returns 2, and a caller
+        that drives the supervisor itself (:meth:`check`) should do the same.
+    events : list of RestartEvent
+        Every restart decision so far.
     """
 
     def __init__(self, services: Iterable[ServiceSpec], backoff: BackoffPolicy | None = None,
@@ -123,6 +160,7 @@ class Supervisor:
         self.base_env = dict(os.environ if env is None else env)
         self.workers = [_Worker(spec, i + 1) for spec in services for i in range(spec.replicas)]
         self.events: list[RestartEvent] = []
+        self.failure: str | None = None
         self._stopping = threading.Event()
         self._wake = threading.Event()
         self._out_lock = threading.Lock()
@@ -144,29 +182,57 @@ class Supervisor:
             out = subprocess.PIPE
         worker.started_at = time.monotonic()
         worker.restart_at = None
+        worker.last_error = [b""]
+        worker.pumps = []
         try:
             # A session of its own: a terminal's Ctrl-C reaches only the supervisor,
-            # which forwards it, so shutdown happens in one place and in order.
+            # which forwards it, so shutdown happens in one place and in order. stderr
+            # always comes through a pump, which keeps its last line for `failure`.
             worker.proc = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=out,
-                                           stderr=subprocess.STDOUT, start_new_session=True)
+                                           stderr=subprocess.PIPE, start_new_session=True)
         except OSError as exc:  # e.g. the program does not exist: a failed start, retried with backoff
             log.error("cannot start %s: %s: %s", worker.name, shlex.join(argv), exc)
             self._exited(worker, 127, worker.started_at)
             return
         log.info("started %s (pid %d): %s", worker.name, worker.proc.pid, shlex.join(argv))
+        pipes = [("err", worker.proc.stderr, worker.last_error)]
         if out is subprocess.PIPE:
-            worker.pump = threading.Thread(target=self._pump, args=(worker.name, worker.proc.stdout),
-                                           name=f"pump-{worker.name}", daemon=True)
-            worker.pump.start()
+            pipes.append(("out", worker.proc.stdout, None))
+        worker.pumps = [threading.Thread(target=self._pump, args=(worker, pipe, last_line), daemon=True,
+                                         name=f"pump-{worker.name}-{what}")
+                        for what, pipe, last_line in pipes]
+        for pump in worker.pumps:
+            pump.start()
 
-    def _pump(self, name: str, pipe: IO[bytes]) -> None:
+    def _pump(self, worker: _Worker, pipe: IO[bytes], last_line: list[bytes] | None) -> None:
+        """Copy one output pipe of ``worker``'s current run, line by line, to its log file or the prefixed stream.
+
+        ``last_line`` (stderr's pump only) receives each non-blank line, so it ends up holding the last one.
+        """
+        log_file = worker.log_file
         stream = self.stream or sys.stdout.buffer
-        prefix = f"{name} | ".encode()
-        for line in iter(pipe.readline, b""):
-            with self._out_lock:
-                stream.write(prefix + line)
-                stream.flush()
-        pipe.close()
+        prefix = f"{worker.name} | ".encode()
+        try:
+            for line in iter(pipe.readline, b""):
+                if last_line is not None and line.strip():
+                    last_line[0] = line
+                with self._out_lock:
+                    if log_file is not None:
+                        log_file.write(line)
+                        log_file.flush()
+                    else:
+                        stream.write(prefix + line)
+                        stream.flush()
+        except ValueError:  # stop() closed the log file while something still held this pipe open
+            pass
+        finally:
+            pipe.close()
+
+    def _last_error_line(self, worker: _Worker) -> str:
+        """The last non-blank stderr line of ``worker``'s run that just ended, or ""."""
+        for pump in worker.pumps:
+            pump.join(timeout=1.0)  # the pipes end with the process: let the pumps read what is left
+        return worker.last_error[0].decode("utf-8", errors="replace").strip()
 
     def start(self) -> None:
         """Start every worker."""
@@ -198,6 +264,15 @@ class Supervisor:
         if self._stopping.is_set():
             worker.done = True
             return
+        if code == CONFIG_ERROR_EXIT:
+            worker.done = True
+            line = self._last_error_line(worker) or "exited with code 2 and printed nothing on stderr"
+            log.error("%s exited with code %d after %.1f s, a usage or configuration error (not restarted): %s",
+                      worker.name, code, ran_s, line)
+            if self.failure is None:  # the first one: the others may only be its consequences
+                self.failure = f"{worker.spec.name}: {line}"
+            self._wake.set()
+            return
         if not should_restart(worker.spec.restart, code):
             log.info("%s exited with code %d after %.1f s; restart policy %r: not restarting",
                      worker.name, code, ran_s, worker.spec.restart)
@@ -209,6 +284,17 @@ class Supervisor:
         self.events.append(RestartEvent(worker.name, code, ran_s, worker.attempt, delay))
         log.warning("%s exited with code %d after %.1f s; restarting in %.1f s (restart %d in a row)",
                     worker.name, code, ran_s, delay, worker.attempt)
+
+    def check(self) -> str | None:
+        """One :meth:`step`, then :attr:`failure`: None while nothing has hit a configuration error.
+
+        For a runner that drives the supervisor itself instead of :meth:`run`
+        (e.g. a demo that interleaves it with its own loop): call it
+        periodically and, once it returns a line, stop (:meth:`stop`) and
+        report that line -- the failed service will not come back.
+        """
+        self.step()
+        return self.failure
 
     @property
     def finished(self) -> bool:
@@ -235,7 +321,7 @@ class Supervisor:
         self._wake.set()
 
     def stop(self, signum: int = signal.SIGTERM, grace_s: float | None = None) -> None:
-        """Signal all children (unless a stop was already requested), wait up to their grace period, then kill the rest."""
+        """Signal all children (unless a stop was already requested), wait up to their grace period, kill the rest."""
         if not self._stopping.is_set():
             self.request_stop(signum)
         grace = max((w.spec.stop_grace_s for w in self.workers), default=10.0) if grace_s is None else grace_s
@@ -249,30 +335,31 @@ class Supervisor:
         for worker in self.workers:
             worker.proc = None
             worker.done = True
-            if worker.pump is not None:
-                worker.pump.join(timeout=2.0)
+            for pump in worker.pumps:
+                pump.join(timeout=2.0)
             if worker.log_file is not None:
                 worker.log_file.close()
                 worker.log_file = None
 
     def run(self, poll_s: float = 0.1) -> int:
-        """Supervise until :meth:`request_stop` (e.g. from a signal) or until nothing is left to run.
+        """Supervise until :meth:`request_stop` (e.g. from a signal), a :attr:`failure` or nothing left to run.
 
-        Returns 0 after a requested stop or when every process ended with 0,
-        else 1.
+        Returns 2 (:data:`CONFIG_ERROR_EXIT`) after a failure, else 0 after
+        a requested stop or when every process ended with 0, else 1.
         """
         try:
             if not self._started:
                 self.start()
             while not self._stopping.is_set():
-                self.step()
-                if self.finished:
+                if self.check() is not None or self.finished:
                     break
                 self._wake.wait(poll_s)
                 self._wake.clear()
         finally:
             requested = self._stopping.is_set()
             self.stop()
+        if self.failure is not None:
+            return CONFIG_ERROR_EXIT
         if requested:
             return 0
         return 0 if all((w.returncode or 0) == 0 for w in self.workers) else 1
