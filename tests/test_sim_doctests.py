@@ -6,7 +6,8 @@ import pytest
 
 from tests.examples import assert_examples_pass
 
-MODULES = ["faces", "humans", "static", "scenario", "world", "render", "bridge", "topview", "dataset", "demo"]
+MODULES = ["faces", "humans", "static", "scenario", "world", "render", "bridge", "topview", "dataset",
+           "mission.scenario", "mission.judge", "mission.walks"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -1,0 +1,417 @@
+"""The mission's phases: the runner plays the human through the judge, waits for what each phase expects and
+judges it (:class:`MissionRunner`), one :class:`PhaseResult` per phase; a phase that does not do what was
+expected raises :class:`DemoError`.
+
+The phases, in the order ``waggle demo`` runs them (see :mod:`sim_bridge.demo`): ``startup``, ``point``,
+``triangle``, ``decode``, ``go_to_goal``, ``circle``, ``follow_messenger``, ``square``, ``follow_human``,
+``stop``, ``isolation``. Where the human walks comes from :mod:`sim_bridge.mission.walks`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from shared.messages import Classification, GestureProgress, Goal, HumanCommand
+from sim_bridge.mission import walks
+from sim_bridge.mission.judge import Judge
+from sim_bridge.mission.scenario import Mission
+
+
+class DemoError(RuntimeError):
+    """A phase that did not do what was expected: which phase, expected, seen."""
+
+    def __init__(self, phase: str, expected: str, seen: str) -> None:
+        super().__init__(f"phase {phase!r} failed: expected {expected}; saw {seen}")
+        self.phase, self.expected, self.seen = phase, expected, seen
+
+
+@dataclass
+class PhaseResult:
+    """One phase as judged: its name, whether it passed, when it ran [s of sim time] and what was seen."""
+
+    name: str
+    ok: bool
+    sim_t_start: float
+    sim_t_end: float
+    detail: str
+
+
+class MissionRunner:
+    """Plays the human, waits for each phase and judges it.
+
+    Parameters
+    ----------
+    judge : Judge
+        The zenoh side: what the judge saw, and the human's control.
+    mission : Mission
+        Who is who, where she points and walks, the tolerances.
+    static : sim_bridge.static.StaticWorld
+        The static world (where the human can walk).
+    wall_deadline : float
+        ``time.monotonic()`` [s] past which every wait fails (the demo's wall-time budget).
+    check_processes : callable
+        Called at every poll of every wait: keeps the processes running (steps their supervisors) and
+        returns a line naming a problem that must end the demo (a service that cannot start), else None.
+    """
+
+    def __init__(self, judge: Judge, mission: Mission, static, wall_deadline: float,
+                 check_processes: Callable[[], str | None]) -> None:
+        self.judge = judge
+        self.m = mission
+        self.static = static
+        self.wall_deadline = wall_deadline
+        self.check_processes = check_processes
+        self.phases: list[PhaseResult] = []
+        self.intended = mission.destination
+        self.arm_offset_rad = 0.0  # direction of the pointing arm relative to her heading [rad]
+        self.decoded: tuple[float, float] | None = None
+        self.reached = False
+        self._clearance: walks.Clearance | None = None  # the static world's wall distances, built on first use
+
+    # waiting -----------------------------------------------------------------
+    def wait(self, phase: str, what: str, predicate: Callable[[], object], sim_timeout_s: float):
+        """Wait until ``predicate()`` is truthy, for at most ``sim_timeout_s`` of sim time."""
+        start = self.judge.now()
+        while True:
+            value = predicate()
+            if value:
+                return value
+            now = self.judge.now()
+            if now - start > sim_timeout_s:
+                raise DemoError(phase, what, f"nothing within {sim_timeout_s:.0f} s of sim time; "
+                                f"{self.m.package}: {self.judge.state(self.m.package)}, "
+                                f"{self.m.messenger}: {self.judge.state(self.m.messenger)}; {self.where()}")
+            if time.monotonic() > self.wall_deadline:
+                raise DemoError(phase, what, "the demo's wall-time budget ran out")
+            problem = self.check_processes()
+            if problem:
+                raise DemoError(phase, what, problem)
+            time.sleep(0.05)
+
+    def hold(self, seconds: float) -> None:
+        """Let ``seconds`` of sim time pass."""
+        start = self.judge.now()
+        self.wait("hold", f"{seconds} s of sim time", lambda: self.judge.now() - start >= seconds, seconds + 30)
+
+    def run_phase(self, name: str, body: Callable[[], str]) -> None:
+        start = self.judge.now()
+        try:
+            detail = body()
+        except DemoError as exc:
+            self.phases.append(PhaseResult(name, False, round(start, 2), round(self.judge.now(), 2),
+                                           f"expected {exc.expected}; saw {exc.seen}"))
+            self._say(name, False, self.phases[-1].detail)
+            raise
+        self.phases.append(PhaseResult(name, True, round(start, 2), round(self.judge.now(), 2), detail))
+        self._say(name, True, detail)
+
+    def _say(self, name: str, ok: bool, detail: str) -> None:
+        t = self.judge.now()
+        beliefs = (f"[{self.m.package}: {self.judge.state(self.m.package)} | "
+                   f"{self.m.messenger}: {self.judge.state(self.m.messenger)}]")
+        print(f"[sim {t:7.1f} s] {'ok  ' if ok else 'FAIL'} {name:<17} {detail}  {beliefs}", flush=True)
+
+    # helpers ------------------------------------------------------------------------
+    def where(self) -> str:
+        """Where everyone truly is (x, y [m], heading [deg]), for failure messages."""
+        parts = []
+        for name in (self.m.package, self.m.messenger, self.m.human):
+            p = self.judge.pose(name)
+            if p is not None:
+                parts.append(f"{name} at ({p[0]:.2f}, {p[1]:.2f}, {math.degrees(p[2]):.0f} deg)")
+        return "truth: " + ", ".join(parts)
+
+    def _distance(self, a: str, b: str) -> float:
+        pa, pb = self.judge.pose(a), self.judge.pose(b)
+        return math.inf if pa is None or pb is None else math.hypot(pa[0] - pb[0], pa[1] - pb[1])
+
+    def _commands(self, robot: str, command: str, since: float) -> list[HumanCommand]:
+        with self.judge.seen.lock:
+            return [c for c in self.judge.seen.commands.get(robot, []) if c.command == command and c.stamp >= since]
+
+    def _progress_done(self, shape: str, since: float) -> GestureProgress | None:
+        with self.judge.seen.lock:
+            for p in self.judge.seen.progress:
+                if p.shape == shape and p.done and not p.aborted and p.stamp >= since:
+                    return p
+        return None
+
+    def _shape(self, shape: str, since: float) -> Classification | None:
+        with self.judge.seen.lock:
+            for c in self.judge.seen.shapes:
+                if c.stamp >= since and c.shape == shape:
+                    return c
+        return None
+
+    def _shapes_since(self, since: float) -> list[str]:
+        with self.judge.seen.lock:
+            return [f"{c.shape} ({c.confidence:.2f})" for c in self.judge.seen.shapes if c.stamp >= since]
+
+    def _state_is(self, robot: str, state: str) -> bool:
+        with self.judge.seen.lock:
+            st = self.judge.seen.states.get(robot)
+            return st is not None and st.state == state
+
+    def clearance(self) -> walks.Clearance:
+        """The static world's wall-distance field (built on first use)."""
+        if self._clearance is None:
+            self._clearance = walks.clearance_field(self.static)
+        return self._clearance
+
+    def _robot_poses(self) -> list[tuple[float, float, float]]:
+        """Where both robots truly are now (those with a truth pose yet)."""
+        return [p for p in (self.judge.pose(self.m.package), self.judge.pose(self.m.messenger)) if p is not None]
+
+    def _walk(self, phase: str, x: float, y: float, heading_rad: float = math.nan, speed_m_s: float = 0.8) -> None:
+        """Walk to (x, y) and wait until there (and turned, if a heading is given)."""
+        self.judge.human(body="neutral", x=x, y=y, heading_rad=heading_rad, walk_speed_m_s=speed_m_s)
+
+        def there():
+            h = self.judge.pose(self.m.human)
+            if h is None or math.hypot(h[0] - x, h[1] - y) > 0.1:
+                return False
+            return math.isnan(heading_rad) or abs(math.remainder(h[2] - heading_rad, 2 * math.pi)) < math.radians(5)
+
+        self.wait(phase, f"the human to walk to ({x:.1f}, {y:.1f})", there, 60.0)
+
+    def human_walks_in_front_of_messenger(self, phase: str) -> None:
+        """The human walks round the robots to where the messenger's camera sees her, and faces it."""
+        # the messenger's low camera sees a person's shoulders only from about 2.6 m on
+        self.human_walks_in_front_of(phase, self.m.messenger, distances=(2.9, 3.2, 2.7, 3.5),
+                                     offsets=(0, 8, -8, 15, -15, 22, -22, 26, -26))
+
+    def human_walks_in_front_of(self, phase: str, robot: str, distances, offsets, face_away: bool = False) -> None:
+        """The human walks round the robots into ``robot``'s camera view, facing it (or facing away)."""
+        other = self.m.package if robot == self.m.messenger else self.m.messenger
+        walk = walks.walk_in_front_of(self.judge.pose(robot), self.judge.pose(other), self.judge.pose(self.m.human),
+                                      self.static, self.clearance(), distances, offsets, face_away=face_away)
+        if walk is None:
+            raise DemoError(phase, "a spot in front of the messenger the human can walk to", f"none; {self.where()}")
+        for wx, wy in walk.route[:-1]:
+            self._walk(phase, wx, wy)
+        x, y = walk.route[-1]
+        self._walk(phase, x, y, heading_rad=walk.heading_rad)
+        self.hold(1.0)
+
+    # the phases --------------------------------------------------------------------
+    def startup(self, services: dict[str, tuple[str, ...]], timeout_wall_s: float) -> str:
+        deadline = time.monotonic() + timeout_wall_s
+        missing: dict[str, set[str]] = {}
+        while time.monotonic() < deadline:
+            problem = self.check_processes()
+            if problem:
+                raise DemoError("startup", "every service to start", problem)
+            missing = {r: set(s) - self.judge.alive(r) for r, s in services.items()}
+            if not any(missing.values()) and self.judge.pose(self.m.package) and self.judge.pose(self.m.human):
+                return "alive: " + "; ".join(f"{r}: {', '.join(sorted(s))}" for r, s in services.items())
+            time.sleep(0.3)
+        raise DemoError("startup", "every service alive and the world running",
+                        "missing " + "; ".join(f"{r}: {', '.join(sorted(s))}" for r, s in missing.items() if s)
+                        or "no truth poses")
+
+    def point(self) -> str:
+        # she turns so that her pointing arm aims at the destination, as a person would
+        hx, hy, _ = self.judge.pose(self.m.human)
+        aim = math.atan2(self.intended[1] - hy, self.intended[0] - hx)
+        self.judge.human(heading_rad=aim - self.arm_offset_rad)
+        self.hold(2.0)
+        since = self.judge.now()
+        self.judge.human(body=self.m.point_body)
+        cmd = self.wait("point", f"the messenger to read go_to from {self.m.human}'s {self.m.point_body}",
+                        lambda: (self._commands(self.m.messenger, "go_to", since) or [None])[-1], 20.0)
+        self.hold(1.0)
+        self.judge.human(body="neutral")
+        err = math.hypot(cmd.target_x - self.intended[0], cmd.target_y - self.intended[1])
+        self.intended = (cmd.target_x, cmd.target_y) if err < 1.0 else self.intended
+        return (f"messenger read go_to -> ({cmd.target_x:.2f}, {cmd.target_y:.2f}) "
+                f"(confidence {cmd.confidence:.2f}; {err:.2f} m from where she pointed)")
+
+    def draw(self, phase: str, shape: str, since: float, timeout_s: float = 200.0) -> GestureProgress:
+        return self.wait(phase, f"the messenger to approach and draw a {shape}",
+                         lambda: self._progress_done(shape, since), timeout_s)
+
+    def triangle(self) -> str:
+        since = self.phases[-1].sim_t_start
+        done = self.draw("triangle", "triangle", since)
+        d = self._distance(self.m.package, self.m.messenger)
+        return (f"triangle drawn (ended at sim {done.stamp:.1f} s, messenger {d:.2f} m from the package robot; "
+                f"{self._stance(since)})")
+
+    def _truth_at(self, name: str, stamp: float) -> tuple[float, float, float] | None:
+        """Where ``name`` truly was (x, y [m], yaw [rad]) at the truth sample nearest ``stamp``."""
+        with self.judge.seen.lock:
+            trail = self.judge.seen.trails.get(name)
+            return min(trail, key=lambda e: abs(e[0] - stamp))[1:] if trail else None
+
+    def _stance(self, since: float) -> str:
+        """How head-on the two robots truly stood when the messenger started its gesture (diagnostics)."""
+        with self.judge.seen.lock:
+            start = next((p.stamp for p in self.judge.seen.progress if p.stamp >= since and p.phase != "lead_still"
+                          and p.shape), None)
+        package, messenger = ((self._truth_at(r, start) if start is not None else None)
+                              for r in (self.m.package, self.m.messenger))
+        if package is None or messenger is None:
+            return "stance unknown"
+        (px, py, pyaw), (mx, my, myaw) = package, messenger
+        to_m, to_p = math.atan2(my - py, mx - px), math.atan2(py - my, px - mx)
+        off_p = math.degrees(math.remainder(pyaw - to_m, 2 * math.pi))
+        off_m = math.degrees(math.remainder(myaw - to_p, 2 * math.pi))
+        return (f"at its start the package robot faced it {off_p:+.1f} deg off head-on, "
+                f"it faced the package robot {off_m:+.1f} deg off, {math.hypot(px - mx, py - my):.2f} m apart")
+
+    def decode_goal(self) -> str:
+        since = self.phases[-2].sim_t_start
+        shape = self.wait("decode", "the package robot to classify a triangle",
+                          lambda: self._shape("triangle", since), 30.0)
+
+        def goal():
+            with self.judge.seen.lock:
+                return next((g for g in reversed(self.judge.seen.goals) if g.stamp >= since), None)
+
+        g = self.wait("decode", "a decoded goal", goal, 20.0)
+        self.decoded = (g.x, g.y)
+        err = math.hypot(g.x - self.intended[0], g.y - self.intended[1])
+        if err > self.m.goal_tolerance_m:
+            raise DemoError("decode", f"a goal within {self.m.goal_tolerance_m} m of "
+                            f"({self.intended[0]:.2f}, {self.intended[1]:.2f})",
+                            f"({g.x:.2f}, {g.y:.2f}), {err:.2f} m off (r={g.r_m:.2f} m, "
+                            f"theta={math.degrees(g.theta_rad):.1f} deg, T={g.duration_s:.2f} s)")
+        return (f"triangle (confidence {shape.confidence:.2f}) -> goal ({g.x:.2f}, {g.y:.2f}): r={g.r_m:.2f} m, "
+                f"theta={math.degrees(g.theta_rad):.1f} deg, T={g.duration_s:.2f} s; {err:.2f} m from intended; "
+                f"{self._direction_budget(shape, g)}")
+
+    def _direction_budget(self, shape: Classification, goal: Goal) -> str:
+        """Where a direction error came from (diagnostics, from ground truth): the theta the intended goal
+        needed from where the package robot truly stood, the theta the messenger truly drew (its true path
+        over the gesture, in the package robot's true frame, fitted as the decoder fits) and the decoded one."""
+        from services.decode.decoder import DecodeError, decode_arrays
+
+        trace = shape.trace
+        with self.judge.seen.lock:
+            messenger = [e for e in self.judge.seen.trails.get(self.m.messenger, [])
+                         if trace.t_start <= e[0] <= trace.t_end]
+        package = self._truth_at(self.m.package, trace.t_end)
+        if len(messenger) < 20 or package is None:
+            return "direction budget unknown"
+        px, py, pyaw = package
+        c, s_ = math.cos(pyaw), math.sin(pyaw)
+        t = np.array([e[0] for e in messenger])
+        dx, dy = np.array([e[1] - px for e in messenger]), np.array([e[2] - py for e in messenger])
+        try:
+            drawn = decode_arrays(t, c * dx + s_ * dy, -s_ * dx + c * dy, trace.t_start, trace.t_end).theta_rad
+        except DecodeError:
+            return "direction budget unknown"
+        needed = math.atan2(self.intended[1] - py, self.intended[0] - px) - pyaw
+
+        def deg(a: float) -> float:
+            return math.degrees(math.remainder(a, 2 * math.pi))
+
+        return (f"theta needed {deg(needed):.1f}, drawn {deg(drawn):.1f}, decoded {deg(goal.theta_rad):.1f} deg "
+                f"(messenger {deg(drawn - needed):+.1f}, package robot {deg(goal.theta_rad - drawn):+.1f}); "
+                f"r needed {math.hypot(self.intended[0] - px, self.intended[1] - py):.2f} m")
+
+    def go_to_goal(self) -> str:
+        self.wait("go_to_goal", "the package robot to set off for the goal",
+                  lambda: self._state_is(self.m.package, "going_to_goal"), 20.0)
+        gx, gy = self.decoded
+
+        def arrived():
+            p = self.judge.pose(self.m.package)
+            return ((not self._state_is(self.m.package, "going_to_goal")) and p is not None
+                    and math.hypot(p[0] - gx, p[1] - gy) < 0.5)
+
+        self.wait("go_to_goal", "the package robot to reach the decoded goal", arrived, 150.0)
+        self.reached = True
+        p = self.judge.pose(self.m.package)
+        return f"reached ({p[0]:.2f}, {p[1]:.2f}), {math.hypot(p[0] - gx, p[1] - gy):.2f} m from the decoded goal"
+
+    def order(self, phase: str, body: str, command: str, shape: str, state: str) -> str:
+        self.human_walks_in_front_of_messenger(phase)
+        since = self.judge.now()
+        self.judge.human(body=body)
+        self.wait(phase, f"the messenger to read {command}",
+                  lambda: self._commands(self.m.messenger, command, since), 20.0)
+        self.hold(1.0)
+        self.judge.human(body="neutral")
+        if command == "follow_me":
+            # to be followed she steps into the package robot's view while the messenger draws
+            self.human_walks_in_front_of(phase, self.m.package, distances=(3.2, 3.6), offsets=(22, -22, 28, -28),
+                                         face_away=True)
+        self.draw(phase, shape, since)
+        c = self.wait(phase, f"the package robot to classify a {shape}", lambda: self._shape(shape, since), 30.0)
+        self.wait(phase, f"the package robot to start {state}", lambda: self._state_is(self.m.package, state), 15.0)
+        return f"messenger drew a {shape}; package robot read {shape} ({c.confidence:.2f}) -> {state}" + (
+            f" (all shapes read: {', '.join(self._shapes_since(since))})")
+
+    def follow_messenger(self) -> str:
+        self.hold(10.0)
+        d = self._distance(self.m.package, self.m.messenger)
+        with self.judge.seen.lock:
+            speed = self.judge.seen.speeds.get(self.m.package, 0.0)
+        # It does not back away from the messenger (which comes up to it to gesture): a messenger that stopped
+        # nearer than the set distance is held where it is (still, and never closer than 1 m).
+        held_near = 1.0 <= d < self.m.follow_messenger_m and speed < 0.05
+        if not (abs(d - self.m.follow_messenger_m) <= self.m.follow_tolerance_m or held_near) or not self._state_is(
+                self.m.package, "following_messenger"):
+            raise DemoError("follow_messenger",
+                            f"following at {self.m.follow_messenger_m} +- {self.m.follow_tolerance_m} m "
+                            "(or holding still nearer, never under 1 m)",
+                            f"{d:.2f} m at {speed:.2f} m/s, state {self.judge.state(self.m.package)}")
+        return f"following the messenger at {d:.2f} m (set {self.m.follow_messenger_m} m)"
+
+    def follow_human(self) -> str:
+        start = self.judge.pose(self.m.package)
+        # she walks on, away from the package robot, as far as the room lets her (at most 3 m)
+        x, y = walks.follow_human_target(self.judge.pose(self.m.human), self.static, self.clearance(),
+                                         self._robot_poses(), self.m.walk_to)
+        self._walk("follow_human", x, y, speed_m_s=0.5)
+        self.hold(8.0)
+        p = self.judge.pose(self.m.package)
+        moved = math.hypot(p[0] - start[0], p[1] - start[1])
+        d = self._distance(self.m.package, self.m.human)
+        with self.judge.seen.lock:
+            speed = self.judge.seen.speeds.get(self.m.package, 0.0)
+        if abs(d - self.m.follow_human_m) > self.m.follow_tolerance_m or moved < 0.5:
+            raise DemoError("follow_human",
+                            f"following the human at {self.m.follow_human_m} +- {self.m.follow_tolerance_m} m",
+                            f"{d:.2f} m at {speed:.2f} m/s after moving {moved:.2f} m, "
+                            f"state {self.judge.state(self.m.package)}")
+        return f"followed the human {moved:.2f} m; now {d:.2f} m behind her (set {self.m.follow_human_m} m)"
+
+    def stop(self) -> str:
+        # she turns round to face the package robot (it follows her), then gives the stop
+        hx, hy, _ = self.judge.pose(self.m.human)
+        px, py, _ = self.judge.pose(self.m.package)
+        self.judge.human(heading_rad=math.atan2(py - hy, px - hx))
+        self.hold(2.0)
+        since = self.judge.now()
+        self.judge.human(body=self.m.stop_body)
+
+        def halted():
+            with self.judge.seen.lock:
+                speeds = [self.judge.seen.speeds.get(r, 0.0) for r in (self.m.package, self.m.messenger)]
+            return self._state_is(self.m.package, "stopped") and max(speeds) < 0.02
+
+        self.wait("stop", "every robot to halt on the human's stop", halted, 5.0)
+        heard = [r for r in (self.m.package, self.m.messenger) if self._commands(r, "stop", since)]
+        return (f"stop seen by {', '.join(heard) or 'nobody?'}; "
+                f"halted {self.judge.now() - since:.2f} s of sim time after the gesture")
+
+    def isolation(self) -> str:
+        """No key of one robot's stack was seen in the other robot's domain (``**`` subscribers)."""
+        found = self.judge.isolation()
+        for robot, seen in found.items():
+            if seen["breaches"]:
+                raise DemoError("isolation", f"no other robot's keys in {robot}'s domain",
+                                "; ".join(f"{o}'s {k}" for o, k in seen["breaches"].items()))
+            if not seen["owners"].get(robot):
+                raise DemoError("isolation", f"the subscriber on ** in {robot}'s domain to see {robot}'s own keys",
+                                f"owners {seen['owners']}")
+        return "; ".join(f"{robot}'s domain: " + ", ".join(f"{n} samples of {o}" for o, n in seen["owners"].items())
+                         for robot, seen in found.items()) + "; nothing of the other robot"
+

@@ -1,0 +1,279 @@
+"""Where the human can stand and walk, and what a robot's camera can see of her: pure functions of the static
+world and of the poses given (no judge, no zenoh).
+
+The judge plays the human; these functions choose her walks. A spot is *free* when it is inside the map, away
+from every solid box (the :class:`Clearance` field, built once from the static world) and from the robots; a
+*clear walk* is a straight line of free spots that keeps away from the robots; a robot *sees* her when the other
+robot does not stand on the line between them. Coordinates are map-frame metres and may be negative: a map may
+have any origin.
+
+Examples
+--------
+A 6 m x 4 m room whose origin is at (-3, -2), with a 1 m box in its middle and a robot at (-2, -1):
+
+>>> from sim_bridge.static import Box3D, StaticWorld
+>>> room = StaticWorld([Box3D(0.0, 0.0, 1.0, 1.0)], -3.0, -2.0, 3.0, 2.0)
+>>> field = clearance_field(room)
+>>> round(field.at(-1.5, 0.0), 1)  # [m] to the box's west face
+1.0
+>>> is_free(0.0, 0.0, room, field), is_free(-1.5, 0.0, room, field), is_free(-2.0, -1.2, room, field, [(-2.0, -1.0)])
+(False, True, False)
+>>> clear_walk((-2.0, 0.0), (2.0, 0.0), room, field), clear_walk((-2.0, 1.2), (2.0, 1.2), room, field)
+(False, True)
+>>> in_sight((-2.0, 0.0), (2.0, 0.0), blocker=(0.0, 0.1)), in_sight((-2.0, 0.0), (2.0, 0.0), blocker=(0.0, 1.0))
+(False, True)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+CLEARANCE_CELL_M = 0.05  # [m] cell of the wall-distance field (where the human can walk)
+SPOT_CLEARANCE_M = 0.45  # [m] a free spot keeps this far from walls, boxes and the map's edge
+SPOT_ROBOT_CLEARANCE_M = 0.9  # [m] a free spot keeps this far from every robot
+WALK_ROBOT_CLEARANCE_M = 0.7  # [m] a clear walk passes no robot nearer than this
+WALK_SAMPLE_M = 0.2  # [m] a walk is tested at points this far apart
+SIGHT_CLEARANCE_M = 0.4  # [m] a robot this near the line of sight blocks it
+DETOUR_RADIUS_M = 1.6  # [m] a walk round a robot goes via a point this far beside it
+DETOUR_BEARINGS_DEG = tuple(range(0, 360, 30))  # [deg] bearings of those points from the robot
+OFF_LINE_DEG = 40.0  # [deg] a spot this far off the line between the robots keeps that line free...
+OFF_LINE_BONUS = 3.0  # ...which is worth this many metres of walk
+OFFSET_COST_PER_DEG = 0.2  # [m/deg] a spot off the robot's camera axis costs this much walk per degree
+FOLLOW_WALK_STEPS_M = (3.0, 2.5, 2.0, 1.5)  # [m] how far she walks on to be followed, longest first
+
+XY = tuple[float, float]
+Pose = tuple[float, float, float]  # x [m], y [m], yaw [rad]
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """Distance [m] from each cell to the nearest solid box; cell (row, col) covers
+    ``x_min + col * cell_m .. + cell_m`` and ``y_min + row * cell_m .. + cell_m``."""
+
+    grid: np.ndarray  # (rows, cols) [m]
+    x_min: float  # [m]
+    y_min: float  # [m]
+    cell_m: float  # [m]
+
+    def at(self, x: float, y: float) -> float:
+        """Distance [m] from (x, y) to the nearest solid box; 0 outside the field."""
+        col = math.floor((x - self.x_min) / self.cell_m)
+        row = math.floor((y - self.y_min) / self.cell_m)
+        rows, cols = self.grid.shape
+        if not (0 <= row < rows and 0 <= col < cols):
+            return 0.0
+        return float(self.grid[row, col])
+
+
+def clearance_field(static, cell_m: float = CLEARANCE_CELL_M) -> Clearance:
+    """The wall-distance field of a static world, built once.
+
+    A real map has thousands of boxes, too many to test one by one for every candidate walk.
+
+    Parameters
+    ----------
+    static : sim_bridge.static.StaticWorld
+        Its solid boxes are the obstacles; its bounds are the field's.
+    cell_m : float
+        Cell size [m].
+
+    Returns
+    -------
+    Clearance
+    """
+    import cv2
+
+    cols = int(math.ceil((static.x_max - static.x_min) / cell_m))
+    rows = int(math.ceil((static.y_max - static.y_min) / cell_m))
+    free = np.full((rows, cols), 255, dtype=np.uint8)
+    for b in static.boxes:
+        if b.is_solid:
+            cells = np.round((b.footprint()[:, :2] - (static.x_min, static.y_min)) / cell_m).astype(np.int32)
+            cv2.fillPoly(free, [cells], 0)
+    grid = cv2.distanceTransform(free, cv2.DIST_L2, 5) * cell_m
+    return Clearance(grid, float(static.x_min), float(static.y_min), cell_m)
+
+
+def is_free(x: float, y: float, static, clearance: Clearance, robots: Iterable[Sequence[float]] = (),
+            clearance_m: float = SPOT_CLEARANCE_M) -> bool:
+    """Whether the human can stand at (x, y) [m].
+
+    Parameters
+    ----------
+    x, y : float
+        The spot [m].
+    static : sim_bridge.static.StaticWorld
+        Its bounds: the spot keeps ``clearance_m`` inside them.
+    clearance : Clearance
+        The static world's wall-distance field: the spot keeps more than ``clearance_m`` from every solid box.
+    robots : iterable of (x, y, ...)
+        Where the robots are [m]: the spot keeps :data:`SPOT_ROBOT_CLEARANCE_M` from each.
+    clearance_m : float
+        [m]
+    """
+    st = static
+    if not (st.x_min + clearance_m < x < st.x_max - clearance_m
+            and st.y_min + clearance_m < y < st.y_max - clearance_m):
+        return False
+    if clearance.at(x, y) <= clearance_m:
+        return False
+    return all(math.hypot(p[0] - x, p[1] - y) >= SPOT_ROBOT_CLEARANCE_M for p in robots)
+
+
+def clear_walk(start: Sequence[float], end: Sequence[float], static, clearance: Clearance,
+               robots: Iterable[Sequence[float]] = (), robot_clearance_m: float = WALK_ROBOT_CLEARANCE_M) -> bool:
+    """Whether a straight walk from ``start`` to ``end`` (x, y [m]) keeps clear of walls and of the robots.
+
+    Every point :data:`WALK_SAMPLE_M` along it is free (:func:`is_free`, robots aside) and at least
+    ``robot_clearance_m`` [m] from each robot in ``robots`` (x, y, ...).
+    """
+    robots = list(robots)
+    (x0, y0), (x1, y1) = start[:2], end[:2]
+    length = math.hypot(x1 - x0, y1 - y0)
+    for s in np.linspace(0.0, 1.0, max(2, int(length / WALK_SAMPLE_M) + 1)):
+        x, y = x0 + s * (x1 - x0), y0 + s * (y1 - y0)
+        if not is_free(x, y, static, clearance):
+            return False
+        if any(math.hypot(p[0] - x, p[1] - y) < robot_clearance_m for p in robots):
+            return False
+    return True
+
+
+def in_sight(viewer: Sequence[float], target: Sequence[float], blocker: Sequence[float] | None) -> bool:
+    """Whether ``blocker`` (x, y, ... [m]; None: nobody) stays off the line of sight from ``viewer`` to ``target``.
+
+    It blocks when it stands within :data:`SIGHT_CLEARANCE_M` of the segment between them.
+    """
+    if blocker is None:
+        return True
+    (mx, my), (x, y) = viewer[:2], target[:2]
+    dx, dy = x - mx, y - my
+    s = max(0.0, min(1.0, ((blocker[0] - mx) * dx + (blocker[1] - my) * dy) / (dx * dx + dy * dy)))
+    return math.hypot(mx + s * dx - blocker[0], my + s * dy - blocker[1]) > SIGHT_CLEARANCE_M
+
+
+@dataclass(frozen=True)
+class HumanWalk:
+    """A walk for the human: the waypoints (x, y [m]) in order, the last one where she stops, and the heading
+    [rad] she turns to there."""
+
+    route: list[XY]
+    heading_rad: float
+
+
+def walk_in_front_of(robot: Pose, other: Pose, human: Sequence[float], static, clearance: Clearance,
+                     distances: Iterable[float], offsets_deg: Iterable[float], face_away: bool = False
+                     ) -> HumanWalk | None:
+    """The human's walk round both robots into ``robot``'s camera view, facing it (or facing away from it).
+
+    Parameters
+    ----------
+    robot : (x, y, yaw)
+        The robot that must see her [m, m, rad].
+    other : (x, y, yaw)
+        The other robot: it must not stand between them, and both robots are kept clear of.
+    human : (x, y, ...)
+        Where she stands now [m].
+    static, clearance
+        The static world and its :func:`clearance_field`.
+    distances : iterable of float
+        [m] from ``robot`` to the spots tried.
+    offsets_deg : iterable of float
+        [deg] bearings of the spots tried, from the robot's heading.
+    face_away : bool
+        Turn her back to the robot at the spot (to be followed) instead of facing it.
+
+    Returns
+    -------
+    HumanWalk or None
+        The best spot's walk (a straight walk, or one via a point :data:`DETOUR_RADIUS_M` beside ``robot``),
+        scored by walk length plus :data:`OFFSET_COST_PER_DEG` per degree off the camera axis, less
+        :data:`OFF_LINE_BONUS` for a spot out of the line between the robots (the other robot must keep
+        seeing this one); None when no free spot in view can be walked to.
+    """
+    mx, my, myaw = robot[:3]
+    hx, hy = human[0], human[1]
+    robots = [robot, other]
+    to_other = math.atan2(other[1] - my, other[0] - mx)
+    offsets_deg = list(offsets_deg)
+    best: tuple[float, list[XY]] | None = None
+    for dist in distances:
+        for offset_deg in offsets_deg:
+            a = myaw + math.radians(offset_deg)
+            x, y = mx + dist * math.cos(a), my + dist * math.sin(a)
+            if not is_free(x, y, static, clearance, robots) or not in_sight((mx, my), (x, y), blocker=other):
+                continue
+            routes = [[(x, y)]] + [[(mx + DETOUR_RADIUS_M * math.cos(b), my + DETOUR_RADIUS_M * math.sin(b)), (x, y)]
+                                   for b in np.radians(DETOUR_BEARINGS_DEG)]
+            for route in routes:
+                legs = [(hx, hy)] + route
+                if all(clear_walk(legs[i], legs[i + 1], static, clearance, robots) for i in range(len(route))):
+                    walk = sum(math.hypot(legs[i + 1][0] - legs[i][0], legs[i + 1][1] - legs[i][1])
+                               for i in range(len(route)))
+                    off_line = abs(math.remainder(a - to_other, 2 * math.pi))
+                    score = (walk + OFFSET_COST_PER_DEG * abs(offset_deg)
+                             - (OFF_LINE_BONUS if off_line > math.radians(OFF_LINE_DEG) else 0.0))
+                    if best is None or score < best[0]:
+                        best = (score, route)
+                    break
+    if best is None:
+        return None
+    route = best[1]
+    x, y = route[-1]
+    facing = math.atan2(my - y, mx - x)
+    return HumanWalk(route, facing + math.pi if face_away else facing)
+
+
+def follow_human_target(human: Pose, static, clearance: Clearance, robots: Iterable[Sequence[float]],
+                        fallback: XY) -> XY:
+    """Where the human walks on to be followed: straight ahead, away from the robot behind her, as far as
+    the room lets her (the longest clear walk of :data:`FOLLOW_WALK_STEPS_M`); ``fallback`` (the mission's
+    ``walk_to``) when none is clear.
+
+    Parameters
+    ----------
+    human : (x, y, heading)
+        Where she stands and faces [m, m, rad].
+    static, clearance
+        The static world and its :func:`clearance_field`.
+    robots : iterable of (x, y, ...)
+        The robots, which the walk keeps clear of [m].
+    fallback : (x, y)
+        [m]
+    """
+    hx, hy, heading = human[:3]
+    robots = list(robots)
+    for step in FOLLOW_WALK_STEPS_M:
+        cx, cy = hx + step * math.cos(heading), hy + step * math.sin(heading)
+        if clear_walk((hx, hy), (cx, cy), static, clearance, robots):
+            return cx, cy
+    return fallback
+
+
+def arm_offset_rad(shoulder: Sequence[float], wrist: Sequence[float], heading_rad: float) -> float:
+    """Direction of the arm from ``shoulder`` to ``wrist`` (map x, y [m]) relative to ``heading_rad``, in [-pi, pi].
+
+    >>> round(math.degrees(arm_offset_rad((0.0, 0.0), (-0.6, 0.0), math.pi / 2)), 1)  # facing +y, pointing left
+    90.0
+    >>> round(math.degrees(arm_offset_rad((1.0, 1.0), (1.5, 1.5), 0.0)), 1)
+    45.0
+    """
+    direction = math.atan2(wrist[1] - shoulder[1], wrist[0] - shoulder[0])
+    return math.atan2(math.sin(direction - heading_rad), math.cos(direction - heading_rad))
+
+
+def pointing_arm_offset(world, human: str, point_body: str) -> float:
+    """Where the pointing pose ``point_body`` aims, relative to the person's heading [rad].
+
+    The human's own knowledge of her body, measured on a private copy of the world (``world`` is stepped
+    1 s with her in that pose; do not use it for anything else afterwards).
+    """
+    world.command_human(human, body=point_body)
+    world.step(1.0)
+    lm = world.human_landmarks(human)
+    shoulder, wrist = (11, 15) if "left" in point_body else (12, 16)  # BlazePose landmark indices
+    return arm_offset_rad(lm[shoulder], lm[wrist], world.true_pose(human)[2])

@@ -1,0 +1,114 @@
+"""The mission runner's waiting and process checks, and report.json's fields, without zenoh or processes.
+
+A stand-in judge makes sim time pass on every read; stand-in supervisors have the ``step()`` and ``failure``
+of ``shared.supervisor.Supervisor``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from sim_bridge.demo import step_supervisors
+from sim_bridge.mission.judge import Seen
+from sim_bridge.mission.phases import DemoError, MissionRunner, PhaseResult
+from sim_bridge.mission.report import build_report
+from sim_bridge.mission.scenario import Mission
+
+
+class FakeJudge:
+    """The judge's reading side: sim time advances 0.1 s per read; nobody has a pose or a state."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+        self.seen = Seen()
+
+    def now(self) -> float:
+        self.t += 0.1
+        return self.t
+
+    def state(self, robot: str) -> str:
+        return "no state yet"
+
+    def pose(self, name: str):
+        return None
+
+
+class FakeSupervisor:
+    """``step()`` and ``failure`` as ``shared.supervisor.Supervisor`` has them."""
+
+    def __init__(self, failure: str | None = None) -> None:
+        self.failure = failure
+        self.steps = 0
+
+    def step(self) -> None:
+        self.steps += 1
+
+
+def runner(check_processes, wall_left_s: float = 60.0) -> MissionRunner:
+    import time
+
+    return MissionRunner(FakeJudge(), Mission(), static=None, wall_deadline=time.monotonic() + wall_left_s,
+                         check_processes=check_processes)
+
+
+def test_step_supervisors_steps_them_all_and_names_the_first_failure():
+    sups = [FakeSupervisor(), FakeSupervisor("plan (package) exited with code 2: 'plan.speed' must be a number"),
+            FakeSupervisor("dance (messenger) exited with code 2")]
+    assert step_supervisors(sups) == "plan (package) exited with code 2: 'plan.speed' must be a number"
+    assert [s.steps for s in sups] == [1, 1, 1]
+    fine = [FakeSupervisor(), FakeSupervisor()]
+    assert step_supervisors(fine) is None and [s.steps for s in fine] == [1, 1]
+
+
+def test_a_process_problem_ends_the_wait_with_its_line():
+    answers = iter([None, None, "detect (package) exited with code 2: bad config"])
+    calls = []
+
+    def check():
+        calls.append(1)
+        return next(answers)
+
+    r = runner(check)
+    with pytest.raises(DemoError) as err:
+        r.wait("point", "the messenger to read go_to", lambda: False, sim_timeout_s=100.0)
+    assert (err.value.phase, err.value.expected) == ("point", "the messenger to read go_to")
+    assert err.value.seen == "detect (package) exited with code 2: bad config"
+    assert len(calls) == 3
+
+
+def test_a_wait_returns_what_it_waited_for_and_times_out_in_sim_time():
+    r = runner(lambda: None)
+    values = iter([0, None, "there"])
+    assert r.wait("point", "something", lambda: next(values), sim_timeout_s=100.0) == "there"
+    with pytest.raises(DemoError, match=r"nothing within 1 s of sim time"):
+        r.wait("stop", "every robot to halt", lambda: False, sim_timeout_s=1.0)
+
+
+def test_startup_fails_on_a_process_problem_and_the_phase_is_recorded(capsys):
+    r = runner(lambda: "pose (messenger) exited with code 2: unknown option")
+    with pytest.raises(DemoError):
+        r.run_phase("startup", lambda: r.startup({"package": ("plan",)}, timeout_wall_s=5.0))
+    [phase] = r.phases
+    assert isinstance(phase, PhaseResult) and phase.name == "startup" and not phase.ok
+    assert phase.detail == "expected every service to start; saw pose (messenger) exited with code 2: unknown option"
+    assert "FAIL startup" in capsys.readouterr().out
+
+
+def test_the_report_has_the_goals_the_phases_and_the_failure():
+    r = runner(lambda: None)
+    r.run_phase("point", lambda: "messenger read go_to")
+    r.intended, r.decoded, r.reached = (7.5, 4.4), (7.2, 4.0), True
+    failure = DemoError("go_to_goal", "the package robot to reach the decoded goal", "nothing")
+    report = build_report(r, None, r.m, failure, wall_s=123.456)
+    assert report["success"] is False and report["wall_s"] == 123.5 and report["isolation"] is None
+    assert [p["name"] for p in report["phases"]] == ["point"] and report["phases"][0]["ok"]
+    assert report["goal"] == {"intended": [7.5, 4.4], "decoded": [7.2, 4.0], "error_m": pytest.approx(0.5),
+                              "reached": True}
+    assert report["failure"] == {"phase": "go_to_goal", "expected": "the package robot to reach the decoded goal",
+                                 "seen": "nothing"}
+    early = build_report(None, None, Mission(destination=(1.0, -2.0)), None, wall_s=3.0)
+    assert early["success"] is True and early["phases"] == [] and "failure" not in early
+    assert early["goal"] == {"intended": [1.0, -2.0], "decoded": None, "error_m": None, "reached": False}
+    assert math.isclose(early["wall_s"], 3.0)
