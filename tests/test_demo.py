@@ -2,7 +2,7 @@
 over zenoh on loopback, the whole mission, within its wall-time budget.
 
 It also is the isolation test: during the demo, subscribers on ``**`` in each robot's domain record
-whose keys pass there (see ``sim_bridge.demo.Judge.isolation``); the report must show each robot's own
+whose keys pass there (see ``sim_bridge.mission.judge.Judge.isolation``); the report must show each robot's own
 keys and none of the other's. Takes as long as the demo (about 2.5 minutes here).
 """
 
@@ -13,7 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from sim_bridge.demo import isolation_breaches, key_owner
+from sim_bridge.mission.judge import isolation_breaches, key_owner
 
 REPO = Path(__file__).resolve().parent.parent
 PHASES = ["startup", "point", "triangle", "decode", "go_to_goal", "circle", "follow_messenger", "square",
