@@ -360,7 +360,10 @@ def test_check_reports_the_failure_to_a_runner_that_drives_the_supervisor_itself
 
 
 def test_a_usage_error_stops_waggle_up_with_exit_2_and_its_error_line(tmp_path):
-    """End to end: `waggle up` prints one line naming the service and argparse's error, and exits 2."""
+    """End to end: `waggle up` prints one line naming the service and argparse's error, and exits 2 within 5 s.
+
+    The 5 s bound is the feature (a configuration error must not keep a robot's stack restarting); it covers
+    starting waggle up and the service and both Python start-ups, several times over on an idle machine."""
     compose = write_compose(tmp_path, textwrap.dedent("""\
     plan:
       command: [plan, --robot, pkg, --pose]
@@ -371,13 +374,16 @@ def test_a_usage_error_stops_waggle_up_with_exit_2_and_its_error_line(tmp_path):
                              "--backoff-initial", "0.05", "--log-level", "INFO"],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "PYTHONPATH": str(REPO)})
+    t0 = time.monotonic()
     try:
         out, err = proc.communicate(timeout=60.0)  # generous: without the feature it would run for ever
     except subprocess.TimeoutExpired:
         stop_process(proc, grace_s=5.0)
         out, err = proc.communicate()
         pytest.fail("waggle up was still running 60 s after a service's usage error:\n" + err[-3000:])
+    elapsed_s = time.monotonic() - t0
     assert proc.returncode == 2, err[-3000:]
+    assert elapsed_s < 5.0, f"waggle up took {elapsed_s:.1f} s to stop on a usage error"
     assert err.splitlines()[-1] == "waggle up: plan: waggle plan: error: argument --pose: expected one argument"
     assert "restarting plan" not in err
     assert "plan-1 | usage: waggle plan" in out  # the service's stderr still comes through on stdout, prefixed
