@@ -142,7 +142,8 @@ def direction_rad(x, y, n: int = VERTEX_END_POINTS) -> float:
     return math.atan2(vy - cy, vx - cx)
 
 
-def polar_to_map(r_m: float, theta_rad: float, observer_x: float, observer_y: float, observer_yaw: float) -> tuple[float, float]:
+def polar_to_map(r_m: float, theta_rad: float, observer_x: float, observer_y: float,
+                 observer_yaw: float) -> tuple[float, float]:
     """Turn an observer-frame polar goal {r, θ} into map coordinates.
 
     Eq. 3 of the paper has a sign typo (x² − y²); the distance is the

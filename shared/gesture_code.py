@@ -108,7 +108,8 @@ class GestureCode:
         for f in dataclasses.fields(self):
             if f.name != "name":
                 value = getattr(self, f.name)
-                if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+                        or value <= 0):
                     raise ValueError(f"gesture code: {f.name} must be a positive number, got {value!r}")
         if not self.v_min_m_s < self.v_max_m_s:
             raise ValueError("gesture code: v_min_m_s must be below v_max_m_s")

@@ -460,9 +460,12 @@ def service_parser(name: str, description: str) -> argparse.ArgumentParser:
     """The flags every service takes; env vars give the defaults (for compose)."""
     parser = ArgumentParser(prog=f"waggle {name}", description=description)
     parser.add_argument("--robot", default=os.environ.get("WAGGLE_ROBOT"), help="robot id (env WAGGLE_ROBOT)")
-    parser.add_argument("--worker", default=os.environ.get("WAGGLE_WORKER"), help="worker id (env WAGGLE_WORKER; default host-pid)")
-    parser.add_argument("--config", default=os.environ.get("WAGGLE_CONFIG"), help="robot config YAML (env WAGGLE_CONFIG)")
-    parser.add_argument("--log-level", default=os.environ.get("WAGGLE_LOG_LEVEL", "INFO"), help="logging level (env WAGGLE_LOG_LEVEL)")
+    parser.add_argument("--worker", default=os.environ.get("WAGGLE_WORKER"),
+                        help="worker id (env WAGGLE_WORKER; default host-pid)")
+    parser.add_argument("--config", default=os.environ.get("WAGGLE_CONFIG"),
+                        help="robot config YAML (env WAGGLE_CONFIG)")
+    parser.add_argument("--log-level", default=os.environ.get("WAGGLE_LOG_LEVEL", "INFO"),
+                        help="logging level (env WAGGLE_LOG_LEVEL)")
     add_zenoh_arguments(parser)
     return parser
 

@@ -86,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     endpoints = base.connect or [None]
     live_all, status_all = [], {}
     for endpoint in endpoints:
-        settings = ZenohSettings(base.mode, [endpoint] if endpoint else [], base.listen, base.multicast, base.config_file)
+        settings = ZenohSettings(base.mode, [endpoint] if endpoint else [], base.listen, base.multicast,
+                                 base.config_file)
         try:
             with open_session(settings) as session:
                 transport = ZenohTransport(session)

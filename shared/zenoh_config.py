@@ -109,11 +109,15 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
     """The zenoh flags every waggle process takes (env vars give their defaults)."""
     group = parser.add_argument_group("zenoh")
     group.add_argument("--mode", choices=MODES, help="zenoh mode (env WAGGLE_MODE, default peer)")
-    group.add_argument("--connect", metavar="ENDPOINTS", help="comma-separated endpoints to connect to (env WAGGLE_CONNECT)")
-    group.add_argument("--listen", metavar="ENDPOINTS", help="comma-separated endpoints to listen on (env WAGGLE_LISTEN)")
+    group.add_argument("--connect", metavar="ENDPOINTS",
+                       help="comma-separated endpoints to connect to (env WAGGLE_CONNECT)")
+    group.add_argument("--listen", metavar="ENDPOINTS",
+                       help="comma-separated endpoints to listen on (env WAGGLE_LISTEN)")
     group.add_argument("--zenoh-config", metavar="FILE", help="zenoh json5 config file (env ZENOH_CONFIG)")
-    group.add_argument("--multicast", dest="multicast", action="store_true", default=None, help="enable multicast scouting")
-    group.add_argument("--no-multicast", dest="multicast", action="store_false", help="disable multicast scouting (env WAGGLE_MULTICAST=0)")
+    group.add_argument("--multicast", dest="multicast", action="store_true", default=None,
+                       help="enable multicast scouting")
+    group.add_argument("--no-multicast", dest="multicast", action="store_false",
+                       help="disable multicast scouting (env WAGGLE_MULTICAST=0)")
 
 
 def settings_from_args(args: argparse.Namespace, env: Mapping[str, str] | None = None) -> ZenohSettings:

@@ -134,7 +134,8 @@ class SimCore:
         self._info = {r: _Every(self.p.info_hz) for r in world.robot_names}
         self._truth = _Every(self.p.truth_hz)
         cams = world.robot_names if self.p.camera_robots is None else list(self.p.camera_robots)
-        self._camera = {r: _Every(world.camera_spec(r).rate_hz) for r in cams if r in world.robots} if self.p.cameras else {}
+        self._camera = ({r: _Every(world.camera_spec(r).rate_hz) for r in cams if r in world.robots}
+                        if self.p.cameras else {})
         self.frames: dict[str, int] = dict.fromkeys(world.robot_names, 0)
         self.last_frames: dict[str, object] = {}  # robot -> newest CameraFrame (for dumps)
         self.real_time_factor = 1.0
@@ -183,7 +184,8 @@ class SimCore:
         frame = w.render_camera(robot, want_truth_depth=want_landmarks)
         self.last_frames[robot] = frame
         n = self.frames[robot] = self.frames[robot] + 1
-        out: list[tuple[str, str, Message]] = [(robot, keys.rgb(robot), Image.from_array(frame.rgb, "rgb8", frame_seq=n, stamp=t))]
+        out: list[tuple[str, str, Message]] = [(robot, keys.rgb(robot),
+                                                Image.from_array(frame.rgb, "rgb8", frame_seq=n, stamp=t))]
         if spec.has_depth:
             out.append((robot, keys.depth(robot), Image.from_array(frame.depth_mm, "depth_mm", frame_seq=n, stamp=t)))
         if want_landmarks:

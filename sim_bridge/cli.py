@@ -62,14 +62,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="override the scenario's seed")
     p.add_argument("--rate", type=_rate, default=1.0, metavar="1|N|max",
                    help="real-time factor: sim seconds per wall second, or 'max' (default 1)")
-    p.add_argument("--duration", type=_positive, metavar="S", help="stop after S seconds of sim time (default: run until signalled)")
+    p.add_argument("--duration", type=_positive, metavar="S",
+                   help="stop after S seconds of sim time (default: run until signalled)")
     p.add_argument("--base-port", type=int, default=DEFAULT_BASE_PORT,
                    help=f"robot i listens on tcp/127.0.0.1:<base+i>, truth on <base+100> (default {DEFAULT_BASE_PORT})")
     p.add_argument("--endpoint", type=_endpoint, action="append", default=[], metavar="ROBOT=EP",
                    help="override one domain's listen endpoint (ROBOT may be 'sim' for ground truth)")
-    p.add_argument("--in-process", action="store_true", help="no zenoh: run the world alone (with --duration, for PNG/video)")
+    p.add_argument("--in-process", action="store_true",
+                   help="no zenoh: run the world alone (with --duration, for PNG/video)")
     p.add_argument("--no-camera", action="store_true", help="do not render cameras (odometry, clock, truth only)")
-    p.add_argument("--cameras", metavar="ROBOTS", help="comma-separated robots whose cameras are rendered (default all)")
+    p.add_argument("--cameras", metavar="ROBOTS",
+                   help="comma-separated robots whose cameras are rendered (default all)")
     p.add_argument("--no-truth", action="store_true", help="do not publish ground truth")
     p.add_argument("--png", metavar="FILE", help="write a top-view PNG of the world at the end")
     p.add_argument("--video", metavar="FILE", help="record the top view as .mp4 or .gif")
@@ -142,7 +145,8 @@ def main(argv: list[str] | None = None) -> int:
           f"rate {'max' if args.rate == 0 else f'{args.rate:g}x'}")
     if not args.in_process:
         for domain, ep in endpoints.items():
-            what = "ground truth (evaluation only)" if domain == TRUTH_DOMAIN else f"robot {domain} ({world.robot_kind(domain)})"
+            what = ("ground truth (evaluation only)" if domain == TRUTH_DOMAIN
+                    else f"robot {domain} ({world.robot_kind(domain)})")
             print(f"  domain {domain:<12} {ep:<24} {what}: join with --connect {ep} --no-multicast")
     if args.check:
         return 0

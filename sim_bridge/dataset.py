@@ -37,7 +37,8 @@ from sim_bridge.render import DynamicObject, GroundTruthBox, Renderer, RenderPar
 from sim_bridge.static import StaticWorld, testbed_world
 
 #: (hfov_deg, mount_height_m, tilt_down_deg, weight): package robot D435 variants and the messenger's camera
-CAMERA_VARIANTS = ((69.4, 0.90, 15.0, 0.45), (69.4, 0.86, 12.0, 0.2), (69.4, 0.95, 18.0, 0.2), (62.2, 0.22, -12.0, 0.15))
+CAMERA_VARIANTS = ((69.4, 0.90, 15.0, 0.45), (69.4, 0.86, 12.0, 0.2), (69.4, 0.95, 18.0, 0.2),
+                   (62.2, 0.22, -12.0, 0.15))
 SHIRTS = ((60, 90, 160), (200, 60, 40), (40, 120, 60), (230, 230, 230), (30, 30, 30), (240, 200, 40), (120, 60, 140),
           (250, 120, 30), (90, 90, 90))
 TROUSERS = ((50, 50, 70), (30, 30, 30), (90, 80, 60), (40, 60, 110), (120, 120, 120))
@@ -134,8 +135,8 @@ def random_scene_frames(n: int, seed: int, width: int = 640, height: int = 480, 
             else:
                 continue
             placed.append((ox, oy))
-            objects.append(DynamicObject("", f"shadow{len(objects)}", shadow_faces(ox, oy, 0.22 if label == "messenger" else 0.3),
-                                         (ox, oy, 0.0)))
+            objects.append(DynamicObject("", f"shadow{len(objects)}",
+                                         shadow_faces(ox, oy, 0.22 if label == "messenger" else 0.3), (ox, oy, 0.0)))
             yaw = rng.uniform(-math.pi, math.pi)
             oid = len(objects) + 1
             if label == "person":
@@ -145,7 +146,8 @@ def random_scene_frames(n: int, seed: int, width: int = 640, height: int = 480, 
                 objects.append(DynamicObject("person", f"person{oid}", f, (ox, oy, 0.93)))
             else:
                 hgt = MESSENGER_HEIGHT_M if label == "messenger" else PACKAGE_HEIGHT_M
-                objects.append(DynamicObject(label, f"{label}{oid}", faces[label].transformed(ox, oy, yaw), (ox, oy, hgt / 2)))
+                objects.append(DynamicObject(label, f"{label}{oid}", faces[label].transformed(ox, oy, yaw),
+                                             (ox, oy, hgt / 2)))
             if rng.random() < occluder_prob:
                 s = rng.uniform(0.35, 0.8)
                 mx, my = cx + s * (ox - cx), cy + s * (oy - cy)
@@ -155,7 +157,8 @@ def random_scene_frames(n: int, seed: int, width: int = 640, height: int = 480, 
                 size = rng.uniform(0.25, 0.8)
                 tall = rng.uniform(0.25, 1.4)
                 col = tuple(int(c) for c in rng.integers(60, 200, 3))
-                crate = prism(rectangle(size, size * rng.uniform(0.6, 1.4), mx, my, rng.uniform(0, math.pi)), 0.0, tall, col)
+                crate = prism(rectangle(size, size * rng.uniform(0.6, 1.4), mx, my, rng.uniform(0, math.pi)),
+                              0.0, tall, col)
                 objects.append(DynamicObject("", f"crate{oid}", crate, (mx, my, tall / 2)))
         frame = rend.render((cx, cy, cyaw), objects, rng)
         yield frame.rgb, frame.depth_mm, frame.boxes

@@ -154,7 +154,8 @@ def world_to_optical(pose: tuple[float, float, float], info: CameraInfo) -> tupl
     return axes @ rz.T, np.array([x, y, 0.0]) + rz @ camera_origin(info)
 
 
-def floor_texture(static: StaticWorld, res_m: float = 0.02, seed: int = 0) -> tuple[np.ndarray, tuple[float, float, float]]:
+def floor_texture(static: StaticWorld, res_m: float = 0.02,
+                  seed: int = 0) -> tuple[np.ndarray, tuple[float, float, float]]:
     """Top-view RGB floor texture of the world and its placement (x_min, y_max, res_m).
 
     Concrete with low-frequency mottling, 1 m tile seams, and the world's floor markings.
@@ -250,16 +251,19 @@ class Renderer:
         bank_shape = (self.H + self._pad, self.W + self._pad)
         self._gauss = rng.standard_normal(bank_shape, dtype=np.float32)
         self._gauss *= self.p.subpixel / (info.fx * self.p.baseline_m)  # D435: RMS(z) = z^2 * s / (f * b)
-        self._dropout = np.where(rng.random(bank_shape, dtype=np.float32) < self.p.edge_dropout, 255, 0).astype(np.uint8)
+        self._dropout = np.where(rng.random(bank_shape, dtype=np.float32) < self.p.edge_dropout,
+                                 255, 0).astype(np.uint8)
         self._zeros = np.zeros((self.H, self.W), np.float32)
         self._template = np.empty((self.H, self.W, 3), np.uint8)
         self._template[:] = np.asarray(self.p.background_rgb, np.uint8)
-        self._rgb_noise = np.clip(rng.normal(128.0, max(self.p.rgb_noise_std, 1e-6), bank_shape + (3,)), 0, 255).astype(np.uint8)
+        self._rgb_noise = np.clip(rng.normal(128.0, max(self.p.rgb_noise_std, 1e-6), bank_shape + (3,)),
+                                  0, 255).astype(np.uint8)
         # static geometry
         if static is not None:
             self.walls, self.wall_offsets, props, groups = static_faces(static)
         else:
-            self.walls, self.wall_offsets, props, groups = FaceSet.empty(), np.zeros(1, np.int64), FaceSet.empty(), np.zeros(0, np.int64)
+            self.walls, self.wall_offsets, props, groups = (FaceSet.empty(), np.zeros(1, np.int64),
+                                                            FaceSet.empty(), np.zeros(0, np.int64))
         if extra_static is not None and extra_static.count:
             # extra static faces come in blocks of whole prisms; group them by their object field
             groups = np.concatenate([groups, 5_000_000 + extra_static.obj.astype(np.int64)])
@@ -498,7 +502,8 @@ class Renderer:
         if not keep.any():
             return
         vc, nc, z = vc[keep], nc[keep], z[keep]
-        colours = self._shade(FaceSet(faces.verts[keep], faces.colours[keep], faces.obj[keep], faces.normals[keep]), light)
+        colours = self._shade(FaceSet(faces.verts[keep], faces.colours[keep], faces.obj[keep], faces.normals[keep]),
+                              light)
         obj, group = faces.obj[keep], group[keep]
         zc = np.maximum(z, p.near_m)
         u = info.fx * vc[..., 0] / zc + info.cx
@@ -544,7 +549,8 @@ class Renderer:
         # groups, cut into chunks of at most 255 faces (labels inside a chunk are uint8 for cv2.LUT)
         cuts = np.flatnonzero(np.diff(group)) + 1
         bounds = np.concatenate([[0], cuts, [n]]).tolist()
-        chunks = [(c, min(c + 255, e)) for b0, e in zip(bounds[:-1], bounds[1:], strict=True) for c in range(b0, e, 255)]
+        chunks = [(c, min(c + 255, e)) for b0, e in zip(bounds[:-1], bounds[1:], strict=True)
+                  for c in range(b0, e, 255)]
         uu, vv = self.u, self.v
         self._lap("setup")
         loc_a, loc_b, loc_c = (np.zeros(256, np.float32) for _ in range(3))
@@ -569,7 +575,8 @@ class Renderer:
                 colour = np.empty((h, w, 3), np.uint8)
                 colour[:] = lut_rgb[i]
             else:
-                loc_a[1:m + 1], loc_b[1:m + 1], loc_c[1:m + 1] = lut_a[s0 + 1:s1 + 1], lut_b[s0 + 1:s1 + 1], lut_c[s0 + 1:s1 + 1]
+                loc_a[1:m + 1], loc_b[1:m + 1], loc_c[1:m + 1] = (lut_a[s0 + 1:s1 + 1], lut_b[s0 + 1:s1 + 1],
+                                                                  lut_c[s0 + 1:s1 + 1])
                 loc_rgb[1:m + 1, 0] = lut_rgb[s0 + 1:s1 + 1]
                 iz = cv2.LUT(lab, loc_a)
                 iz *= uu[x0:x1]

@@ -181,7 +181,8 @@ class _Ctx:
             raise self.fail(where, "must be [r, g, b]")
         return tuple(int(self.number(v, f"{where}[{i}]", 0, 255)) for i, v in enumerate(items))  # type: ignore[return-value]
 
-    def pose(self, value: Any, where: str, stations: dict[str, tuple[float, float, float]]) -> tuple[float, float, float]:
+    def pose(self, value: Any, where: str,
+             stations: dict[str, tuple[float, float, float]]) -> tuple[float, float, float]:
         if isinstance(value, str):
             if value not in stations:
                 raise self.fail(where, f"unknown station {value!r} (known: {', '.join(sorted(stations)) or 'none'})")
@@ -213,8 +214,8 @@ class _Ctx:
         return dict(data)
 
 
-_TOP = {"name", "seed", "map", "wall_height_m", "unknown_is_occupied", "physics_hz", "stations", "odometry", "render", "landmark_noise",
-        "robots", "humans", "packages", "mission"}
+_TOP = {"name", "seed", "map", "wall_height_m", "unknown_is_occupied", "physics_hz", "stations", "odometry", "render",
+        "landmark_noise", "robots", "humans", "packages", "mission"}
 
 
 def parse_scenario(data: Any, source: str = "<scenario>", base_dir: str | os.PathLike | None = None,
@@ -257,7 +258,8 @@ def parse_scenario(data: Any, source: str = "<scenario>", base_dir: str | os.Pat
     if not isinstance(unknown_occ, bool):
         raise ctx.fail("unknown_is_occupied", f"must be true or false, not {unknown_occ!r}")
 
-    stations = dict(builtin_stations if builtin_stations is not None else (TESTBED_STATIONS if map_ref == BUILTIN_TESTBED else {}))
+    stations = dict(builtin_stations if builtin_stations is not None
+                    else (TESTBED_STATIONS if map_ref == BUILTIN_TESTBED else {}))
     for key, val in ctx.mapping(data.get("stations", {}), "stations").items():
         stations[str(key)] = ctx.pose(val, f"stations.{key}", {})
 
@@ -327,7 +329,8 @@ def parse_scenario(data: Any, source: str = "<scenario>", base_dir: str | os.Pat
                 t=t, body=kb, body_name=kname,
                 x=ctx.number(k["x"], f"{wk}.x", -1e4, 1e4) if "x" in k else None,
                 y=ctx.number(k["y"], f"{wk}.y", -1e4, 1e4) if "y" in k else None,
-                heading=math.radians(ctx.number(k["heading"], f"{wk}.heading", -3600, 3600)) if "heading" in k else None,
+                heading=(math.radians(ctx.number(k["heading"], f"{wk}.heading", -3600, 3600)) if "heading" in k
+                         else None),
             ))
         humans.append(HumanEntry(
             name=name, pose=ctx.pose(h["pose"], f"{w}.pose", stations), body=body, body_name=body_name,
@@ -351,9 +354,9 @@ def parse_scenario(data: Any, source: str = "<scenario>", base_dir: str | os.Pat
                                      size=ctx.number(pk.get("size", 0.3), f"{w}.size", 0.05, 2.0)))
 
     mission = ctx.mapping(data.get("mission", {}), "mission")
-    return Scenario(robots=robots, humans=humans, packages=packages, name=sc_name, seed=seed, map=map_ref, mission=mission,
-                    wall_height_m=wall_h, unknown_is_occupied=unknown_occ, physics_hz=physics_hz, stations=stations, odometry=odom, render=render,
-                    landmark_noise=lmk, source=source)
+    return Scenario(robots=robots, humans=humans, packages=packages, name=sc_name, seed=seed, map=map_ref,
+                    mission=mission, wall_height_m=wall_h, unknown_is_occupied=unknown_occ, physics_hz=physics_hz,
+                    stations=stations, odometry=odom, render=render, landmark_noise=lmk, source=source)
 
 
 def team_shared_dir() -> Path | None:

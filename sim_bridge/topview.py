@@ -89,13 +89,15 @@ class TopView:
         s = self.s
         for p in world.packages:
             h = p["size"] / 2
-            pts = self.px([p["x"] - h, p["x"] + h, p["x"] + h, p["x"] - h], [p["y"] - h, p["y"] - h, p["y"] + h, p["y"] + h])
+            pts = self.px([p["x"] - h, p["x"] + h, p["x"] + h, p["x"] - h],
+                          [p["y"] - h, p["y"] - h, p["y"] + h, p["y"] + h])
             cv2.fillConvexPoly(img, np.round(pts * 16).astype(np.int32), (165, 120, 75), cv2.LINE_AA, 4)
         if trails:
             for name in world.robot_names + world.human_names:
                 tr = world.trail(name)
                 if len(tr) > 1:
-                    colour = ROBOT_COLOURS.get(world.robot_kind(name), (0, 0, 0)) if name in world.robot_names else HUMAN_COLOUR
+                    colour = (ROBOT_COLOURS.get(world.robot_kind(name), (0, 0, 0)) if name in world.robot_names
+                              else HUMAN_COLOUR)
                     pts = np.round(self.px([t[0] for t in tr], [t[1] for t in tr]) * 16).astype(np.int32)
                     cv2.polylines(img, [pts], False, tuple(int(c * 0.6 + 100) for c in colour), 2, cv2.LINE_AA, 4)
         for tr in (odom_trails or {}).values():
@@ -116,7 +118,8 @@ class TopView:
             else:
                 cs, sn = math.cos(yaw), math.sin(yaw)
                 hx, hy = spec.length_m / 2, spec.width_m / 2
-                corners = [(x + cs * a - sn * b, y + sn * a + cs * b) for a, b in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))]
+                corners = [(x + cs * a - sn * b, y + sn * a + cs * b)
+                           for a, b in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))]
                 pts = np.round(self.px([q[0] for q in corners], [q[1] for q in corners]) * 16).astype(np.int32)
                 cv2.fillConvexPoly(img, pts, colour, cv2.LINE_AA, 4)
                 tip = hx

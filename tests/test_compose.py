@@ -60,7 +60,8 @@ def _docker_problem() -> str | None:
     except subprocess.TimeoutExpired:
         return "docker info timed out (engine not answering)"
     if info.returncode != 0:
-        return "no Docker engine reachable (run tools/airgap/prepare.sh): " + (info.stderr.strip().splitlines() or ["?"])[-1]
+        return ("no Docker engine reachable (run tools/airgap/prepare.sh): "
+                + (info.stderr.strip().splitlines() or ["?"])[-1])
     if subprocess.run(["docker", "compose", "version"], capture_output=True, timeout=20).returncode != 0:
         return "docker compose v2 plugin missing (run tools/airgap/prepare.sh)"
     inspect = subprocess.run(["docker", "image", "inspect", "-f", '{{index .Config.Labels "waggle.source"}}', IMAGE],

@@ -191,8 +191,8 @@ def test_too_short_traces_cannot_be_decoded():
     with pytest.raises(DecodeError, match="too few"):
         decode_arrays([0, 1, 2], [2, 2.1, 2.0], [0, 0.1, 0.0], 0, 2)
     for params in (DecodeParams(), FIT):
-        with pytest.raises(DecodeError):
-            decode_arrays(np.linspace(0, 20, 100), np.full(100, 2.0), np.zeros(100), 0, 20, params=params)  # never moved
+        with pytest.raises(DecodeError):  # never moved
+            decode_arrays(np.linspace(0, 20, 100), np.full(100, 2.0), np.zeros(100), 0, 20, params=params)
         with pytest.raises(DecodeError, match="barely moved"):  # a robot that only jittered in place
             decode_arrays(np.linspace(0, 20, 100), 2.0 + 0.02 * np.sin(np.arange(100)), np.zeros(100), 0, 20,
                           params=params)

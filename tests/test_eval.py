@@ -49,7 +49,8 @@ def test_json_has_every_field_with_sane_types(tiny):
         assert set(doc[block]) >= {"theta_deg", "r_m", "d_m"}
         assert all(_is_num(doc[block][k]) for k in ("theta_deg", "r_m", "d_m"))
     assert list(doc["per_speed"]) == ["0.2"]
-    assert all(_is_num(doc["per_speed"]["0.2"][b][k]) for b in ("rmse", "paper_form") for k in ("theta_deg", "r_m", "d_m"))
+    assert all(_is_num(doc["per_speed"]["0.2"][b][k]) for b in ("rmse", "paper_form")
+               for k in ("theta_deg", "r_m", "d_m"))
     # one case: the paper's form (1/N)sqrt(sum e^2) equals |e|, as does the RMSE
     e = records[0]["errors_paper"]  # the main fields are the decoder default's: the paper's estimator
     assert doc["rmse"]["theta_deg"] == pytest.approx(abs(e["theta_deg"]))
@@ -87,7 +88,8 @@ def test_table_quotes_the_paper_as_constants():
     summary = {"noise": "default", "estimator": "fit", "cases": 1, "decoded": 1, "shape_trials": 0,
                "per_speed": {"0.05": {"rmse": {"theta_deg": 1.0, "r_m": 0.1, "d_m": 0.2},
                                       "paper_form": {"theta_deg": 1.0, "r_m": 0.1, "d_m": 0.2}}},
-               "rmse": {"theta_deg": 1.0, "r_m": 0.1, "d_m": 0.2}, "paper_form": {"theta_deg": 1.0, "r_m": 0.1, "d_m": 0.2},
+               "rmse": {"theta_deg": 1.0, "r_m": 0.1, "d_m": 0.2},
+               "paper_form": {"theta_deg": 1.0, "r_m": 0.1, "d_m": 0.2},
                "shape_accuracy": {"robust": 1.0, "paper": 0.5},
                "confusion": {"robust": {"triangle": {}}, "paper": {"triangle": {}}}}
     text = ev.format_table(summary, ev.EvalParams())

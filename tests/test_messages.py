@@ -17,7 +17,8 @@ def example(cls):
     """A valid, non-default instance of each message type."""
     samples = {
         "Image": m.Image.from_array(np.arange(24, dtype=np.uint8).reshape(2, 4, 3), "rgb8", frame_seq=7),
-        "CameraInfo": m.CameraInfo(fx=600.0, fy=600.0, cx=320.0, cy=240.0, mount_height_m=0.9, tilt_down_rad=0.26, has_depth=True),
+        "CameraInfo": m.CameraInfo(fx=600.0, fy=600.0, cx=320.0, cy=240.0, mount_height_m=0.9, tilt_down_rad=0.26,
+                                   has_depth=True),
         "CmdVel": m.CmdVel(linear=0.2, angular=-1.0),
         "Odometry": m.Odometry(x=1.0, y=-2.0, yaw=0.5, linear=0.1),
         "Pose2D": m.Pose2D(x=3.0, y=4.0, yaw=-1.0, name="package"),
@@ -121,7 +122,8 @@ def test_fuzz_random_bytes(data, cls):
 
 
 plain = st.recursive(
-    st.none() | st.booleans() | st.integers(min_value=-(2**63), max_value=2**64 - 1) | st.floats() | st.text(max_size=8) | st.binary(max_size=8),
+    st.none() | st.booleans() | st.integers(min_value=-(2**63), max_value=2**64 - 1) | st.floats()
+    | st.text(max_size=8) | st.binary(max_size=8),
     lambda children: st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=6), children, max_size=4),
     max_leaves=12,
 )

@@ -13,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-mp = pytest.importorskip("mediapipe", reason="the MediaPipe backend needs the 'human' extra (pip install -e '.[human]')")
+mp = pytest.importorskip("mediapipe",
+                         reason="the MediaPipe backend needs the 'human' extra (pip install -e '.[human]')")
 skdata = pytest.importorskip("skimage.data", reason="the real-photo test needs scikit-image (in the 'human' extra)")
 
 from services.pose.backends import MediaPipeBackend  # noqa: E402

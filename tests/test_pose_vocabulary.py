@@ -47,7 +47,8 @@ FPS = 30.0
 XY_NOISE = 0.003  # normalised image units (~2 px)
 Z_NOISE = 0.005
 
-EXPECTED = {name: "neutral" if p.command == "none" else pose_label(p.command, p.package) for name, p in all_poses().items()}
+EXPECTED = {name: "neutral" if p.command == "none" else pose_label(p.command, p.package)
+            for name, p in all_poses().items()}
 
 #: (distance [m], lateral [m], heading offset from facing the camera [rad], robot pose (x, y, yaw))
 PLACES = [
@@ -142,7 +143,8 @@ def test_poses_are_never_confused_per_frame():
         trials = 60
         for _ in range(trials):
             p = _jittered(pose, rng, deg=7.0)
-            place = (rng.uniform(2.5, 5.0), rng.uniform(-0.6, 0.6), rng.uniform(-0.7, 0.7), (0.0, 0.0, rng.uniform(-3, 3)))
+            place = (rng.uniform(2.5, 5.0), rng.uniform(-0.6, 0.6), rng.uniform(-0.7, 0.7),
+                     (0.0, 0.0, rng.uniform(-3, 3)))
             stream, _ = _stream(p, place, rng, seconds=0.0, shape=_scaled_body(rng.uniform(0.9, 1.08)))
             label = classify_frame(np.array(stream[0].points)).label
             assert label in (EXPECTED[name], "unknown"), f"{name} read as {label}"
@@ -163,7 +165,8 @@ def test_left_and_right_are_the_persons_own():
     bpts = np.array(back.points)
     assert bpts[LEFT_SHOULDER, 0] < bpts[RIGHT_SHOULDER, 0]
     assert classify_frame(bpts).pointing == "left"
-    assert classify_frame(np.array(human_landmarks("point_right", 3.0, 0.0, math.pi, (0, 0, 0), CAMERA).points)).pointing == "right"
+    assert classify_frame(np.array(
+        human_landmarks("point_right", 3.0, 0.0, math.pi, (0, 0, 0), CAMERA).points)).pointing == "right"
 
 
 def test_image_y_grows_downwards():
@@ -364,7 +367,8 @@ def test_every_named_pose_is_documented():
     assert all(f"``{name}``" in doc for name in all_poses())
 
 
-@pytest.mark.parametrize("module", [services.pose.vocabulary, services.pose.skeleton, services.pose.reader, services.pose.service])
+@pytest.mark.parametrize("module", [services.pose.vocabulary, services.pose.skeleton, services.pose.reader,
+                                    services.pose.service])
 def test_doctests(module):
     assert_examples_pass(module)
 

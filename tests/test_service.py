@@ -109,7 +109,8 @@ def test_zenoh_settings_precedence():
     import argparse
 
     s = ZenohSettings.from_env({"WAGGLE_CONNECT": "tcp/127.0.0.1:1", "WAGGLE_MULTICAST": "1"})
-    args = argparse.Namespace(mode=None, connect="tcp/127.0.0.1:2,tcp/127.0.0.1:3", listen=None, multicast=False, zenoh_config=None)
+    args = argparse.Namespace(mode=None, connect="tcp/127.0.0.1:2,tcp/127.0.0.1:3", listen=None, multicast=False,
+                              zenoh_config=None)
     s2 = s.with_args(args)
     assert s2.connect == ["tcp/127.0.0.1:2", "tcp/127.0.0.1:3"] and s2.multicast is False
     assert ZenohSettings().multicast_enabled is True

@@ -33,7 +33,8 @@ def test_core_schedule_and_domains():
     for domain, key, msg in out:
         if 0 < msg.stamp <= 1.0:  # (the first call also sends what is due at t = 0)
             by.setdefault((domain, key), []).append(msg)
-    assert {k for d, k, m in out if m.stamp == 0} >= {keys.odom("package"), keys.clock("package"), keys.camera_info("package")}
+    assert {k for d, k, m in out if m.stamp == 0} >= {keys.odom("package"), keys.clock("package"),
+                                                      keys.camera_info("package")}
     assert len(by[("package", keys.odom("package"))]) == 50
     assert len(by[("messenger", keys.clock("messenger"))]) == 50
     assert len(by[("package", keys.rgb("package"))]) == 30
@@ -113,7 +114,8 @@ def _zenoh_session(connect: str):
 
     from shared.zenoh_config import ZenohSettings
 
-    return zenoh.open(ZenohSettings(mode="peer", connect=[connect], listen=["tcp/127.0.0.1:0"], multicast=False).to_config())
+    return zenoh.open(ZenohSettings(mode="peer", connect=[connect], listen=["tcp/127.0.0.1:0"],
+                                    multicast=False).to_config())
 
 
 def test_zenoh_domains_are_isolated():
@@ -121,7 +123,8 @@ def test_zenoh_domains_are_isolated():
     from sim_bridge.bridge import open_domain_sessions
 
     ports = {d: pick_free_port() for d in ("package", "messenger", TRUTH_DOMAIN)}
-    endpoints = domain_endpoints(["package", "messenger"], overrides={d: f"tcp/127.0.0.1:{p}" for d, p in ports.items()})
+    endpoints = domain_endpoints(["package", "messenger"],
+                                 overrides={d: f"tcp/127.0.0.1:{p}" for d, p in ports.items()})
     sessions = open_domain_sessions(endpoints)
     world = World.from_scenario(SCENARIO)
     bridge = Bridge(SimCore(world), {d: ZenohTransport(s) for d, s in sessions.items()}, rate=2.0)
@@ -171,7 +174,8 @@ def test_cli_runs_in_process_and_writes_the_top_view(tmp_path):
     from sim_bridge.cli import main
 
     png = tmp_path / "top.png"
-    assert main(["testbed", "--in-process", "--rate", "max", "--duration", "0.3", "--no-camera", "--png", str(png)]) == 0
+    assert main(["testbed", "--in-process", "--rate", "max", "--duration", "0.3", "--no-camera",
+                 "--png", str(png)]) == 0
     assert png.stat().st_size > 1000
     assert main(["testbed", "--in-process", "--rate", "max"]) == 2  # needs --duration
     assert main(["testbed", "--cameras", "nobody", "--check"]) == 2

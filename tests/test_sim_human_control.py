@@ -38,7 +38,8 @@ def test_bridge_applies_orders_from_the_truth_domain_and_counts_bad_ones():
     bus_robot, bus_truth = InProcessBus(), InProcessBus()
     bridge = Bridge(core, {"package": bus_robot.transport(), TRUTH_DOMAIN: bus_truth.transport()}, rate=0)
     judge = bus_truth.transport()
-    judge.publish(keys.sim_human_control("alice"), encode(HumanControl(human="alice", x=6.0, y=4.0, walk_speed_m_s=1.0)))
+    judge.publish(keys.sim_human_control("alice"),
+                  encode(HumanControl(human="alice", x=6.0, y=4.0, walk_speed_m_s=1.0)))
     judge.publish(keys.sim_human_control("alice"), encode(HumanControl(human="nobody", body="stop")))
     judge.publish(keys.sim_human_control("alice"), b"\x01junk")
     bridge.run(duration_s=3.0)

@@ -38,7 +38,8 @@ def test_a_known_point_lands_at_the_expected_pixel():
     pu, pv, pz = project(np.array([p]), INFO)
     assert (pu[0], pv[0], pz[0]) == pytest.approx((u, v, z), abs=1e-9)
     # a 6 cm cube centred there: its ground-truth box is centred on that pixel
-    frame = Renderer(INFO, QUIET).render((0.0, 0.0, 0.0), [box_object("person", "cube", 3.0, 0.5, 0.06, 0.06, 0.37, 0.43)])
+    frame = Renderer(INFO, QUIET).render((0.0, 0.0, 0.0),
+                                         [box_object("person", "cube", 3.0, 0.5, 0.06, 0.06, 0.37, 0.43)])
     (b,) = frame.boxes
     assert ((b.x1 + b.x2 - 1) / 2, (b.y1 + b.y2 - 1) / 2) == pytest.approx((u, v), abs=1.0)
     assert frame.object_ids[int(round(v)), int(round(u))] == 1
@@ -46,7 +47,8 @@ def test_a_known_point_lands_at_the_expected_pixel():
     yaw = 0.7
     c, s = math.cos(yaw), math.sin(yaw)
     wx, wy = 5.0 + c * 3.0 - s * 0.5, 2.0 + s * 3.0 + c * 0.5
-    frame = Renderer(INFO, QUIET).render((5.0, 2.0, yaw), [box_object("person", "cube", wx, wy, 0.06, 0.06, 0.37, 0.43)])
+    frame = Renderer(INFO, QUIET).render((5.0, 2.0, yaw),
+                                         [box_object("person", "cube", wx, wy, 0.06, 0.06, 0.37, 0.43)])
     (b2,) = frame.boxes
     assert ((b2.x1 + b2.x2 - 1) / 2, (b2.y1 + b2.y2 - 1) / 2) == pytest.approx((u, v), abs=1.5)
 
@@ -125,7 +127,9 @@ def test_landmarks_project_inside_the_image_with_mediapipe_sides():
     assert lm[0, 1] < lm[11, 1] < lm[23, 1] < lm[25, 1] < lm[27, 1]  # nose, shoulder, hip, knee, ankle: downwards
     assert abs((lm[23, 2] + lm[24, 2]) / 2) < 1e-9  # z relative to the hips' midpoint
     # the landmarks match the rendered figure: each lies inside the person's box
-    frame = Renderer(INFO, QUIET).render((0.0, 0.0, 0.0), [DynamicObject("person", "h", human_faces("neutral", 5.0, 0.2, math.pi, 0), (5.0, 0.2, 0.9))])
+    frame = Renderer(INFO, QUIET).render((0.0, 0.0, 0.0),
+                                         [DynamicObject("person", "h", human_faces("neutral", 5.0, 0.2, math.pi, 0),
+                                                        (5.0, 0.2, 0.9))])
     (b,) = frame.boxes
     px, py = lm[:, 0] * 640, lm[:, 1] * 480
     assert ((px >= b.x1 - 2) & (px <= b.x2 + 2) & (py >= b.y1 - 2) & (py <= b.y2 + 2)).all()

@@ -10,7 +10,8 @@ from sim_bridge.topview import RunRecorder, TopView, depth_colour, save_camera_f
 from sim_bridge.world import World
 
 SC = {"robots": [{"name": "package", "kind": "package", "pose": [3.0, 3.0, 0]},
-                 {"name": "messenger", "kind": "messenger", "pose": [5.5, 3.0, 180], "camera": {"width": 160, "height": 120}}],
+                 {"name": "messenger", "kind": "messenger", "pose": [5.5, 3.0, 180],
+                  "camera": {"width": 160, "height": 120}}],
       "humans": [{"name": "h", "pose": [8.0, 2.0, 90]}]}
 
 
@@ -22,8 +23,9 @@ def test_top_view_draws_robots_trails_and_goals(tmp_path):
         world.set_cmd_vel("package", 0.5, 0.4)
         world.step(0.1)
     odo = world.odometry("package")
-    img = view.draw(world, goals=[(10.0, 4.0)], odom_trails={"package": [world.odom_to_map("package", 0, 0, 0)[:2],
-                                                                          world.odom_to_map("package", odo.x, odo.y, odo.yaw)[:2]]})
+    img = view.draw(world, goals=[(10.0, 4.0)],
+                    odom_trails={"package": [world.odom_to_map("package", 0, 0, 0)[:2],
+                                             world.odom_to_map("package", odo.x, odo.y, odo.yaw)[:2]]})
     assert img.shape == empty.shape and img.dtype == np.uint8
     # the package robot is drawn blue where it is now (behind its heading tick); the goal is a red cross
     x, y, yaw = world.true_pose("package")

@@ -56,7 +56,8 @@ def test_covariance_follows_the_depth_noise_model():
         assert math.sqrt(m.covariance[0, 0]) == pytest.approx(
             max(float(d435_depth_rms_m(distance, info.fx)), GroundParams().min_depth_sigma_m), rel=1e-3)
         # across, pixel jitter: sigma_px * z / f
-        assert math.sqrt(m.covariance[1, 1]) == pytest.approx(GroundParams().pixel_sigma_px * distance / info.fx, rel=1e-3)
+        assert math.sqrt(m.covariance[1, 1]) == pytest.approx(GroundParams().pixel_sigma_px * distance / info.fx,
+                                                              rel=1e-3)
         assert np.all(np.linalg.eigvalsh(m.covariance) > 0)
         sigmas.append(math.sqrt(m.covariance[0, 0]))
     assert sigmas[0] < sigmas[1] < sigmas[2]

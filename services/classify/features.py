@@ -34,14 +34,15 @@ feature            definition                                 triangle  square  
 ``axis_extent``    A / axis-aligned box (the paper's extent)  0.46–0.5  0.5–1   0.785
 =================  =========================================  ========  ======  ======
 
-(values for perfect shapes; A, P are the convex hull's area and perimeter). The axis-aligned extent of a square swings from
-0.5 at 45° to 1.0 at 0°, and a triangle's from 0.46 to 0.50, which is why
-the paper's fixed bands only hold for the orientations it tried. The three
-rotation-invariant features each separate the classes differently
-(rect_extent: triangle < circle < square; circularity: triangle < square <
-circle; tri_fill: triangle far above the rest); the classifier models their
-joint distribution per class. Solidity and the corner count are
-diagnostics (low solidity flags self-crossing garbage). Measured separations are in services/classify/classifier.py.
+(values for perfect shapes; A, P are the convex hull's area and perimeter).
+The axis-aligned extent of a square swings from 0.5 at 45° to 1.0 at 0°, and a
+triangle's from 0.46 to 0.50, which is why the paper's fixed bands only hold
+for the orientations it tried. The three rotation-invariant features each
+separate the classes differently (rect_extent: triangle < circle < square;
+circularity: triangle < square < circle; tri_fill: triangle far above the
+rest); the classifier models their joint distribution per class. Solidity and
+the corner count are diagnostics (low solidity flags self-crossing garbage).
+Measured separations are in services/classify/classifier.py.
 
 Examples
 --------

@@ -100,7 +100,8 @@ def _read_csv(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise TraceFileError("empty file")
     missing = [c for c in ("t", "x", "y") if c not in header]
     if missing:
-        raise TraceFileError(f"line {header_line}: missing header: expected columns t,x,y, got {','.join(header)[:60]!r}")
+        raise TraceFileError(f"line {header_line}: missing header: expected columns t,x,y, "
+                             f"got {','.join(header)[:60]!r}")
     it, ix, iy = header.index("t"), header.index("x"), header.index("y")
     t, x, y, lines = [], [], [], []
     for n, row in enumerate(rows, start=header_line + 1):

@@ -206,7 +206,8 @@ def _coarse_corners(hull_pts: np.ndarray) -> np.ndarray:
         h = h[np.linspace(0, h.shape[0] - 1, 40).astype(int)]
     idx = np.array(list(itertools.combinations(range(h.shape[0]), 3)))
     q = h[idx]
-    area = np.abs((q[:, 1, 0] - q[:, 0, 0]) * (q[:, 2, 1] - q[:, 0, 1]) - (q[:, 2, 0] - q[:, 0, 0]) * (q[:, 1, 1] - q[:, 0, 1]))
+    area = np.abs((q[:, 1, 0] - q[:, 0, 0]) * (q[:, 2, 1] - q[:, 0, 1])
+                  - (q[:, 2, 0] - q[:, 0, 0]) * (q[:, 1, 1] - q[:, 0, 1]))
     return q[int(np.argmax(area))]
 
 
@@ -240,7 +241,8 @@ def fit_triangle(t, x, y, params: DecodeParams | None = None) -> TriangleFit:
 
     >>> s = np.linspace(0, 1, 301)
     >>> tri = np.array([[2, 0], [2.4, 0], [2.2, 0.3464], [2, 0]])
-    >>> f = fit_triangle(s * 30, np.interp(s, np.linspace(0, 1, 4), tri[:, 0]), np.interp(s, np.linspace(0, 1, 4), tri[:, 1]))
+    >>> f = fit_triangle(s * 30, np.interp(s, np.linspace(0, 1, 4), tri[:, 0]),
+    ...                  np.interp(s, np.linspace(0, 1, 4), tri[:, 1]))
     >>> np.round(f.vertices[0], 3).tolist(), round(f.side_m, 3)
     ([2.0, 0.0], 0.4)
     """
@@ -278,7 +280,8 @@ def fit_triangle(t, x, y, params: DecodeParams | None = None) -> TriangleFit:
     for i in range(3):
         # corner i+1 is where side i meets side i+1
         q = _intersect(*lines[i], *lines[(i + 1) % 3])
-        refined.append(corners[(i + 1) % 3] if q is None or np.hypot(*(q - corners[(i + 1) % 3])) > 0.5 * np.ptp(hull, axis=0).max()
+        refined.append(corners[(i + 1) % 3]
+                       if q is None or np.hypot(*(q - corners[(i + 1) % 3])) > 0.5 * np.ptp(hull, axis=0).max()
                        else q)
     refined = np.array(refined)
     start = _ends(t, mx, my, p.end_window_s, p.vertex_radius_m)
@@ -441,7 +444,8 @@ def decode_arrays(t, x, y, t_start: float, t_end: float, code: GestureCode | Non
     theta = fit.theta_rad if fit is not None else theta_paper(x, y, p.vertex_points)
     side = fit.side_m if fit is not None else math.nan
     try:
-        motion_t, _, corners = motion_duration(t, x, y, fit.vertices, code, p) if fit is not None else (None, None, None)
+        motion_t, _, corners = (motion_duration(t, x, y, fit.vertices, code, p) if fit is not None
+                                else (None, None, None))
     except DecodeError:
         motion_t = corners = None
     if corners is not None and p.theta_method == "fit":

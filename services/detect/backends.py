@@ -383,7 +383,8 @@ class DarknetDetector(Detector):
         try:
             self._forward(np.zeros((self.net_h, self.net_w, 3), np.uint8))
         except cv2.error as exc:
-            raise ModelLoadError(f"{self.cfg}: network does not run: {str(exc).strip().splitlines()[-1][:200]}") from exc
+            raise ModelLoadError(f"{self.cfg}: network does not run: "
+                                 f"{str(exc).strip().splitlines()[-1][:200]}") from exc
 
     def _forward(self, rgb: np.ndarray) -> list[np.ndarray]:
         blob = cv2.dnn.blobFromImage(rgb, 1.0 / 255.0, (self.net_w, self.net_h), swapRB=False, crop=False)

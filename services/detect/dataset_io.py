@@ -99,7 +99,8 @@ class DatasetWriter:
         (self.root / "labels").mkdir(parents=True, exist_ok=True)
         self.stems: list[str] = []
 
-    def add(self, rgb: np.ndarray, boxes: Iterable[tuple[str, float, float, float, float]], stem: str | None = None) -> Path:
+    def add(self, rgb: np.ndarray, boxes: Iterable[tuple[str, float, float, float, float]],
+            stem: str | None = None) -> Path:
         """Write one RGB image and its labels; ``boxes`` are ``(label, x1, y1, x2, y2)`` [px].
 
         Labels not in ``names`` are skipped.
@@ -107,7 +108,8 @@ class DatasetWriter:
         stem = stem or f"{len(self.stems):06d}"
         h, w = rgb.shape[:2]
         image_path = self.root / "images" / f"{stem}.jpg"
-        ok = cv2.imwrite(str(image_path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
+        ok = cv2.imwrite(str(image_path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
+                         [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
         if not ok:
             raise OSError(f"cannot write {image_path}")
         lines = [label_line(self.names.index(label), (x1, y1, x2, y2), w, h)

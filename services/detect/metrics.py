@@ -80,7 +80,8 @@ def ap_per_class(detections: Sequence[Sequence[DetBox]], ground_truth: Sequence[
         dets = [d for d, ign in zip(dets, ignored, strict=True) if not ign]
         tp = tp[~ignored]
         if n_gt == 0:
-            out[label] = ClassAP(label, float("nan"), 0, len(dets), float("nan"), float("nan"), float("nan"), float("nan"))
+            out[label] = ClassAP(label, float("nan"), 0, len(dets),
+                                 float("nan"), float("nan"), float("nan"), float("nan"))
             continue
         ctp = np.cumsum(tp)
         cfp = np.cumsum(1.0 - tp)
@@ -100,7 +101,8 @@ def ap_per_class(detections: Sequence[Sequence[DetBox]], ground_truth: Sequence[
 
 def format_table(results: dict[str, ClassAP]) -> str:
     """A plain-text table of :func:`ap_per_class` results."""
-    head = f"{'class':<15} {'AP50':>6} {'GT':>6} {'dets':>6} {'recall':>7} {'P@bestF1':>9} {'R@bestF1':>9} {'conf@bestF1':>11}"
+    head = (f"{'class':<15} {'AP50':>6} {'GT':>6} {'dets':>6} {'recall':>7} "
+            f"{'P@bestF1':>9} {'R@bestF1':>9} {'conf@bestF1':>11}")
     lines = [head, "-" * len(head)]
     for r in results.values():
         lines.append(f"{r.label:<15} {r.ap:>6.3f} {r.n_gt:>6d} {r.n_det:>6d} {r.recall:>7.3f} "

@@ -180,7 +180,8 @@ def focal_bce(logits: torch.Tensor, target: torch.Tensor, gamma: float = 2.0, al
     return (a_t * (1 - p_t) ** gamma * ce).sum()
 
 
-def detection_loss(maps: list[torch.Tensor], targets: list[dict], cfg: NetConfig) -> tuple[torch.Tensor, dict[str, float]]:
+def detection_loss(maps: list[torch.Tensor], targets: list[dict],
+                   cfg: NetConfig) -> tuple[torch.Tensor, dict[str, float]]:
     """Focal objectness + BCE class + L1 box loss, normalised by the number of positives."""
     device = maps[0].device
     n_pos = sum(len(t["b"]) for t in targets)

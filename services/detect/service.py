@@ -147,7 +147,8 @@ def add_detector_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--classes", help="comma-separated labels to keep (default: all)")
     group.add_argument("--conf", type=unit_interval_arg, default=0.4, help="confidence threshold (default 0.4)")
     group.add_argument("--iou", type=unit_interval_arg, default=0.45, help="NMS IoU threshold (default 0.45)")
-    group.add_argument("--layout", choices=("auto", "v5", "v8"), default="auto", help="ONNX output layout (default auto)")
+    group.add_argument("--layout", choices=("auto", "v5", "v8"), default="auto",
+                       help="ONNX output layout (default auto)")
     group.add_argument("--threads", type=_positive_int, default=1,
                        help="inference threads per worker (default 1: scale with more workers instead)")
 

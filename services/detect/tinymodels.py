@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 
-def tiny_darknet_cfg(classes: int = 2, size: int = 64, anchors: tuple[int, ...] = (8, 8, 16, 16, 24, 24, 32, 32)) -> str:
+def tiny_darknet_cfg(classes: int = 2, size: int = 64,
+                     anchors: tuple[int, ...] = (8, 8, 16, 16, 24, 24, 32, 32)) -> str:
     """cfg text: input ``size``; coarse head at stride 32 (mask 2,3), fine head at stride 16 (mask 0,1)."""
     f = 2 * (5 + classes)
     anchor_text = ", ".join(f"{anchors[i]},{anchors[i + 1]}" for i in range(0, len(anchors), 2))

@@ -76,7 +76,8 @@ def load_split(root: str | Path, cfg: NetConfig, split: str = "train",
     return names, np.stack(images), boxes
 
 
-def augment(img: np.ndarray, boxes: np.ndarray, rng: np.random.Generator, p: TrainParams) -> tuple[np.ndarray, np.ndarray]:
+def augment(img: np.ndarray, boxes: np.ndarray, rng: np.random.Generator,
+            p: TrainParams) -> tuple[np.ndarray, np.ndarray]:
     """Random flip, zoom, shift, crop and colour jitter of one letterboxed image and its ``class cx cy w h`` boxes.
 
     With ``p.crop_w``/``p.crop_h`` set, the output is a crop of that size
@@ -194,7 +195,8 @@ def train(data_root: str | Path, out_path: str | Path, cfg: NetConfig | None = N
                 done = True
                 break
             lr = params.lr * (frac / params.warmup_fraction if frac < params.warmup_fraction
-                              else 0.5 * (1 + math.cos(math.pi * (frac - params.warmup_fraction) / (1 - params.warmup_fraction))))
+                              else 0.5 * (1 + math.cos(math.pi * (frac - params.warmup_fraction)
+                                                       / (1 - params.warmup_fraction))))
             lr = max(lr, params.lr * 0.01)
             for group in opt.param_groups:
                 group["lr"] = lr
@@ -222,12 +224,14 @@ def train(data_root: str | Path, out_path: str | Path, cfg: NetConfig | None = N
                 frac = max(step / total_steps, elapsed / budget_s)
                 eta = elapsed / max(frac, 1e-9) - elapsed
                 progress(f"epoch {epoch + 1}/{params.epochs} step {k + 1}/{steps_per_epoch} "
-                         f"loss {sums['loss'] / (k + 1):.3f} (obj {sums['obj'] / (k + 1):.3f} cls {sums['cls'] / (k + 1):.3f} "
+                         f"loss {sums['loss'] / (k + 1):.3f} (obj {sums['obj'] / (k + 1):.3f} "
+                         f"cls {sums['cls'] / (k + 1):.3f} "
                          f"box {sums['box'] / (k + 1):.3f}) lr {lr:.2e} {step * params.batch / elapsed:.0f} img/s "
                          f"elapsed {_fmt_s(elapsed)} ETA {_fmt_s(eta)}")
         steps_done = max(1, k + (0 if done else 1))
         history.append({"epoch": epoch + 1, "loss": sums["loss"] / steps_done})
-        progress(f"epoch {epoch + 1} done: mean loss {history[-1]['loss']:.3f} ({_fmt_s(time.monotonic() - t_start)} elapsed)")
+        progress(f"epoch {epoch + 1} done: mean loss {history[-1]['loss']:.3f} "
+                 f"({_fmt_s(time.monotonic() - t_start)} elapsed)")
         if done:
             progress("time budget reached: stopping and exporting")
             break

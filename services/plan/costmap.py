@@ -186,7 +186,8 @@ def build_costmap(occupancy: OccupancyMap, params: CostmapParams | None = None,
     """
     params = params or CostmapParams()
     if occupancy.origin_yaw != 0.0:
-        raise ValueError(f"{occupancy.source or 'map'}: rotated maps (origin yaw {occupancy.origin_yaw}) are not supported")
+        raise ValueError(f"{occupancy.source or 'map'}: rotated maps (origin yaw {occupancy.origin_yaw}) "
+                         "are not supported")
     lethal = occupancy.occupied_mask(unknown_is_occupied=params.unknown_is_occupied)
     if dynamic:
         lethal = lethal | rasterise_discs(lethal.shape, occupancy.resolution, occupancy.origin_x,

@@ -133,7 +133,8 @@ class Navigator:
             # the stall timer deal with them: they move.
             static = plan_path(self.static, (pose.x, pose.y), goal_xy, self.params.astar)
             if static.ok:
-                static.reason = (static.reason + "; " if static.reason else "") + "route or goal blocked by tracked obstacles"
+                static.reason = ((static.reason + "; " if static.reason else "")
+                                 + "route or goal blocked by tracked obstacles")
                 result = static
         self.last_plan = result
         self._planned_at = now

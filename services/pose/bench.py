@@ -72,13 +72,17 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     image = _photo_640x480()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"Python {platform.python_version()}, "
           f"load average {load:.1f} at start (other processes share the cores)")
-    print(f"image: skimage astronaut resized to {image.shape[1]}x{image.shape[0]}; {args.frames} timed frames after {args.warmup} warm-up")
+    print(f"image: skimage astronaut resized to {image.shape[1]}x{image.shape[0]}; "
+          f"{args.frames} timed frames after {args.warmup} warm-up")
     video_fps, video_found = _time_backend(False, image, args.frames, args.warmup)
-    print(f"mediapipe video mode (service): {video_fps:.1f} frames/s, person found in {video_found}/{args.frames}", flush=True)
+    print(f"mediapipe video mode (service): {video_fps:.1f} frames/s, "
+          f"person found in {video_found}/{args.frames}", flush=True)
     still_fps, still_found = _time_backend(True, image, args.frames, args.warmup)
-    print(f"mediapipe still-image mode:     {still_fps:.1f} frames/s, person found in {still_found}/{args.frames}", flush=True)
+    print(f"mediapipe still-image mode:     {still_fps:.1f} frames/s, "
+          f"person found in {still_found}/{args.frames}", flush=True)
     print(f"classify + locate + debounce:   {_time_classifier(1000):.3f} ms/frame")
     ok = video_fps >= TARGET_FPS
     print(f"target >= {TARGET_FPS:.0f} frames/s (video mode): {'met' if ok else 'MISSED'}")

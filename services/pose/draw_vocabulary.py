@@ -42,7 +42,8 @@ RIGHT_COLOUR = (200, 120, 20)  # BGR blue-ish: the person's right side
 MID_COLOUR = (60, 60, 60)
 
 
-def draw_landmarks(lm: PoseLandmarks, title: str, size: tuple[int, int] = (320, 420), scale: float = 1.05) -> np.ndarray:
+def draw_landmarks(lm: PoseLandmarks, title: str, size: tuple[int, int] = (320, 420),
+                   scale: float = 1.05) -> np.ndarray:
     """Draw one landmark set as a stick figure; returns a BGR image.
 
     Every picture uses the same ``scale`` (output pixels per camera pixel),
@@ -72,7 +73,8 @@ def draw_landmarks(lm: PoseLandmarks, title: str, size: tuple[int, int] = (320, 
         if i > 10 or i == 0:
             cv2.circle(img, to_img(i), 3, (0, 0, 0), -1, cv2.LINE_AA)
     for k, line in enumerate(title.split("\n")):
-        cv2.putText(img, line, (8, 22 + 20 * k), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0) if k == 0 else (90, 90, 90), 1, cv2.LINE_AA)
+        cv2.putText(img, line, (8, 22 + 20 * k), cv2.FONT_HERSHEY_SIMPLEX, 0.55,
+                    (0, 0, 0) if k == 0 else (90, 90, 90), 1, cv2.LINE_AA)
     lx, ly = to_img(11)
     rx, ry = to_img(12)
     cv2.putText(img, "L", (lx + 6, ly + 22), cv2.FONT_HERSHEY_SIMPLEX, 0.5, LEFT_COLOUR, 1, cv2.LINE_AA)
@@ -88,7 +90,8 @@ def render_pose(name: str, heading_offset_rad: float = 0.0) -> tuple[PoseLandmar
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m services.pose.draw_vocabulary", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m services.pose.draw_vocabulary",
+                                     description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="docs/poses", help="output folder (default docs/poses)")
     args = parser.parse_args(argv)
     out = Path(args.out)

@@ -168,9 +168,11 @@ class CommandReader:
         return frame, self._command(held, frame, landmarks)
 
     def _command(self, held: Held, frame: FrameResult, landmarks: PoseLandmarks) -> HumanCommand | None:
-        positions = np.array([(g.human_x, g.human_y) for g in held.payloads if g is not None], dtype=float).reshape(-1, 2)
+        positions = np.array([(g.human_x, g.human_y) for g in held.payloads if g is not None],
+                             dtype=float).reshape(-1, 2)
         positions = positions[np.all(np.isfinite(positions), axis=1)]
-        hx, hy = (float(np.median(positions[:, 0])), float(np.median(positions[:, 1]))) if len(positions) else (math.nan, math.nan)
+        hx, hy = ((float(np.median(positions[:, 0])), float(np.median(positions[:, 1]))) if len(positions)
+                  else (math.nan, math.nan))
         cmd = HumanCommand(command=frame.command, confidence=float(np.clip(held.confidence, 0.0, 1.0)),
                            human=landmarks.human, human_x=hx, human_y=hy, package=frame.package, stamp=landmarks.stamp)
         if frame.command == "go_to":

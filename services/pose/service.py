@@ -80,7 +80,8 @@ def load_stations(path: str | Path) -> list[Station]:
         raise ValueError(f"{path}: 'stations' must map names to [x, y]")
     out = []
     for name, xy in raw.items():
-        ok = isinstance(xy, (list, tuple)) and len(xy) in (2, 3) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xy)
+        ok = (isinstance(xy, (list, tuple)) and len(xy) in (2, 3)
+              and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xy))
         if not ok or not all(math.isfinite(float(v)) for v in xy):
             raise ValueError(f"{path}: stations.{name}: expected [x, y] in metres (or [x, y, yaw_deg]), got {xy!r}")
         out.append(Station(str(name), float(xy[0]), float(xy[1])))
@@ -189,11 +190,16 @@ class PoseService(Service):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = service_parser(NAME, "read a human's body pose and publish debounced commands (go_to, follow, package, stop)")
-    parser.add_argument("--backend", choices=BACKENDS, default="sim", help="landmarks from the simulator (default) or MediaPipe on RGB")
-    parser.add_argument("--pose", default="0,0,0", help="the robot's start pose on the map, X,Y,YAW [m, m, rad] (default 0,0,0)")
-    parser.add_argument("--station", action="append", default=[], metavar="NAME=X,Y", help="a named place to point at (repeatable)")
-    parser.add_argument("--stations", default=None, metavar="FILE", help="YAML with 'stations: {name: [x, y]}' (default: --config's)")
+    parser = service_parser(NAME, "read a human's body pose and publish debounced commands "
+                                  "(go_to, follow, package, stop)")
+    parser.add_argument("--backend", choices=BACKENDS, default="sim",
+                        help="landmarks from the simulator (default) or MediaPipe on RGB")
+    parser.add_argument("--pose", default="0,0,0",
+                        help="the robot's start pose on the map, X,Y,YAW [m, m, rad] (default 0,0,0)")
+    parser.add_argument("--station", action="append", default=[], metavar="NAME=X,Y",
+                        help="a named place to point at (repeatable)")
+    parser.add_argument("--stations", default=None, metavar="FILE",
+                        help="YAML with 'stations: {name: [x, y]}' (default: --config's)")
     parser.add_argument("--hold", type=float, default=0.5, help="seconds of stamps a pose must hold (default 0.5)")
     return parser
 
@@ -221,7 +227,8 @@ def main(argv: list[str] | None = None) -> int:
                           debounce=type(params.debounce)(hold_s=args.hold))
 
     def factory(transport: Transport, ns: argparse.Namespace) -> PoseService:
-        return PoseService(transport, ns.robot, ns.backend, start_pose=start, stations=stations, params=params, worker=ns.worker)
+        return PoseService(transport, ns.robot, ns.backend, start_pose=start, stations=stations, params=params,
+                           worker=ns.worker)
 
     return run_service(argv, parser, factory)
 

@@ -171,7 +171,8 @@ class TargetTracker:
                 z = None
         dt = 0.0 if self.t is None else t - self.t
         self.t = t
-        if self.kf is not None and self.last_update_t is not None and t - self.last_update_t > self.params.reset_after_s:
+        if (self.kf is not None and self.last_update_t is not None
+                and t - self.last_update_t > self.params.reset_after_s):
             self.reset()
         reinit = gated = updated = False
         if self.kf is None:

@@ -112,7 +112,8 @@ class TrackPipeline:
         self.last_stamp: float | None = None
 
     def restart(self, frame_seq: int) -> None:
-        """Forget the frame order, the track and the gesture in progress: the camera stream began again at ``frame_seq``.
+        """Forget the frame order, the track and the gesture in progress: the camera
+        stream began again at ``frame_seq``.
 
         Depth frames of the old stream are dropped; those of the new one (numbers
         near ``frame_seq``; the old ones were ``restart_frames`` higher) are kept.
@@ -209,7 +210,8 @@ class TrackPipeline:
             self.reject("size mismatch", f"frame {det.frame_seq}: RGB {det.width}x{det.height} vs depth {w}x{h}")
             return False
         if (info.width, info.height) != (w, h):
-            self.reject("size mismatch", f"frame {det.frame_seq}: camera info {info.width}x{info.height} vs depth {w}x{h}")
+            self.reject("size mismatch",
+                        f"frame {det.frame_seq}: camera info {info.width}x{info.height} vs depth {w}x{h}")
             return False
         return True
 

@@ -509,8 +509,9 @@ class GestureSegmenter:
             if gap > p.max_closure_m:
                 self.dropped["not a closed shape"] += 1
                 return None
-        return Gesture(t=t[keep], x=all_x[keep], y=all_y[keep], t_start=t_start, t_motion_end=t_stop, t_end=t_stop + p.final_turn_s,
-                       path_m=path, motions=tuple((float(b), float(e)) for b, e in act.motions))
+        return Gesture(t=t[keep], x=all_x[keep], y=all_y[keep], t_start=t_start, t_motion_end=t_stop,
+                       t_end=t_stop + p.final_turn_s, path_m=path,
+                       motions=tuple((float(b), float(e)) for b, e in act.motions))
 
 
 def segment_track(t, x, y, valid=None, measured_x=None, measured_y=None, measured_cov=None,

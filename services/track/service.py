@@ -75,7 +75,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--label", default="messenger", help="detection class to track (default messenger)")
     parser.add_argument("--depth-method", choices=METHODS, default="robust",
                         help="box depth estimator: robust (default) or the paper's mean")
-    parser.add_argument("--min-score", type=unit_interval_arg, default=0.3, help="ignore boxes below this score (default 0.3)")
+    parser.add_argument("--min-score", type=unit_interval_arg, default=0.3,
+                        help="ignore boxes below this score (default 0.3)")
     parser.add_argument("--pose", type=pose_arg, default=(0.0, 0.0, 0.0), metavar="X,Y,YAW",
                         help="map pose of the odometry origin (the robot's start pose) [m, m, rad] (default 0,0,0); "
                              "gesture traces carry the observer's map pose from it, so decoded goals are map goals")

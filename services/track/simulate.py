@@ -112,7 +112,8 @@ def render_cylinder_depth(info: CameraInfo, centre_xy: tuple[float, float], radi
         The cylinder's pixel bounding box (None when not in view).
     """
     rng = rng or np.random.default_rng(0)
-    uu, vv = np.meshgrid(np.arange(info.width, dtype=float), np.arange(info.height, dtype=float))  # centre of pixel i at u = i
+    # centre of pixel i at u = i
+    uu, vv = np.meshgrid(np.arange(info.width, dtype=float), np.arange(info.height, dtype=float))
     ray_opt = np.stack([(uu - info.cx) / info.fx, (vv - info.cy) / info.fy, np.ones_like(uu)], axis=-1)
     d = ray_opt @ optical_axes(info.tilt_down_rad)  # robot-frame direction per unit optical z
     o = camera_origin(info)

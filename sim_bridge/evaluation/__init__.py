@@ -78,7 +78,8 @@ from .summary import format_table, json_safe, summarize, write_plots
 from .trial import run_case, theta_from_vertices
 
 __all__ = [
-    "DEFAULT_ESTIMATOR", "DEV_DIRECTIONS_DEG", "DIRECTIONS_DEG", "SPLITS", "ESTIMATORS", "ESTIMATOR_TEXT", "OBSERVER_POSE", "PAPER_TABLE2", "SHAPES",
-    "SPEEDS", "TARGETS", "Case", "EvalParams", "build_cases", "format_table", "intended", "json_safe", "main",
-    "params_for", "run_case", "run_cases", "scenario_for", "summarize", "theta_from_vertices", "write_plots",
+    "DEFAULT_ESTIMATOR", "DEV_DIRECTIONS_DEG", "DIRECTIONS_DEG", "SPLITS", "ESTIMATORS", "ESTIMATOR_TEXT",
+    "OBSERVER_POSE", "PAPER_TABLE2", "SHAPES", "SPEEDS", "TARGETS", "Case", "EvalParams", "build_cases", "format_table",
+    "intended", "json_safe", "main", "params_for", "run_case", "run_cases", "scenario_for", "summarize",
+    "theta_from_vertices", "write_plots",
 ]

@@ -18,7 +18,9 @@ from .summary import format_table, json_safe, summarize, write_plots
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="waggle eval", description="the paper's experiment (Table 2) in the simulator, with the whole pipeline in-process")
+    p = argparse.ArgumentParser(prog="waggle eval",
+                                description="the paper's experiment (Table 2) in the simulator, "
+                                            "with the whole pipeline in-process")
     p.add_argument("--quick", action="store_true",
                    help="reduced grid: 8 cases at 15 Hz + 3x4 shape trials at 10 Hz")
     p.add_argument("--json", metavar="PATH", help="write the results object here")
@@ -31,7 +33,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: cores)")
     p.add_argument("--detector", choices=("builtin", "truth"), default="builtin",
                    help="builtin ONNX detector (default) or the renderer's ground-truth boxes (diagnosis only)")
-    p.add_argument("--rate", type=float, default=None, help="camera rate [Hz] (default 30, quick 15); the messenger control runs at 60 Hz")
+    p.add_argument("--rate", type=float, default=None,
+                   help="camera rate [Hz] (default 30, quick 15); the messenger control runs at 60 Hz")
     p.add_argument("--shape-rate", type=float, default=None,
                    help="camera rate [Hz] of the shape trials only (default: --rate; quick 10)")
     p.add_argument("--camera", default=None, metavar="WxH",

@@ -34,7 +34,8 @@ def summarize(records: list[dict[str, Any]], noise: str, estimator: str = DEFAUL
             pred = r.get(f"shape_{method}", "unknown")
             table[r["shape"]][pred] = table[r["shape"]].get(pred, 0) + 1
         conf[method] = table
-        acc[method] = (sum(r.get(f"shape_{method}") == r["shape"] for r in shapes) / len(shapes)) if shapes else float("nan")
+        acc[method] = ((sum(r.get(f"shape_{method}") == r["shape"] for r in shapes) / len(shapes)) if shapes
+                       else float("nan"))
     out["shape_accuracy"], out["confusion"] = acc, conf
     errs = [r[f"errors_{estimator}"] for r in directions if f"errors_{estimator}" in r]
     out["rmse"], out["paper_form"] = _errors_block(errs)
@@ -63,7 +64,8 @@ def summarize(records: list[dict[str, Any]], noise: str, estimator: str = DEFAUL
                               "theta_decoded_vs_drawn_rmse_deg": geometry.rmse(obs_err),
                               "T_decoded_vs_true_rmse_s": geometry.rmse(t_err),
                               "true_T_vs_eq1_rmse_s": geometry.rmse(
-                                  [r["true_T_s"] - float(geometry.triangle_duration_s(r["speed_m_s"])) for _, r in drawn])}
+                                  [r["true_T_s"] - float(geometry.triangle_duration_s(r["speed_m_s"]))
+                                   for _, r in drawn])}
     triangles = [r for r in directions]
     out["direction_cases_classified_triangle"] = {
         m: (sum(r.get(f"shape_{m}") == "triangle" for r in triangles) / len(triangles)) if triangles else float("nan")
@@ -74,15 +76,19 @@ def summarize(records: list[dict[str, Any]], noise: str, estimator: str = DEFAUL
 def format_table(summary: dict[str, Any], params: EvalParams) -> str:
     """Our results beside the paper's Table 2 (sim column) — the paper's numbers are quoted constants."""
     lines = []
-    det = "builtin ONNX detector" if params.detector == "builtin" else "GROUND-TRUTH BOXES (--detector truth, diagnosis only)"
+    det = ("builtin ONNX detector" if params.detector == "builtin"
+           else "GROUND-TRUTH BOXES (--detector truth, diagnosis only)")
     lines.append(f"waggle eval: noise {summary['noise']}, {det}, camera {params.width}x{params.height} at "
-                 f"{params.rate_hz:g} Hz (shape trials {summary.get('settings', {}).get('shape_rate_hz', params.rate_hz):g} Hz), "
+                 f"{params.rate_hz:g} Hz "
+                 f"(shape trials {summary.get('settings', {}).get('shape_rate_hz', params.rate_hz):g} Hz), "
                  f"code {params.code}, estimator {summary['estimator']}; "
-                 f"{summary['cases']} direction cases ({summary['decoded']} decoded), {summary['shape_trials']} shape trials")
+                 f"{summary['cases']} direction cases ({summary['decoded']} decoded), "
+                 f"{summary['shape_trials']} shape trials")
     lines.append("")
     hdr = (f"{'v [m/s]':>8} | {'ours: true RMSE':^29} | {'ours: paper form (1/N)sqrt(sum e^2)':^35} | "
            f"{'paper, Table 2 (sim)':^20}")
-    sub = (f"{'':>8} | {'e_theta deg':>11} {'e_r m':>7} {'e_d m':>7} | {'e_theta deg':>11} {'e_r m':>10} {'e_d m':>10} | "
+    sub = (f"{'':>8} | {'e_theta deg':>11} {'e_r m':>7} {'e_d m':>7} | "
+           f"{'e_theta deg':>11} {'e_r m':>10} {'e_d m':>10} | "
            f"{'e_theta':>9} {'e_d':>9}")
     lines += [hdr, sub, "-" * len(sub)]
     for v, block in summary["per_speed"].items():
@@ -94,11 +100,14 @@ def format_table(summary: dict[str, Any], params: EvalParams) -> str:
     rm, pf = summary["rmse"], summary["paper_form"]
     pa = PAPER_TABLE2["average"]
     lines.append(f"{'all':>8} | {rm['theta_deg']:>11.3f} {rm['r_m']:>7.3f} {rm['d_m']:>7.3f} | "
-                 f"{pf['theta_deg']:>11.4f} {pf['r_m']:>10.4f} {pf['d_m']:>10.4f} | {pa[0]:>9.3f} {pa[1]:>9.3f} (average)")
+                 f"{pf['theta_deg']:>11.4f} {pf['r_m']:>10.4f} {pf['d_m']:>10.4f} | "
+                 f"{pa[0]:>9.3f} {pa[1]:>9.3f} (average)")
     lines.append(f"paper, Table 2: e_r ~0 m in simulation, {PAPER_TABLE2['e_r_exp_m']} m in experiment; "
-                 f"shape accuracy {PAPER_TABLE2['shape_accuracy_sim']:.0%} sim, {PAPER_TABLE2['shape_accuracy_exp']:.1%} exp")
-    lines.append("(the paper's Table 2 rows are per-speed averages over its 16 cases; its printed form (1/N)sqrt(sum e^2) "
-                 "is not an RMSE -- compare our true RMSE with its numbers only knowing that)")
+                 f"shape accuracy {PAPER_TABLE2['shape_accuracy_sim']:.0%} sim, "
+                 f"{PAPER_TABLE2['shape_accuracy_exp']:.1%} exp")
+    lines.append("(the paper's Table 2 rows are per-speed averages over its 16 cases; "
+                 "its printed form (1/N)sqrt(sum e^2) is not an RMSE -- "
+                 "compare our true RMSE with its numbers only knowing that)")
     for name, alt in summary.get("estimators", {}).items():
         a = alt["rmse"]
         mark = "*" if name == summary["estimator"] else " "
@@ -123,7 +132,8 @@ def format_table(summary: dict[str, Any], params: EvalParams) -> str:
                      f"true T vs eq. 1 {diag['true_T_vs_eq1_rmse_s']:.3f} s RMS")
     lines.append("")
     verdict = []
-    checks = [("shape accuracy (robust)", acc["robust"], TARGETS["shape_accuracy"], ">=")] if summary["shape_trials"] else []
+    checks = ([("shape accuracy (robust)", acc["robust"], TARGETS["shape_accuracy"], ">=")]
+              if summary["shape_trials"] else [])
     checks += [("e_theta RMSE [deg]", rm["theta_deg"], TARGETS["theta_deg"], "<="),
               ("e_r RMSE [m]", abs(rm["r_m"]), TARGETS["r_m"], "<="),
               ("e_d RMSE [m]", rm["d_m"], TARGETS["d_m"], "<=")]
@@ -192,7 +202,8 @@ def write_plots(records: list[dict[str, Any]], summary: dict[str, Any], out_dir:
                        label=f"intended, v = {v:g}")[0]
         ax.plot(np.radians([r[f"decoded_{est}"]["theta_deg"] for r in rs]), [r[f"decoded_{est}"]["r_m"] for r in rs],
                 "x", color=line.get_color(), label=f"decoded, v = {v:g}")
-    ax.set_title(f"Intended (o) vs decoded (x) goals [m], observer frame\n(noise {summary['noise']}) -- cf. paper fig. 13")
+    ax.set_title(f"Intended (o) vs decoded (x) goals [m], observer frame\n"
+                 f"(noise {summary['noise']}) -- cf. paper fig. 13")
     ax.legend(loc="lower left", fontsize=7, bbox_to_anchor=(-0.1, -0.12), ncol=2)
     fig.tight_layout()
     p = os.path.join(out_dir, f"polar_goals{suffix}.png")

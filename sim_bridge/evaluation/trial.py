@@ -146,8 +146,9 @@ def run_case(case: Case, params: EvalParams, detector=None) -> dict[str, Any]:
                 except DecodeError as exc:
                     record[f"decode_{name}_error"] = str(exc)
                     continue
-                record[f"decoded_{name}"] = {"r_m": d.r_m, "theta_deg": math.degrees(d.theta_rad), "T_s": d.duration_s,
-                                             "goal_x": d.goal_x, "goal_y": d.goal_y, "duration_method": d.duration_method}
+                record[f"decoded_{name}"] = {"r_m": d.r_m, "theta_deg": math.degrees(d.theta_rad),
+                                             "T_s": d.duration_s, "goal_x": d.goal_x, "goal_y": d.goal_y,
+                                             "duration_method": d.duration_method}
             fit = record.get("decoded_fit")
             if fit is not None:  # candidate estimator: θ from the fitted corners, r as the default decoder's
                 try:
@@ -155,7 +156,8 @@ def run_case(case: Case, params: EvalParams, detector=None) -> dict[str, Any]:
                 except DecodeError as exc:
                     record["decode_vertices_error"] = str(exc)
                 else:
-                    gxv, gyv = geometry.polar_to_map(fit["r_m"], th, trace.observer_x, trace.observer_y, trace.observer_yaw)
+                    gxv, gyv = geometry.polar_to_map(fit["r_m"], th, trace.observer_x, trace.observer_y,
+                                                     trace.observer_yaw)
                     record["decoded_vertices"] = dict(fit, theta_deg=math.degrees(th), goal_x=gxv, goal_y=gyv)
     else:
         record["shape_robust"] = record["shape_paper"] = "unknown"
