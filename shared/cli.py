@@ -15,11 +15,14 @@ import sys
 COMMANDS: dict[str, tuple[str, str]] = {
     # services: `waggle <service> --robot ID`
     "pose": ("services.pose.service", "service: human body pose -> debounced commands (mediapipe or sim landmarks)"),
-    "detect": ("services.detect.service", "service: detect robots and people in RGB frames (builtin ONNX, darknet, onnx)"),
+    "detect": ("services.detect.service",
+               "service: detect robots and people in RGB frames (builtin ONNX, darknet, onnx)"),
     "track": ("services.track.service", "service: depth + Kalman tracking on the ground plane, gesture segmentation"),
-    "classify": ("services.classify.service", "service: classify gesture traces; also `classify FILE` and `classify calibrate`"),
+    "classify": ("services.classify.service",
+                 "service: classify gesture traces; also `classify FILE` and `classify calibrate`"),
     "decode": ("services.decode.service", "service: decode triangle gestures into map goals"),
-    "plan": ("services.plan.service", "service: behaviour state machine, A* + DWA; also `plan --map FILE --from X,Y --to X,Y`"),
+    "plan": ("services.plan.service",
+             "service: behaviour state machine, A* + DWA; also `plan --map FILE --from X,Y --to X,Y`"),
     "dance": ("services.dance.service", "service (messenger): approach the package robot and draw gesture shapes"),
     # tools
     "status": ("shared.status", "list live services of each robot with their reject counters"),

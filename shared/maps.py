@@ -78,7 +78,8 @@ class OccupancyMap:
 
     def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
         """(row, col) of the cell containing world point (x, y) [m]; may be off the grid."""
-        return int(math.floor((y - self.origin_y) / self.resolution)), int(math.floor((x - self.origin_x) / self.resolution))
+        return (int(math.floor((y - self.origin_y) / self.resolution)),
+                int(math.floor((x - self.origin_x) / self.resolution)))
 
     def cell_to_world(self, row: int, col: int) -> tuple[float, float]:
         """World (x, y) [m] of a cell's centre."""

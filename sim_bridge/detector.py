@@ -130,7 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--out", required=True, help="dataset folder to write")
     exp.add_argument("--frames", type=int, default=5000)
     exp.add_argument("--seed", type=int, default=TRAIN_SEED)
-    exp.add_argument("--valid-fraction", type=float, default=0.0, help="fraction listed in valid.txt instead of train.txt")
+    exp.add_argument("--valid-fraction", type=float, default=0.0,
+                     help="fraction listed in valid.txt instead of train.txt")
     exp.set_defaults(func=cmd_export)
 
     tr = sub.add_parser("train", help="train the builtin model (torch, CPU) and export ONNX")

@@ -1,4 +1,5 @@
-"""detect backends: NMS, threshold, class filter, letterbox, darknet + onnx loading with tiny generated models, bad input."""
+"""detect backends: NMS, threshold, class filter, letterbox, darknet + onnx loading with tiny generated models,
+bad input."""
 
 from __future__ import annotations
 

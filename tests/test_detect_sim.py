@@ -75,7 +75,8 @@ def test_training_runs_on_a_tiny_yolo_dataset_and_exports_onnx(tmp_path):
     writer.finish()
     cfg = NetConfig(input_w=128, input_h=96, widths=(8, 16, 16, 32, 32), neck=(16, 16, 32))
     report = train(tmp_path / "ds", tmp_path / "m.onnx", cfg,
-                   TrainParams(epochs=12, batch=16, max_minutes=1.0, log_every=1000, lr=1e-2, threads=1), progress=lambda s: None)
+                   TrainParams(epochs=12, batch=16, max_minutes=1.0, log_every=1000, lr=1e-2, threads=1),
+                   progress=lambda s: None)
     losses = [h["loss"] for h in report["history"]]
     assert losses[-1] < 0.5 * losses[0]
     det = OnnxDetector(tmp_path / "m.onnx", params=PostParams(conf_threshold=0.2))

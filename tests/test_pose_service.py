@@ -43,7 +43,9 @@ def rig():
 
 def _feed(svc, pub, pose: str, seconds: float, t0: float = 0.0, fps: float = 30.0, human_xy=(6.0, 1.5),
           others=()):
-    """Publish ``seconds`` of one person ("bob") holding ``pose``; ``others``: (name, pose, xy) seen in the same frames."""
+    """Publish ``seconds`` of one person ("bob") holding ``pose``.
+
+    ``others``: (name, pose, xy) seen in the same frames."""
     for i in range(int(seconds * fps) + 1):
         for name, body, xy in [("bob", pose, human_xy), *others]:
             heading = math.atan2(1.0 - xy[1], 2.0 - xy[0])  # each person faces the robot (at 2, 1)
@@ -199,7 +201,8 @@ def test_zenoh_process_end_to_end(free_port):
     endpoint = f"tcp/127.0.0.1:{free_port}"
     env = dict(os.environ, WAGGLE_LOG_LEVEL="WARNING")
     proc = subprocess.Popen([sys.executable, "-m", "shared.cli", "pose", "--robot", ROBOT, "--listen", endpoint,
-                             "--no-multicast", "--pose", "2,1,0"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                             "--no-multicast", "--pose", "2,1,0"], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
     conf = zenoh.Config()
     conf.insert_json5("mode", '"peer"')
     conf.insert_json5("connect/endpoints", f'["{endpoint}"]')
@@ -208,7 +211,8 @@ def test_zenoh_process_end_to_end(free_port):
     statuses: list[ServiceStatus] = []
     try:
         with zenoh.open(conf) as session:
-            session.declare_subscriber(keys.human_command(ROBOT), lambda s: got.append(decode(s.payload.to_bytes(), HumanCommand)))
+            session.declare_subscriber(keys.human_command(ROBOT),
+                                       lambda s: got.append(decode(s.payload.to_bytes(), HumanCommand)))
             session.declare_subscriber(f"waggle/{ROBOT}/status/pose/*",
                                        lambda s: statuses.append(decode(s.payload.to_bytes(), ServiceStatus)))
             good = human_landmarks("stop", 6.0, 1.5, math.pi, (2.0, 1.0, 0.0), CAMERA, human="bob")

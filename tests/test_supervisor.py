@@ -150,7 +150,9 @@ def test_bad_command_lines_exit_2(argv, needle, capsys):
 
 CRASH = """\
 crash:
-  entrypoint: [python3, -c, "import sys, time; open(sys.argv[1], 'a').write(repr(time.monotonic()) + '\\\\n'); sys.exit(3)", "{marks}"]
+  entrypoint: [python3, -c,
+               "import sys, time; open(sys.argv[1], 'a').write(repr(time.monotonic()) + '\\\\n'); sys.exit(3)",
+               "{marks}"]
   restart: unless-stopped
   profiles: [t]
 """
@@ -204,7 +206,8 @@ def test_healthy_run_resets_the_backoff(tmp_path):
 def test_on_failure_and_no_policies_and_scale(tmp_path):
     compose = write_compose(tmp_path, f"""\
     ok:
-      entrypoint: [python3, -c, "import os, sys; open(sys.argv[1] + os.environ['WAGGLE_WORKER'], 'w').close()", "{tmp_path}/ok-"]
+      entrypoint: [python3, -c, "import os, sys; open(sys.argv[1] + os.environ['WAGGLE_WORKER'], 'w').close()",
+                   "{tmp_path}/ok-"]
       environment:
         WAGGLE_WORKER:
       restart: on-failure

@@ -94,7 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--map", required=True, help="map_server YAML, or 'testbed' for the built-in hall")
     parser.add_argument("--from", dest="start", required=True, metavar="X,Y", help="start [m, map frame]")
     parser.add_argument("--to", dest="goal", required=True, metavar="X,Y", help="goal [m, map frame]")
-    parser.add_argument("--radius", type=float, default=RobotLimits().radius_m, help="robot radius [m] (default %(default)s)")
+    parser.add_argument("--radius", type=float, default=RobotLimits().radius_m,
+                        help="robot radius [m] (default %(default)s)")
     parser.add_argument("--margin", type=float, default=CostmapParams().safety_margin_m, help="extra clearance [m]")
     parser.add_argument("--json", dest="json_path", metavar="PATH", help="also write the result with its path as JSON")
     parser.add_argument("--png", metavar="PATH", help="draw the map with the path")

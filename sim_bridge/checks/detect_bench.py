@@ -130,7 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=5.0, help="measuring window per N (default 5)")
     parser.add_argument("--rate", type=float, default=600.0, help="camera rate for --scaling [Hz] (default 600)")
     parser.add_argument("--scaling-size", default="320x240",
-                        help="frame size for --scaling (default 320x240: keeps loopback transport from being the bottleneck)")
+                        help="frame size for --scaling (default 320x240: keeps loopback transport from being the "
+                             "bottleneck)")
     args = parser.parse_args(None if argv is None else list(argv))
     if not BUILTIN_MODEL.is_file():
         print(f"no builtin model at {BUILTIN_MODEL}; run `waggle detector train` first", file=sys.stderr)
