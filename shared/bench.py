@@ -8,10 +8,11 @@ unit tests.
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import sys
 import time
+
+from shared.args import ArgumentParser
 
 #: name -> (module with main(argv) -> int, what it measures)
 BENCHMARKS: dict[str, tuple[str, str]] = {
@@ -24,7 +25,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="waggle bench", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="waggle bench", description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*", metavar="NAME",
                         help=f"benchmarks to run (default all): {', '.join(BENCHMARKS)}")
     args = parser.parse_args(argv)

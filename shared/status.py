@@ -8,13 +8,13 @@ looking at two robots' domains never bridges them.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import threading
 import time
 
 from shared import keys
+from shared.args import ArgumentParser
 from shared.messages import MessageError, ServiceStatus, decode
 from shared.service import ZenohTransport, open_session
 from shared.zenoh_config import ZenohSettings, add_zenoh_arguments, settings_from_args
@@ -77,7 +77,7 @@ def format_table(live, statuses) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="waggle status", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="waggle status", description=__doc__.splitlines()[0])
     parser.add_argument("--wait", type=float, default=2.0, help="seconds to wait for status messages [s]")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     add_zenoh_arguments(parser)

@@ -16,12 +16,13 @@ figure in the README.
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import statistics
 import sys
 import time
+
+from shared.args import ArgumentParser
 
 
 def _scene(map_ref: str):
@@ -68,7 +69,7 @@ def time_render(world, robot: str, frames: int, warmup: int = 5) -> tuple[list[f
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m sim_bridge.bench", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="python -m sim_bridge.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=200, help="frames to time (default 200)")
     parser.add_argument("--no-depot", action="store_true",
                         help="skip the depot map (timed by default when the team folder is present)")

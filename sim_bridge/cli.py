@@ -22,6 +22,7 @@ import os
 import sys
 from pathlib import Path
 
+from shared.args import ArgumentParser
 from sim_bridge.bridge import DEFAULT_BASE_PORT, TRUTH_DOMAIN, Bridge, CoreParams, SimCore, domain_endpoints
 
 
@@ -55,7 +56,7 @@ def _endpoint(text: str) -> tuple[str, str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="waggle sim", description="Run the pymunk simulator bridge for a scenario.",
+    p = ArgumentParser(prog="waggle sim", description="Run the pymunk simulator bridge for a scenario.",
                                 epilog="Shipped scenarios: testbed, depot. Ground truth is published in the 'sim' "
                                        "domain only.")
     p.add_argument("scenario", help="scenario file, or the name of a shipped scenario (testbed, depot)")

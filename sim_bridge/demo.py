@@ -49,6 +49,7 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+from shared.args import ArgumentParser
 from sim_bridge.mission.judge import Judge
 from sim_bridge.mission.phases import DemoError, MissionRunner
 from sim_bridge.mission.report import build_report, write_judged_views
@@ -60,7 +61,7 @@ MESSENGER_SERVICES = ("pose", "detect", "track", "dance", "plan")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="waggle demo", description="Run the simulated mission end to end (the main job).")
+    p = ArgumentParser(prog="waggle demo", description="Run the simulated mission end to end (the main job).")
     p.add_argument("--scenario", help=f"scenario file or shipped name (default {DEFAULT_SCENARIO.stem})")
     p.add_argument("--map", help="run on this ROS map_server YAML instead of the scenario's map")
     p.add_argument("--rate", type=float, default=1.5, help="sim real-time factor (default 1.5: faster than real time)")

@@ -33,6 +33,7 @@ import numpy as np
 from services.detect.backends import BUILTIN_MODEL, ModelLoadError
 from services.detect.dataset_io import DatasetError
 from services.detect.tools import EVAL_MIN_VISIBLE, TRAIN_MIN_VISIBLE, Frame, box_tuple, evaluate, write_dataset
+from shared.args import ArgumentParser
 
 #: Seeds: training renders use TRAIN_SEED.., evaluation EVAL_SEED (disjoint scenes).
 TRAIN_SEED = 1
@@ -123,7 +124,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from services.detect.service import add_detector_arguments
 
-    parser = argparse.ArgumentParser(prog="waggle detector", description=__doc__.split("\n\n")[0])
+    parser = ArgumentParser(prog="waggle detector", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="cmd", required=True)
 
     exp = sub.add_parser("export-dataset", help="render simulator frames into a YOLO/Darknet dataset")

@@ -14,11 +14,11 @@ table and fence); the rest of the hall's extent is free.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 from services.plan.costmap import occupancy_from_polygons
+from shared.args import ArgumentParser
 from shared.maps import TESTBED, OccupancyMap, save_map
 from sim_bridge.static import StaticWorld, testbed_world
 
@@ -45,7 +45,7 @@ def export(name: str, out_dir: str | Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m sim_bridge.export_map", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="python -m sim_bridge.export_map", description=__doc__.splitlines()[0])
     parser.add_argument("world", help=f"which world: {', '.join(WORLDS)}")
     parser.add_argument("out_dir", help="folder to write <world>.yaml and <world>.pgm into")
     args = parser.parse_args(argv)

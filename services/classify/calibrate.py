@@ -56,6 +56,7 @@ from services.classify.classifier import (
 )
 from services.classify.features import PrepParams, ShapeFeatures, TraceRejected
 from services.classify.synthetic import NoiseModel, synth_trace
+from shared.args import ArgumentParser
 
 SPEEDS_M_S = (0.05, 0.08, 0.1, 0.2)
 #: Costs used to pick the threshold: a wrong shape moves a robot, an unknown only asks again.
@@ -297,11 +298,10 @@ def _bar(done: int, total: int) -> None:
 
 def main(argv: list[str]) -> int:
     """``waggle classify calibrate [--out FILE] [--seed N] [--trials N]``."""
-    import argparse
 
     from services.classify.classifier import DEFAULT_CONFIG_PATH, load_config, save_config
 
-    parser = argparse.ArgumentParser(prog="waggle classify calibrate",
+    parser = ArgumentParser(prog="waggle classify calibrate",
                                      description="fit the robust classifier's thresholds from simulated traces")
     parser.add_argument("--out", default=str(DEFAULT_CONFIG_PATH), help="config file to write (.json or .yaml)")
     parser.add_argument("--seed", type=int, default=0,

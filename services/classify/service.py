@@ -22,6 +22,7 @@ import sys
 from services.classify.classifier import METHODS, ClassifierConfig, classify, load_config
 from services.classify.trace_io import TraceFileError, read_trace
 from shared import keys
+from shared.args import ArgumentParser
 from shared.messages import Classification, GestureTrace
 from shared.service import Service, Transport, run_service, service_parser
 
@@ -68,7 +69,7 @@ class ClassifyService(Service):
 
 
 def _file_main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="waggle classify",
+    parser = ArgumentParser(prog="waggle classify",
                                      description="classify one gesture trace file (CSV t,x,y or JSON lines)",
                                      epilog="other modes: `waggle classify calibrate --help`, "
                                             "`waggle classify --robot ID` (the service)")

@@ -9,7 +9,6 @@ other diagonal), with the robot radius of :class:`CostmapParams`.
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import statistics
@@ -18,6 +17,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from shared.args import ArgumentParser
 
 
 def default_map_path() -> Path | None:
@@ -68,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     from .costmap import build_costmap
     from .dwa import DWAParams, DWAState, RobotLimits, dwa_step
 
-    parser = argparse.ArgumentParser(prog="python -m services.plan.bench", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="python -m services.plan.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--map", help="map_server YAML (default: the team's depot.yaml)")
     parser.add_argument("--runs", type=int, default=15, help="timed runs per figure (median reported)")
     args = parser.parse_args(argv)

@@ -10,13 +10,14 @@ Target: at least 15 frames/s in video mode. Exit code 1 if it misses it.
 
 from __future__ import annotations
 
-import argparse
 import os
 import platform
 import sys
 import time
 
 import numpy as np
+
+from shared.args import ArgumentParser
 
 TARGET_FPS = 15.0
 
@@ -58,7 +59,7 @@ def _time_classifier(frames: int) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m services.pose.bench", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="python -m services.pose.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=150, help="timed frames per mode (default 150)")
     parser.add_argument("--warmup", type=int, default=10, help="untimed frames first (default 10)")
     args = parser.parse_args(argv)

@@ -12,7 +12,6 @@ The person faces the camera: their left side (L, orange) is on the image's right
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
@@ -30,6 +29,7 @@ from services.pose.vocabulary import (
     classify_frame,
     pose_label,
 )
+from shared.args import ArgumentParser
 from shared.camera import intrinsics_from_fov
 from shared.messages import PoseLandmarks
 
@@ -90,7 +90,7 @@ def render_pose(name: str, heading_offset_rad: float = 0.0) -> tuple[PoseLandmar
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m services.pose.draw_vocabulary",
+    parser = ArgumentParser(prog="python -m services.pose.draw_vocabulary",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="docs/poses", help="output folder (default docs/poses)")
     args = parser.parse_args(argv)

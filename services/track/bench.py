@@ -32,6 +32,7 @@ import time
 
 import numpy as np
 
+from shared.args import ArgumentParser
 from shared.procs import stop_process
 
 
@@ -52,7 +53,7 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="waggle bench track", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="waggle bench track", description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=300, help="frames measured after warm-up (default 300)")
     parser.add_argument("--warmup", type=int, default=30, help="frames sent before measuring (default 30)")
     parser.add_argument("--rate", type=float, default=30.0, help="frame rate [Hz] (default 30)")

@@ -29,6 +29,7 @@ from services.track.depth import d435_depth_rms_m
 from services.track.kalman import TargetTracker
 from services.track.segment import SegmentParams, segment_track
 from services.track.simulate import sample_motion, triangle_phases
+from shared.args import ArgumentParser
 
 SPEEDS = (0.05, 0.08, 0.1, 0.2)
 FOCAL_PX = 466.0  # 640 px wide at 69° horizontal field of view
@@ -61,7 +62,7 @@ def one_trial(v_m_s: float, distance_m: float, rng: np.random.Generator, noise_s
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m services.track.evaluate", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="python -m services.track.evaluate", description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=20, help="triangles per speed and distance (default 20)")
     parser.add_argument("--distance", type=float, nargs="+", default=[1.5, 2.0, 3.0], help="observer distances [m]")
     parser.add_argument("--noise-scale", type=float, default=1.0, help="multiplier on the D435 depth noise")

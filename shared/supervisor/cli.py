@@ -10,6 +10,7 @@ import signal
 import sys
 from collections.abc import Sequence
 
+from shared.args import ArgumentParser
 from shared.supervisor.compose_file import ComposeError, load_stack
 from shared.supervisor.process import BackoffPolicy, Supervisor
 
@@ -27,7 +28,7 @@ def _parse_scale(items: Sequence[str]) -> dict[str, int]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="waggle up",
         description="Run a robot's services (as defined in compose.yaml) as supervised local processes.")
     parser.add_argument("services", nargs="*", metavar="SERVICE", help="services to run (default: all of the robot's)")

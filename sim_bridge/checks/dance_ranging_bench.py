@@ -21,15 +21,16 @@ Prints bias and RMSE [m] per method, and the ratio of detected to true box heigh
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 
 import numpy as np
 
+from shared.args import ArgumentParser
+
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="messenger-to-package-robot ranging from detection boxes")
+    parser = ArgumentParser(description="messenger-to-package-robot ranging from detection boxes")
     parser.add_argument("--frames", type=int, default=5, help="frames per spot (the median is also scored)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)

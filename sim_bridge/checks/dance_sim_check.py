@@ -9,7 +9,6 @@ intended θ, and the controller's T (first side to end of the last corner turn) 
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 
@@ -18,6 +17,7 @@ import numpy as np
 from services.dance.controller import DanceController, DanceParams, plan_shape
 from services.decode.decoder import fit_triangle
 from shared import geometry
+from shared.args import ArgumentParser
 
 
 def run(control_hz: float, seed: int, params: DanceParams | None = None, out=sys.stdout) -> tuple[float, float]:
@@ -62,7 +62,7 @@ def run(control_hz: float, seed: int, params: DanceParams | None = None, out=sys
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m sim_bridge.checks.dance_sim_check",
+    parser = ArgumentParser(prog="python -m sim_bridge.checks.dance_sim_check",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--control-hz", type=float, default=60.0)
     parser.add_argument("--seed", type=int, default=0)

@@ -12,12 +12,13 @@ The files feed ``waggle classify calibrate --traces OUT_DIR`` and tests/data/tra
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
+
+from shared.args import ArgumentParser
 
 
 def capture(out: Path, seed: int, directions: int, shape_trials: int) -> int:
@@ -71,7 +72,7 @@ def capture(out: Path, seed: int, directions: int, shape_trials: int) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m sim_bridge.checks.decode_capture_sim",
+    parser = ArgumentParser(prog="python -m sim_bridge.checks.decode_capture_sim",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path)
     parser.add_argument("--seed", type=int, default=5)

@@ -14,7 +14,6 @@
 
 from __future__ import annotations
 
-import argparse
 import os
 import signal
 import subprocess
@@ -26,6 +25,7 @@ import numpy as np
 
 from services.detect.backends import BUILTIN_MODEL, BuiltinDetector
 from services.detect.postprocess import PostParams
+from shared.args import ArgumentParser
 from shared.procs import stop_process
 
 
@@ -119,7 +119,7 @@ def scaling(n_workers: int, frames: list[np.ndarray], seconds: float, rate_hz: f
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m sim_bridge.checks.detect_bench",
+    parser = ArgumentParser(prog="python -m sim_bridge.checks.detect_bench",
                                      description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=300, help="timed calls (default 300)")
     parser.add_argument("--frames", type=int, default=30, help="distinct simulator frames to cycle over")

@@ -9,7 +9,6 @@ on its ground-truth box, and prints the mean ground error and the frame-to-frame
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 
@@ -17,6 +16,7 @@ import numpy as np
 
 from services.track.depth import DepthParams, box_depth
 from services.track.ground import GroundParams, ground_measurement
+from shared.args import ArgumentParser
 from shared.camera import intrinsics_from_fov
 from sim_bridge import models, render
 
@@ -53,7 +53,7 @@ def depth_report(frames: int = 20) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m sim_bridge.checks.track_depth_report",
+    parser = ArgumentParser(prog="python -m sim_bridge.checks.track_depth_report",
                                      description=__doc__.splitlines()[0])
     parser.parse_args(argv)
     return depth_report()

@@ -10,6 +10,7 @@ import os
 import sys
 import time
 
+from shared.args import ArgumentParser
 from shared.machine import describe, load_avg, machine_info
 
 from .grid import DEFAULT_ESTIMATOR, ESTIMATORS, PAPER_TABLE2, SPLITS, EvalParams, build_cases
@@ -18,7 +19,7 @@ from .summary import format_table, json_safe, summarize, write_plots
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="waggle eval",
+    p = ArgumentParser(prog="waggle eval",
                                 description="the paper's experiment (Table 2) in the simulator, "
                                             "with the whole pipeline in-process")
     p.add_argument("--quick", action="store_true",
