@@ -98,6 +98,10 @@ WHEEL_TORQUE_PER_KGM2 = 200.0  # [N m / (kg m^2)] turning traction limit
 _CT_ROBOT, _CT_HUMAN, _CT_STATIC = 1, 2, 3
 
 
+#: [s] a human's body pose blends into the next one over this long (limbs move, they do not jump)
+BODY_BLEND_S = 0.5
+
+
 @dataclass(frozen=True)
 class CameraSpec:
     """A robot camera: image size, horizontal field of view, mounting and frame rate."""
@@ -303,7 +307,7 @@ class _Human:
         if body is not None:
             self.body_keys.append((now, body))
 
-    def angles_at(self, t: float, blend_s: float = 0.5) -> PoseAngles:
+    def angles_at(self, t: float, blend_s: float = BODY_BLEND_S) -> PoseAngles:
         prev, cur, t_cur = self.body_keys[0][1], self.body_keys[0][1], 0.0
         for tk, angles in self.body_keys[1:]:
             if t >= tk:

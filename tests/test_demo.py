@@ -40,6 +40,8 @@ def test_waggle_demo_runs_the_whole_mission(tmp_path):
     assert [p["name"] for p in report["phases"]] == PHASES and all(p["ok"] for p in report["phases"])
     assert report["goal"]["error_m"] < 0.5 and report["goal"]["reached"]
     assert report["wall_s"] <= 180.0
+    stop = report["stop"]["package"]  # the package robot faces her when she gives the stop
+    assert stop["heard"] and stop["command_s"] is not None and stop["zero_s"] <= 0.1
     for robot, other in (("package", "messenger"), ("messenger", "package")):
         seen = report["isolation"][robot]
         assert seen["owners"].get(robot, 0) > 100  # the subscriber on ** really saw the robot's own traffic

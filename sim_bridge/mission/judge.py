@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -18,6 +19,7 @@ from shared import keys
 from shared.messages import (
     BehaviourState,
     Classification,
+    CmdVel,
     GestureProgress,
     Goal,
     HumanCommand,
@@ -28,6 +30,8 @@ from shared.messages import (
     encode,
 )
 from sim_bridge.mission.scenario import Mission
+
+CMD_VEL_HISTORY = 600  # velocity commands kept per robot: the last 10-20 s at the controllers' 30-60 Hz
 
 
 @dataclass
@@ -44,6 +48,8 @@ class Seen:
     progress: list[GestureProgress] = field(default_factory=list)
     shapes: list[Classification] = field(default_factory=list)
     goals: list[Goal] = field(default_factory=list)
+    # robot -> its latest velocity commands (stamp [s], linear [m/s], angular [rad/s]), for the stop timing
+    cmd_vels: dict[str, deque] = field(default_factory=dict)
     bad: int = 0
     # isolation: per robot domain, key owner -> [samples, one example key] seen by the subscribers on ``**``
     owners: dict[str, dict[str, list]] = field(default_factory=dict)
@@ -89,6 +95,8 @@ class Judge:
             t = self.transports[robot]
             t.subscribe(keys.behaviour_state(robot), self._store(robot, BehaviourState, self._on_state))
             t.subscribe(keys.human_command(robot), self._store(robot, HumanCommand, self._on_command))
+            self.seen.cmd_vels[robot] = deque(maxlen=CMD_VEL_HISTORY)
+            t.subscribe(keys.cmd_vel(robot), self._store(robot, CmdVel, self._on_cmd_vel))
         self.transports[mission.messenger].subscribe(keys.gesture_progress(mission.messenger),
                                                      self._store(mission.messenger, GestureProgress, self._on_progress))
         pkg = self.transports[mission.package]
@@ -168,6 +176,9 @@ class Judge:
     def _on_command(self, robot: str, msg: HumanCommand) -> None:
         if msg.command != "none":
             self.seen.commands.setdefault(robot, []).append(msg)
+
+    def _on_cmd_vel(self, robot: str, msg: CmdVel) -> None:
+        self.seen.cmd_vels[robot].append((msg.stamp, msg.linear, msg.angular))
 
     def _on_progress(self, _robot: str, msg: GestureProgress) -> None:
         self.seen.progress.append(msg)

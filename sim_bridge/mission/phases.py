@@ -20,6 +20,8 @@ from shared.messages import Classification, GestureProgress, Goal, HumanCommand
 from sim_bridge.mission import walks
 from sim_bridge.mission.judge import Judge
 from sim_bridge.mission.scenario import Mission
+from sim_bridge.mission.stop_timing import COMMAND_TARGET_S, ZERO_TARGET_S, StopTiming, stop_timing
+from sim_bridge.world import BODY_BLEND_S
 
 
 class DemoError(RuntimeError):
@@ -71,6 +73,7 @@ class MissionRunner:
         self.arm_offset_rad = 0.0  # direction of the pointing arm relative to her heading [rad]
         self.decoded: tuple[float, float] | None = None
         self.reached = False
+        self.stop_timings: dict[str, StopTiming] = {}  # robot -> how fast it obeyed the stop (the stop phase)
         self._clearance: walks.Clearance | None = None  # the static world's wall distances, built on first use
 
     # waiting -----------------------------------------------------------------
@@ -398,9 +401,19 @@ class MissionRunner:
             return self._state_is(self.m.package, "stopped") and max(speeds) < 0.02
 
         self.wait("stop", "every robot to halt on the human's stop", halted, 5.0)
-        heard = [r for r in (self.m.package, self.m.messenger) if self._commands(r, "stop", since)]
+        self.hold(0.5)  # the velocity commands that follow the halt belong to the record too
+        robots = (self.m.package, self.m.messenger)
+        with self.judge.seen.lock:
+            cmd_vels = {r: list(self.judge.seen.cmd_vels.get(r, ())) for r in robots}
+        self.stop_timings = {r: stop_timing(since, BODY_BLEND_S, [c.stamp for c in self._commands(r, "stop", since)],
+                                            cmd_vels[r]) for r in robots}
+        heard = [r for r in robots if self.stop_timings[r].heard]
+        timing = "; ".join(f"{r}: command {t.command_s:.2f} s after her arms reached the pose, zero speed "
+                           f"{t.zero_s:.2f} s after the command ({'met' if t.met else 'MISSED'} "
+                           f"<= {COMMAND_TARGET_S} s / <= {ZERO_TARGET_S} s)"
+                           for r, t in self.stop_timings.items() if t.heard)
         return (f"stop seen by {', '.join(heard) or 'nobody?'}; "
-                f"halted {self.judge.now() - since:.2f} s of sim time after the gesture")
+                f"halted {self.judge.now() - since:.2f} s of sim time after the gesture; {timing}")
 
     def isolation(self) -> str:
         """No key of one robot's stack was seen in the other robot's domain (``**`` subscribers)."""

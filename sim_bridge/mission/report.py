@@ -45,6 +45,8 @@ def build_report(runner: MissionRunner | None, judge: Judge | None, mission: Mis
                         if runner and runner.decoded else None),
             "reached": bool(runner and runner.reached),
         },
+        # per robot: stop command and zero-speed latencies [s] (sim_bridge.mission.stop_timing)
+        "stop": {r: t.as_dict() for r, t in runner.stop_timings.items()} if runner else {},
         "wall_s": round(wall_s, 1),
         "isolation": judge.isolation() if judge is not None else None,
     }
