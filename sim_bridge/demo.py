@@ -164,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
         for sup in supervisors:
             sup.start()
 
-        judge = Judge(endpoints, mission)
+        judge = Judge.over_zenoh(endpoints, mission)
         # the runner calls this at every poll of startup and of every wait: a service that cannot start ends the demo
         runner = MissionRunner(judge, mission, static, wall_start + args.wall_timeout,
                                check_processes=lambda: step_supervisors(supervisors))

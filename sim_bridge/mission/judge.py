@@ -79,16 +79,26 @@ def isolation_breaches(domain_robot: str, owners: dict[str, list]) -> dict[str, 
 
 
 class Judge:
-    """One zenoh session per domain; callbacks only store what they see."""
+    """One transport per domain; callbacks only store what they see.
 
-    def __init__(self, endpoints: dict[str, str], mission: Mission, truth_domain: str = "sim") -> None:
-        from shared.service import ZenohTransport, open_session
-        from shared.zenoh_config import ZenohSettings
+    Parameters
+    ----------
+    transports : dict
+        ``{domain: Transport}``: the truth domain and each robot's (zenoh sessions for ``waggle demo``,
+        in-process buses for the lock-step missions of ``waggle trials``).
+    mission : Mission
+    truth_domain : str
+    sessions : dict, optional
+        The zenoh sessions behind ``transports``; only with them does the judge watch ``**`` for isolation
+        (in-process buses are one per domain, so there is nothing to breach).
+    """
 
+    def __init__(self, transports: dict, mission: Mission, truth_domain: str = "sim",
+                 sessions: dict | None = None) -> None:
         self.mission = mission
         self.seen = Seen()
-        self.sessions = {d: open_session(ZenohSettings(connect=[ep], multicast=False)) for d, ep in endpoints.items()}
-        self.transports = {d: ZenohTransport(s) for d, s in self.sessions.items()}
+        self.sessions = dict(sessions or {})
+        self.transports = dict(transports)
         self.truth = self.transports[truth_domain]
         self.truth.subscribe(keys.sim_truth_poses(), self._on_poses)
         for robot in (mission.package, mission.messenger):
@@ -109,8 +119,19 @@ class Judge:
         self._handles: list = []
         for robot in self.robot_domains:
             self.seen.owners[robot] = {}
+            if robot not in self.sessions:
+                continue
             self._handles.append(self.sessions[robot].liveliness().declare_subscriber("**", self._owner_seen(robot),
                                                                                        history=True))
+
+    @classmethod
+    def over_zenoh(cls, endpoints: dict[str, str], mission: Mission, truth_domain: str = "sim") -> Judge:
+        """A judge with one zenoh session per domain (``{domain: endpoint}``), never bridging two."""
+        from shared.service import ZenohTransport, open_session
+        from shared.zenoh_config import ZenohSettings
+
+        sessions = {d: open_session(ZenohSettings(connect=[ep], multicast=False)) for d, ep in endpoints.items()}
+        return cls({d: ZenohTransport(s) for d, s in sessions.items()}, mission, truth_domain, sessions)
 
     def _owner_seen(self, domain: str) -> Callable:
         def callback(sample) -> None:
@@ -127,7 +148,7 @@ class Judge:
             handle = self._everything.pop(robot, None)
             if handle is not None:
                 handle.undeclare()
-            if on:
+            if on and robot in self.sessions:
                 self._everything[robot] = self.sessions[robot].declare_subscriber("**", self._owner_seen(robot))
 
     def isolation(self) -> dict:

@@ -59,10 +59,15 @@ class MissionRunner:
     check_processes : callable
         Called at every poll of every wait: keeps the processes running (steps their supervisors) and
         returns a line naming a problem that must end the demo (a service that cannot start), else None.
+    pump : callable, optional
+        Called between two polls: lets time pass. Default: sleep 50 ms of wall time while the processes and
+        the simulator run on their own (``waggle demo``); the lock-step missions of ``waggle trials`` pass
+        one that advances the simulator and steps every service instead.
     """
 
     def __init__(self, judge: Judge, mission: Mission, static, wall_deadline: float,
-                 check_processes: Callable[[], str | None]) -> None:
+                 check_processes: Callable[[], str | None], pump: Callable[[], None] | None = None) -> None:
+        self.pump = pump or (lambda: time.sleep(0.05))
         self.judge = judge
         self.m = mission
         self.static = static
@@ -94,7 +99,7 @@ class MissionRunner:
             problem = self.check_processes()
             if problem:
                 raise DemoError(phase, what, problem)
-            time.sleep(0.05)
+            self.pump()
 
     def hold(self, seconds: float) -> None:
         """Let ``seconds`` of sim time pass."""
@@ -212,7 +217,7 @@ class MissionRunner:
             missing = {r: set(s) - self.judge.alive(r) for r, s in services.items()}
             if not any(missing.values()) and self.judge.pose(self.m.package) and self.judge.pose(self.m.human):
                 return "alive: " + "; ".join(f"{r}: {', '.join(sorted(s))}" for r, s in services.items())
-            time.sleep(0.3)
+            self.pump()
         raise DemoError("startup", "every service alive and the world running",
                         "missing " + "; ".join(f"{r}: {', '.join(sorted(s))}" for r, s in missing.items() if s)
                         or "no truth poses")
