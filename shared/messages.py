@@ -31,6 +31,8 @@ from typing import Any, ClassVar, TypeVar
 import msgpack
 import numpy as np
 
+from shared.vocabulary import CLASSIFIER_OUTPUTS, HUMAN_COMMANDS
+
 SCHEMA_VERSION = 1
 
 #: Largest image we accept: 4K RGB. Anything bigger is a bug or an attack.
@@ -290,14 +292,11 @@ class GestureTrace(Message):
         _require(all(abs(v) < MAX_ABS_POSITION_M for v in self.x + self.y), "GestureTrace", "point out of range")
 
 
-SHAPES = ("triangle", "square", "circle", "unknown")
-
-
 @message
 class Classification(Message):
     """The shape of one gesture trace, with the trace itself for the decoder."""
 
-    shape: str = "unknown"
+    shape: str = "unknown"  # one of shared.vocabulary.CLASSIFIER_OUTPUTS
     confidence: float = 0.0
     extent: float = 0.0
     method: str = "robust"
@@ -305,7 +304,8 @@ class Classification(Message):
 
     def validate(self) -> None:
         super().validate()
-        _require(self.shape in SHAPES, "Classification", f"shape {self.shape!r} not one of {SHAPES}")
+        _require(self.shape in CLASSIFIER_OUTPUTS, "Classification",
+                 f"shape {self.shape!r} not one of {CLASSIFIER_OUTPUTS}")
         _require(0.0 <= self.confidence <= 1.0, "Classification", "confidence not in [0, 1]")
         self.trace.validate()
 
@@ -348,14 +348,11 @@ class PoseLandmarks(Message):
         _require(all(abs(v) < 100 for p in self.points for v in p[:3]), "PoseLandmarks", "coordinate out of range")
 
 
-COMMANDS = ("none", "go_to", "follow_messenger", "follow_me", "package", "stop")
-
-
 @message
 class HumanCommand(Message):
     """A debounced command read from a human's body pose."""
 
-    command: str = "none"
+    command: str = "none"  # one of shared.vocabulary.HUMAN_COMMANDS
     confidence: float = 0.0
     human: str = ""
     human_x: float = math.nan  # [m] map frame, NaN if unknown
@@ -368,7 +365,8 @@ class HumanCommand(Message):
 
     def validate(self) -> None:
         super().validate()
-        _require(self.command in COMMANDS, "HumanCommand", f"command {self.command!r} not one of {COMMANDS}")
+        _require(self.command in HUMAN_COMMANDS, "HumanCommand",
+                 f"command {self.command!r} not one of {HUMAN_COMMANDS}")
         _require(0.0 <= self.confidence <= 1.0, "HumanCommand", "confidence not in [0, 1]")
         _require(0 <= self.package <= 3, "HumanCommand", "package must be 0-3")
 

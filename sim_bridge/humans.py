@@ -20,10 +20,11 @@ the same convention as the pose service's vocabulary (``services/pose/vocabulary
 So ``(90, 90)`` is an arm held out sideways, ``(90, 0)`` pointing ahead,
 ``(170, 90)`` raised overhead. :class:`PoseAngles` holds the eight segments
 (upper arm, forearm, thigh, shin on each side). :data:`POSES` names the poses:
-the pose vocabulary's ``neutral``, ``point_left``, ``point_right``,
+every pose of the pose vocabulary, with its arms taken from it
+(``services.pose.vocabulary``: ``neutral``, ``point_left``, ``point_right``,
 ``follow_messenger``, ``follow_me``, ``follow_me_left``, ``package_1``,
-``package_1_left``, ``package_2``, ``package_3``, ``stop``, ``stop_crossed`` (same
-angles), and a few more (``t_pose``, ``both_arms_up``, ``left_arm_up``,
+``package_1_left``, ``package_2``, ``package_3``, ``stop``, ``stop_crossed``),
+and a few more (``t_pose``, ``both_arms_up``, ``left_arm_up``,
 ``right_arm_up``, ``point_forward``, ``hands_on_hips``, ``arms_crossed``, ``palm_out``).
 Scenario files may also give a pose as a mapping of joint angles.
 
@@ -55,6 +56,9 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from services.pose import vocabulary
+from shared.bodies import PERSON
+
 LANDMARK_NAMES: tuple[str, ...] = (
     "nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_eye_inner", "right_eye", "right_eye_outer",
     "left_ear", "right_ear", "mouth_left", "mouth_right", "left_shoulder", "right_shoulder", "left_elbow",
@@ -67,7 +71,7 @@ LANDMARK_INDEX = {name: i for i, name in enumerate(LANDMARK_NAMES)}
 
 @dataclass(frozen=True)
 class BodyDims:
-    """Body measurements [m] of an adult about 1.75 m tall (scale with :meth:`scaled`)."""
+    """Body measurements [m] of an adult about 1.75 m tall (``shared.bodies.PERSON``; scale with :meth:`scaled`)."""
 
     hip_z: float = 0.93
     hip_half_width: float = 0.09
@@ -81,7 +85,7 @@ class BodyDims:
     shin: float = 0.43
     foot: float = 0.20
     torso_depth: float = 0.22
-    collision_radius: float = 0.25  # footprint for physics
+    collision_radius: float = PERSON.footprint_radius_m  # footprint for physics (what the robots keep clear of)
 
     def scaled(self, factor: float) -> BodyDims:
         return BodyDims(**{f.name: getattr(self, f.name) * factor for f in fields(self)})
@@ -128,14 +132,23 @@ class PoseAngles:
 
 
 _N = PoseAngles()
-# The pose vocabulary's canonical arms (services/pose/vocabulary.py), as (upper, fore) segment pairs.
-_DOWN = ((8.0, 90.0), (12.0, 45.0))
-_POINT = ((70.0, 60.0), (70.0, 60.0))
-_SIDE = ((90.0, 90.0), (90.0, 90.0))
-_UP = ((165.0, 90.0), (170.0, 90.0))
-_HEAD = ((145.0, 80.0), (100.0, -90.0))
-_HIP = ((40.0, 105.0), (45.0, -100.0))
-_CROSS = ((55.0, 0.0), (93.0, -96.0))
+
+
+def _segments(arm: vocabulary.ArmAngles) -> tuple[tuple[float, float], tuple[float, float]]:
+    """A pose-vocabulary arm as this module's (upper, fore) pair of (elevation, azimuth) [deg]."""
+    return (arm.upper_elevation_deg, arm.upper_azimuth_deg), (arm.fore_elevation_deg, arm.fore_azimuth_deg)
+
+
+# The pose vocabulary's canonical arms (services/pose/vocabulary.py): the simulated humans make exactly the
+# poses the pose service reads.
+_DOWN = _segments(vocabulary.ARM_DOWN)
+_POINT = _segments(vocabulary.ARM_POINT)
+_SIDE = _segments(vocabulary.ARM_SIDE)
+_UP = _segments(vocabulary.ARM_UP)
+_HEAD = _segments(vocabulary.ARM_HAND_ON_HEAD)
+_HIP = _segments(vocabulary.ARM_HAND_ON_HIP)
+_CROSS = _segments(vocabulary.ARM_CROSSED)
+# Arms the vocabulary has no command for (scripts and detector training only).
 _AHEAD = ((90.0, 0.0), (90.0, 0.0))
 _PALM = ((80.0, 10.0), (170.0, 30.0))
 
@@ -145,18 +158,8 @@ def _arms(left=_DOWN, right=_DOWN) -> PoseAngles:
 
 
 POSES: dict[str, PoseAngles] = {
-    "neutral": _arms(),
-    "point_left": _arms(left=_POINT),
-    "point_right": _arms(right=_POINT),
-    "follow_messenger": _arms(_SIDE, _SIDE),
-    "follow_me": _arms(right=_UP),
-    "follow_me_left": _arms(left=_UP),
-    "package_1": _arms(right=_HEAD),
-    "package_1_left": _arms(left=_HEAD),
-    "package_2": _arms(_HEAD, _HEAD),
-    "package_3": _arms(_HIP, _HIP),
-    "stop": _arms(_UP, _UP),
-    "stop_crossed": _arms(_CROSS, _CROSS),
+    # every pose of the vocabulary (its POSES and POSE_VARIANTS), under its name
+    **{name: _arms(_segments(pose.left), _segments(pose.right)) for name, pose in vocabulary.all_poses().items()},
     # more, for scripts and detector training
     "t_pose": _arms(_SIDE, _SIDE),
     "both_arms_up": _arms(_UP, _UP),

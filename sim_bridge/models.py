@@ -10,6 +10,9 @@ The two robot kinds are meant to be told apart by a detector:
   a bright green band, black wheels, a round lidar and a red camera plate on top;
   about 0.26 m tall.
 
+Their sizes (heights, footprints) come from :mod:`shared.bodies`, the table
+the robots range and avoid each other with.
+
 Humans are boxy articulated figures (:func:`human_faces`): torso, head, neck
 and the limb boxes of :data:`sim_bridge.humans.LIMBS`, following the skeleton
 of :func:`sim_bridge.humans.skeleton_body`, with per-person shirt/trouser colours.
@@ -19,14 +22,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from shared.bodies import MESSENGER, PACKAGE_ROBOT
 from sim_bridge.faces import FaceSet, concat, oriented_box, prism, rectangle, regular_polygon, segment_box
 from sim_bridge.humans import LIMBS, BodyDims, PoseAngles, body_to_map, skeleton_body
 
-PACKAGE_HEIGHT_M = 1.45
-MESSENGER_HEIGHT_M = 0.26
+# The robots' sizes are shared.bodies' (the robots range and avoid each other with the same numbers).
+PACKAGE_HEIGHT_M = PACKAGE_ROBOT.height_m  # [m] 1.45
+MESSENGER_HEIGHT_M = MESSENGER.height_m  # [m] 0.26
 
 
-def package_robot_faces(radius: float = 0.177) -> FaceSet:
+def package_robot_faces(radius: float = PACKAGE_ROBOT.footprint_radius_m) -> FaceSet:
     """Body-frame faces of the package robot (x forward, y left, z up; origin under the centre)."""
     black, blue, white, grey, orange = (38, 38, 42), (30, 80, 200), (228, 228, 224), (120, 120, 125), (240, 120, 20)
     parts = [
@@ -46,7 +51,7 @@ def package_robot_faces(radius: float = 0.177) -> FaceSet:
     return concat(parts)
 
 
-def messenger_faces(length: float = 0.138, width: float = 0.178) -> FaceSet:
+def messenger_faces(length: float = MESSENGER.length_m, width: float = MESSENGER.width_m) -> FaceSet:
     """Body-frame faces of the messenger (TurtleBot 3 Burger-like)."""
     dark, green, black, red = (45, 45, 50), (40, 200, 90), (15, 15, 15), (220, 40, 40)
     parts = [

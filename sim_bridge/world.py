@@ -79,6 +79,7 @@ from typing import Any
 import numpy as np
 import pymunk
 
+from shared.bodies import MESSENGER, PACKAGE_ROBOT
 from shared.camera import intrinsics_from_fov
 from shared.geometry import wrap_angle
 from shared.messages import CameraInfo, Collision, Odometry
@@ -159,10 +160,11 @@ class RobotSpec:
     camera: CameraSpec
 
 
-ROBOT_KINDS: dict[str, RobotSpec] = {
-    "package": RobotSpec("package", "package_robot", 0.177, 0.354, 0.354, 0.7, math.pi, 1.0, 3.0, 6.5,
-                         CameraSpec()),
-    "messenger": RobotSpec("messenger", "messenger", 0.0, 0.138, 0.178, 0.22, 2.84, 1.0, 4.0, 1.0,
+ROBOT_KINDS: dict[str, RobotSpec] = {  # footprints from shared.bodies, the sizes the robots assume of each other
+    "package": RobotSpec("package", PACKAGE_ROBOT.label, PACKAGE_ROBOT.footprint_radius_m, PACKAGE_ROBOT.length_m,
+                         PACKAGE_ROBOT.width_m, 0.7, math.pi, 1.0, 3.0, 6.5, CameraSpec()),
+    "messenger": RobotSpec("messenger", MESSENGER.label, MESSENGER.footprint_radius_m, MESSENGER.length_m,
+                           MESSENGER.width_m, 0.22, 2.84, 1.0, 4.0, 1.0,
                            CameraSpec(hfov_deg=62.2, mount_height_m=0.22, tilt_down_deg=-12.0, mount_x_m=0.05,
                                       has_depth=False, rate_hz=10.0)),
 }

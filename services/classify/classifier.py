@@ -76,8 +76,8 @@ from services.classify.features import (
     shape_features,
 )
 from shared import geometry
+from shared.vocabulary import SHAPES  # the classes a config may model (calibrate.py imports it from here)
 
-SHAPES = ("triangle", "square", "circle")
 METHODS = ("robust", "paper")
 FEATURES = ("rect_extent", "circularity", "tri_fill")
 DEFAULT_CONFIG_PATH = Path(__file__).with_name("classifier_config.json")

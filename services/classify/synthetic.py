@@ -39,8 +39,7 @@ import numpy as np
 
 from shared import geometry
 from shared.gesture_code import triangle_plan
-
-SHAPE_NAMES = ("triangle", "square", "circle")
+from shared.vocabulary import SHAPES
 
 
 @dataclass(frozen=True)
@@ -236,7 +235,7 @@ def synth_trace(
     """
     noise = NoiseModel() if noise is None else noise
     spec = ShapeSpec() if spec is None else spec
-    if shape not in SHAPE_NAMES:
+    if shape not in SHAPES:
         raise ValueError(f"unknown shape {shape!r}")
     rng_range = float(rng.uniform(1.5, 4.0)) if range_m is None else float(range_m)
     bearing = float(rng.uniform(-0.35, 0.35)) if bearing_rad is None else float(bearing_rad)

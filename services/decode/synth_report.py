@@ -35,11 +35,11 @@ from services.classify.synthetic import NoiseModel, synth_trace
 from services.decode.decoder import DecodeError, DecodeParams, decode_arrays, theta_paper
 from shared import geometry
 from shared.gesture_code import GestureCode
+from shared.vocabulary import SHAPES
 
 #: the triangle-fit decoder this report studies (the decoder's default is the paper's eqs. 8-9)
 FIT = DecodeParams(theta_method="fit", duration_method="motion")
 
-SHAPES = ("triangle", "square", "circle")
 SPEEDS = (0.05, 0.08, 0.1, 0.2)
 
 

@@ -113,11 +113,13 @@ class PoseDef:
 
     left: ArmAngles  # the person's left arm
     right: ArmAngles  # the person's right arm
-    command: str  # one of shared.messages.COMMANDS
+    command: str  # one of shared.vocabulary.HUMAN_COMMANDS
     package: int = 0  # 1-3 for command "package"
     description: str = ""
 
 
+# The simulated humans (sim_bridge/humans.py) make their poses from these arms, so what the simulator shows is
+# what this vocabulary reads.
 #: Arm hanging relaxed at the side, forearm slightly forward.
 ARM_DOWN = ArmAngles(8.0, 90.0, 12.0, 45.0)
 #: Straight arm pointing 20 deg below the horizon, 30 deg forward of straight sideways.

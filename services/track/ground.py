@@ -11,7 +11,8 @@ the floor under the observer's centre):
 2. the height is dropped (top view);
 3. the camera sees the target's *near surface*, so the point is pushed
    further along the horizontal viewing ray by the target's radius (per
-   label, :class:`GroundParams`), which puts it on the target's centre;
+   label, :class:`GroundParams`, from :mod:`shared.bodies`), which puts it
+   on the target's centre;
 4. with the observer's map pose, :func:`to_map` rotates and shifts it into
    the map frame (:func:`shared.camera.robot_to_map`).
 
@@ -40,25 +41,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from services.track.depth import D435Noise, d435_depth_rms_m
+from shared.bodies import per_label
 from shared.camera import camera_origin, deproject, robot_to_map
 from shared.messages import CameraInfo
-
-
-def _default_radii() -> dict[str, float]:
-    # Distance from the visible near surface to the target's centre [m].
-    # messenger: TurtleBot3 Burger-sized box 0.138 m long x 0.178 m wide (0.069 head-on, 0.089 side-on), but
-    # the median of the box's inner region also takes its lidar and mast, nearer its centre: 0.06 m puts the
-    # estimate on the centre of the simulator's messenger within 1-2 cm at 1-4 m
-    # (python -m sim_bridge.checks.track_depth_report);
-    # package_robot: TurtleBot2 (r = 0.177 m); person: a torso's half depth.
-    return {"messenger": 0.06, "package_robot": 0.177, "person": 0.12}
 
 
 @dataclass(frozen=True)
 class GroundParams:
     """Parameters of :func:`ground_measurement`."""
 
-    radius_m: dict[str, float] = field(default_factory=_default_radii)  # per label [m]
+    # Per label [m]: from where the box-depth median lands to the target's centre (shared.bodies depth_offset_m:
+    # the package robot's and a person's radius; the messenger's tuned to the simulator, as its lidar and mast
+    # pull the median nearer its centre than its front face).
+    radius_m: dict[str, float] = field(default_factory=lambda: per_label("depth_offset_m"))
     default_radius_m: float = 0.0  # for labels not in ``radius_m`` [m]
     pixel_sigma_px: float = 2.0  # jitter of the measured pixel (box centre) [px]
     noise: D435Noise = field(default_factory=D435Noise)

@@ -15,6 +15,7 @@ import numpy as np
 
 from shared import geometry
 from shared.gesture_code import GestureCode
+from shared.vocabulary import SHAPES  # the shapes scored (grid.SHAPES)
 
 SPEEDS = (0.05, 0.08, 0.1, 0.2)  # [m/s] the paper's
 DIRECTIONS_DEG = tuple(float(d) for d in np.linspace(-150.0, 150.0, 16))  # 20° apart: includes ±30°
@@ -22,7 +23,6 @@ DIRECTIONS_DEG = tuple(float(d) for d in np.linspace(-150.0, 150.0, 16))  # 20°
 DEV_DIRECTIONS_DEG = tuple(float(d) for d in np.linspace(-140.0, 140.0, 8))
 #: grid name -> (seed, directions [deg]). Defaults are chosen on "development" and reported on "report".
 SPLITS: dict[str, tuple[int, tuple[float, ...]]] = {"report": (0, DIRECTIONS_DEG), "development": (1, DEV_DIRECTIONS_DEG)}
-SHAPES = ("triangle", "square", "circle")
 #: direction/distance estimators scored: the paper's eqs. 8-9 + segmenter T (the decoder's default), the triangle
 #: fit, and a candidate
 ESTIMATORS = ("fit", "paper", "vertices")
