@@ -8,16 +8,12 @@ import numpy as np
 import pytest
 
 from services.classify.classifier import classify, load_config
-from services.dance import controller, unicycle
+from services.dance import approach, controller, frames, shapes, unicycle
 from services.dance import service as dance_service
-from services.dance.controller import (
-    Approach,
-    ApproachParams,
-    DanceController,
-    approach_command,
-    plan_shape,
-    target_in_package_frame,
-)
+from services.dance.approach import Approach, GestureApproachParams, gesture_approach_command
+from services.dance.controller import DanceController
+from services.dance.frames import target_in_package_frame
+from services.dance.shapes import plan_shape
 from services.dance.unicycle import Unicycle, UnicycleParams
 from services.decode.decoder import fit_triangle
 from shared import geometry, keys
@@ -143,13 +139,13 @@ def test_approach_converges_head_on_from_detections(start, standoff):
     from shared.camera import intrinsics_from_fov
 
     info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12), mount_x_m=0.05)
-    params = ApproachParams(standoff_m=standoff)
+    params = GestureApproachParams(standoff_m=standoff)
     sim = Unicycle(UnicycleParams(), seed=0, x=start[0], y=start[1], yaw=start[2])
     target = (4.0, -1.0)
     ap = Approach(params)
     while not ap.done and sim.t < 60:
         box = _box_of(sim, target, info)
-        b, r = controller.target_from_box(*box, info, params.target_height_m) if box else (None, None)
+        b, r = approach.target_from_box(*box, info, params.target_height_m) if box else (None, None)
         sim.step(ap.step(b, r, sim.t), DT)
     assert ap.done
     dist = math.hypot(target[0] - sim.x, target[1] - sim.y)
@@ -163,15 +159,15 @@ def test_range_from_box_edges():
 
     info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12))
     u, v, _ = project(np.array([[3.0, 0.5, 0.0], [3.0, 0.5, 1.45]]), info)
-    b, r = controller.target_from_box(float(u[0]) - 20, float(v[1]), float(u[0]) + 20, float(v[0]), info, 1.45)
+    b, r = approach.target_from_box(float(u[0]) - 20, float(v[1]), float(u[0]) + 20, float(v[0]), info, 1.45)
     assert r == pytest.approx(math.hypot(3.0, 0.5), abs=1e-6) and b == pytest.approx(math.atan2(0.5, 3.0), abs=0.01)
     # the top cut by the image edge does not matter (the foot gives the range); the bottom cut: no range
-    assert controller.target_from_box(300, 0.0, 340, float(v[0]), info, 1.45)[1] == pytest.approx(3.0, abs=0.01)
-    assert controller.target_from_box(300, float(v[1]), 340, float(info.height), info, 1.45)[1] is None
+    assert approach.target_from_box(300, 0.0, 340, float(v[0]), info, 1.45)[1] == pytest.approx(3.0, abs=0.01)
+    assert approach.target_from_box(300, float(v[1]), 340, float(info.height), info, 1.45)[1] is None
 
 
 def test_approach_searches_when_blind():
-    v, w, ok = approach_command(None, None)
+    v, w, ok = gesture_approach_command(None, None)
     assert v == 0.0 and w > 0 and not ok
 
 
@@ -182,7 +178,7 @@ def test_target_in_package_frame_head_on():
 
 
 def test_docstring_examples_run():
-    for module in (controller, unicycle):
+    for module in (shapes, controller, approach, frames, unicycle):
         assert_examples_pass(module)
 
 
@@ -262,7 +258,7 @@ def test_service_approaches_from_detections_then_draws():
     bus = InProcessBus()
     settings = dance_service.DanceServiceParams(approach=True)
     svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(), settings,
-                                     approach=ApproachParams(standoff_m=2.0), worker="w0")
+                                     approach=GestureApproachParams(standoff_m=2.0), worker="w0")
     probe = Service(bus.transport(), "messenger", "probe", worker="p0")
     cmd_inbox = probe.queue(keys.cmd_vel("messenger"), CmdVel, maxlen=10_000)
     feed = bus.transport()

@@ -17,8 +17,10 @@ Subscribes its own odometry (latest), camera detections and camera info
   (its start pose on the map, also settable as ``dance: odom_origin`` in the
   robot config).
 
-All control is in :mod:`services.dance.controller` (pure); this module only
-moves messages.
+Which shape each command asks for is :data:`shared.vocabulary.SHAPE_FOR_COMMAND`.
+All control is pure, in :mod:`services.dance.shapes` (the plan),
+:mod:`services.dance.controller` (drawing it), :mod:`services.dance.approach`
+and :mod:`services.dance.frames`; this module only moves messages.
 """
 
 from __future__ import annotations
@@ -30,23 +32,17 @@ import statistics
 import sys
 from dataclasses import dataclass
 
-from services.dance.controller import (
-    Approach,
-    ApproachParams,
-    DanceController,
-    DanceParams,
-    compose_pose,
-    plan_shape,
-    range_package_robot,
-    target_in_package_frame,
-)
+from services.dance.approach import Approach, GestureApproachParams, range_package_robot
+from services.dance.controller import DanceController
+from services.dance.frames import compose_pose, target_in_package_frame
+from services.dance.shapes import DanceParams, plan_shape
 from shared import keys
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code
 from shared.messages import CameraInfo, CmdVel, Detections, HumanCommand, Odometry
 from shared.service import Service, Transport, parse_pose, pose_arg, run_service, service_parser
+from shared.vocabulary import SHAPE_FOR_COMMAND
 
 NAME = "dance"
-SHAPE_FOR_COMMAND = {"go_to": "triangle", "follow_messenger": "circle", "follow_me": "square"}
 MAX_DETECTION_AGE_S = 0.5  # [s]
 RANGE_MEDIAN_FRAMES = 10  # about the approach's 1 s settle at the messenger's 10 Hz camera, when it stands still
 
@@ -64,13 +60,13 @@ class DanceService(Service):
     """Thin wrapper: commands in, controllers stepped on each new odometry sample, cmd_vel out."""
 
     def __init__(self, transport: Transport, robot: str, code: GestureCode, settings: DanceServiceParams,
-                 dance: DanceParams | None = None, approach: ApproachParams | None = None,
+                 dance: DanceParams | None = None, approach: GestureApproachParams | None = None,
                  worker: str | None = None) -> None:
         super().__init__(transport, robot, NAME, worker)
         self.code = code
         self.settings = settings
         self.dance_params = dance or DanceParams()
-        self.approach_params = approach or ApproachParams()
+        self.approach_params = approach or GestureApproachParams()
         self.odom = self.latest(keys.odom(robot), Odometry, drives_clock=True)
         self.detections = self.latest(keys.detections(robot), Detections)
         self.camera = self.latest(keys.camera_info(robot), CameraInfo)
@@ -222,7 +218,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-approach", action="store_true", help="skip the approach (already facing it)")
     parser.add_argument("--odom-origin", type=pose_arg, default=None, help="odometry frame's map pose X,Y,YAW")
     parser.add_argument("--target-label", default="package_robot", help="detection label of the package robot")
-    parser.add_argument("--standoff", type=float, default=ApproachParams().standoff_m, help="approach distance [m]")
+    parser.add_argument("--standoff", type=float, default=GestureApproachParams().standoff_m,
+                        help="approach distance [m]")
 
     def factory(transport: Transport, args: argparse.Namespace) -> DanceService:
         if not 0.5 <= args.standoff <= 10.0:
@@ -230,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
         origin = args.odom_origin or _config_origin(args.config) or (0.0, 0.0, 0.0)
         settings = DanceServiceParams(target_label=args.target_label, approach=not args.no_approach, odom_origin=origin)
         return DanceService(transport, args.robot, load_gesture_code(args.config), settings,
-                            approach=ApproachParams(standoff_m=args.standoff), worker=args.worker)
+                            approach=GestureApproachParams(standoff_m=args.standoff), worker=args.worker)
 
     return run_service(argv, parser, factory)
 

@@ -56,7 +56,11 @@ class FollowParams:
 
 @dataclass(frozen=True)
 class ApproachParams:
-    """The final approach to a goal point."""
+    """The package robot's final approach to a goal point.
+
+    (The messenger's approach to the package robot, before it draws, is
+    :class:`services.dance.approach.GestureApproachParams`.)
+    """
 
     k_linear: float = 0.8  # [1/s]
     k_angular: float = 2.0  # [1/s]

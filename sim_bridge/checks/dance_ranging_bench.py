@@ -7,13 +7,13 @@ of the package robot in the simulator at stand-off distances around 2.5 m (sever
 headings), runs the builtin detector, and compares two ways of ranging the box with the true centre-to-centre
 distance:
 
-* ``floor``: where the box's bottom edge meets the floor (:func:`services.dance.controller.target_from_box`);
+* ``floor``: where the box's bottom edge meets the floor (:func:`services.dance.approach.target_from_box`);
   from a camera this low one pixel of box error moves the range by about 5 cm at 2.5 m;
 * ``height``: the box's top and bottom rays spanning the robot's known height, plus its radius
   (:func:`shared.box_ranging.box_range_bearing`), several times less sensitive to box noise, but the
   builtin detector's boxes stop short of the thin mast's top, so it reads long;
 * ``height, scaled``: the same with the height the detector's boxes really span
-  (``ApproachParams.box_height_scale`` times the robot's height; the messenger's default), per frame and
+  (``GestureApproachParams.box_height_scale`` times the robot's height; the messenger's default), per frame and
   as the median over ``--frames`` frames at one spot (the approach takes the median once settled).
 
 Prints bias and RMSE [m] per method, and the ratio of detected to true box height that the scale comes from.
@@ -34,16 +34,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--frames", type=int, default=5, help="frames per spot (the median is also scored)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    from services.dance.controller import ApproachParams, target_from_box
+    from services.dance.approach import GestureApproachParams, target_from_box
     from services.detect.backends import BuiltinDetector
     from shared.box_ranging import box_range_bearing
     from sim_bridge.world import ROBOT_KINDS, World
 
-    height_m = ApproachParams().target_height_m
+    height_m = GestureApproachParams().target_height_m
     radius_m = ROBOT_KINDS["package"].radius_m  # [m] the box edges are its near surface
     detector = BuiltinDetector(threads=1)
     rng = np.random.default_rng(args.seed)
-    scale = ApproachParams().box_height_scale
+    scale = GestureApproachParams().box_height_scale
     errors: dict[str, list[float]] = {"floor": [], "height": [], "height, scaled": [], "height, scaled, median": []}
     ratios: list[float] = []
     spots = [(r, lateral, yaw) for r in (2.0, 2.25, 2.5, 2.75) for lateral in (-0.3, 0.0, 0.3) for yaw in (-20, 0, 20)]
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     if ratios:
         print(f"detector box height / true box height: median {np.median(ratios):.3f} "
               f"(IQR {np.percentile(ratios, 25):.3f}-{np.percentile(ratios, 75):.3f}); "
-              f"ApproachParams.box_height_scale is {scale}")
+              f"GestureApproachParams.box_height_scale is {scale}")
     return 0
 
 

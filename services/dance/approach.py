@@ -1,0 +1,199 @@
+"""The messenger's approach to the package robot, ranged from its detection box (no depth camera).
+
+Before it draws, the messenger turns to the package robot and drives to a
+stand-off in front of it, head-on, so the package robot watches the
+gesture from where it expects to. :func:`gesture_approach_command` is a
+P-controller on the package robot's detection in the messenger's camera:
+bearing from the box centre, range from the box (:func:`range_package_robot`:
+its height, else the floor under it, with the robot's known height and
+radius from :mod:`shared.bodies`). Turn toward it; drive to ``standoff_m``
+once roughly facing it; :class:`Approach` is done when within tolerance for
+``settle_s``. (The package robot's own approach to a goal point is another
+thing: :func:`services.plan.follow.approach_command`.)
+
+Examples
+--------
+>>> gesture_approach_command(0.0, 2.5)          # facing it at the stand-off: done
+(0.0, 0.0, True)
+>>> v, w, ok = gesture_approach_command(None, None)   # not seen: turn slowly to search
+>>> (v, w > 0, ok)
+(0.0, True, False)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from shared.bodies import BODIES
+from shared.messages import CmdVel
+
+_PACKAGE_ROBOT = BODIES["package_robot"]
+
+
+@dataclass(frozen=True)
+class GestureApproachParams:
+    """The messenger's approach to the package robot, a P-controller on its box (units in the names).
+
+    Parameters
+    ----------
+    standoff_m : float
+        Distance to stop at, camera to package robot [m].
+    target_height_m, target_radius_m : float
+        Height and footprint radius of the package robot, for range from its box [m]
+        (:data:`shared.bodies.BODIES`: the simulated model's).
+    k_bearing, k_range : float
+        P gains [1/s].
+    max_linear_m_s, max_angular_rad_s : float
+        Limits during the approach.
+    facing_tol_rad : float
+        Drive forward only while the bearing is below this [rad].
+    bearing_tol_rad, range_tol_m : float
+        Done when both errors are below these...
+    settle_s : float
+        ...for this long [s].
+    search_rate_rad_s : float
+        Turn rate while the package robot is not seen [rad/s].
+    """
+
+    standoff_m: float = 2.5  # [m]
+    target_height_m: float = _PACKAGE_ROBOT.height_m  # [m] the simulated model's height
+    # [m] box edges are its near surface, not its centre: add this (the simulated model's footprint radius)
+    target_radius_m: float = _PACKAGE_ROBOT.near_surface_m
+    # The builtin detector's boxes stop short of the package robot's thin mast top: they span this fraction
+    # of its height (median over renders, measured by `python -m services.dance.ranging_bench`).
+    box_height_scale: float = 0.90
+    k_bearing: float = 1.5  # [1/s]
+    k_range: float = 0.4  # [1/s]
+    max_linear_m_s: float = 0.15  # [m/s]
+    max_angular_rad_s: float = 0.6  # [rad/s]
+    facing_tol_rad: float = math.radians(15.0)  # [rad]
+    bearing_tol_rad: float = math.radians(1.5)  # [rad]
+    range_tol_m: float = 0.08  # [m]
+    settle_s: float = 1.0  # [s]
+    search_rate_rad_s: float = 0.3  # [rad/s]
+    # Already this near when first seen (e.g. the package robot is following it): only turn to face it,
+    # do not back away (a following package robot would follow it forever).
+    accept_min_m: float = 2.0  # [m] (nearer, the package robot sees too little of the gesture: it backs off)
+    accept_max_m: float = 2.6  # [m]
+
+
+def target_from_box(x1: float, y1: float, x2: float, y2: float, info, target_height_m: float,
+                    max_range_m: float = 15.0) -> tuple[float, float | None]:
+    """Bearing [rad, left positive] and range [m, from the robot centre] of a detected robot.
+
+    The range comes from where the box's bottom edge meets the floor
+    (:func:`shared.camera.floor_intersection`, with the camera's mounting from
+    ``info``, a CameraInfo); if that ray misses the floor, from the box's
+    angular height and the robot's known height (pinhole), if its top is not
+    cut. If the bottom is cut by the image edge the range is None: the robot
+    is too close to see its foot (a cut box would give a wrong range).
+
+    >>> import numpy as np
+    >>> from shared.camera import intrinsics_from_fov, project
+    >>> info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12))
+    >>> u, v, _ = project(np.array([[2.5, 0.0, 0.0], [2.5, 0.0, 1.45]]), info)   # robot foot and top, 2.5 m ahead
+    >>> b, r = target_from_box(300, float(v[1]), 340, float(v[0]), info, 1.45)
+    >>> round(b, 3), round(r, 3)
+    (0.0, 2.5)
+    """
+    from shared.camera import floor_intersection, pixel_ray
+
+    u = 0.5 * (x1 + x2)
+    ray = pixel_ray(u, 0.5 * (y1 + y2), info)
+    bearing = math.atan2(ray[1], ray[0])
+    if y2 >= info.height - 2:  # the foot is below the image: too close
+        return bearing, None
+    foot = floor_intersection(u, y2, info)
+    if foot is not None and 0.0 < foot[0] < max_range_m:
+        return bearing, float(math.hypot(foot[0], foot[1]))
+    if y1 > 2 and y2 - y1 > 1:
+        top, bottom = pixel_ray(u, y1, info), pixel_ray(u, y2, info)
+        # angular height of the box -> range for a robot of known height (small-angle pinhole)
+        ang = math.atan2(top[2], math.hypot(top[0], top[1])) - math.atan2(bottom[2], math.hypot(bottom[0], bottom[1]))
+        if ang > 1e-4:
+            return bearing, float(target_height_m / (2.0 * math.tan(ang / 2.0)))
+    return bearing, None
+
+
+def range_package_robot(x1: float, y1: float, x2: float, y2: float, info, params: GestureApproachParams | None = None
+                        ) -> tuple[float, float | None]:
+    """Bearing [rad, left positive] and centre-to-centre range [m] of the package robot from its box.
+
+    The box's height (:func:`shared.box_ranging.box_range_bearing`, with the height the detector's boxes
+    really span and the robot's radius) when neither its top nor its bottom is cut by the image edge;
+    otherwise :func:`target_from_box` (the floor under the box). From the messenger's camera 0.22 m up the
+    floor ray is about three times as sensitive to box error (``python -m services.dance.ranging_bench``).
+
+    >>> import numpy as np
+    >>> from shared.camera import intrinsics_from_fov, project
+    >>> info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12))
+    >>> p = GestureApproachParams(box_height_scale=1.0, target_radius_m=0.0)
+    >>> u, v, _ = project(np.array([[2.5, 0.0, 0.0], [2.5, 0.0, 1.45]]), info)
+    >>> b, r = range_package_robot(300, float(v[1]), 340, float(v[0]), info, p)
+    >>> round(b, 3), round(r, 3)
+    (0.0, 2.5)
+    """
+    from shared.box_ranging import box_range_bearing
+    from shared.messages import Box
+
+    p = params or GestureApproachParams()
+    where = box_range_bearing(Box(label="package_robot", x1=x1, y1=y1, x2=x2, y2=y2), info,
+                              p.target_height_m * p.box_height_scale, near_surface_m=p.target_radius_m)
+    if where.method == "height" and math.isfinite(where.range_m):
+        return where.bearing_rad, where.range_m
+    bearing, rng = target_from_box(x1, y1, x2, y2, info, p.target_height_m)
+    return bearing, (None if rng is None else rng + p.target_radius_m)
+
+
+def gesture_approach_command(bearing_rad: float | None, range_m: float | None,
+                             params: GestureApproachParams | None = None) -> tuple[float, float, bool]:
+    """One step of the approach: (linear [m/s], angular [rad/s], within tolerance now).
+
+    ``bearing_rad`` None: the target is not seen, turn slowly to search.
+    ``range_m`` None: seen but too close to range (it fills the view): back
+    off slowly while turning toward it.
+
+    >>> gesture_approach_command(0.2, 4.0)[1] > 0, gesture_approach_command(0.0, None)[0] < 0
+    (True, True)
+    """
+    p = params or GestureApproachParams()
+    if bearing_rad is None or not math.isfinite(bearing_rad):
+        return 0.0, p.search_rate_rad_s, False
+    if range_m is None or not math.isfinite(range_m):
+        w = max(-p.max_angular_rad_s, min(p.max_angular_rad_s, p.k_bearing * bearing_rad))
+        return -min(0.05, p.max_linear_m_s), w, False
+    w = max(-p.max_angular_rad_s, min(p.max_angular_rad_s, p.k_bearing * bearing_rad))
+    err = range_m - p.standoff_m
+    v = max(-p.max_linear_m_s, min(p.max_linear_m_s, p.k_range * err))
+    if abs(bearing_rad) > p.facing_tol_rad:
+        v = 0.0
+    ok = abs(bearing_rad) < p.bearing_tol_rad and abs(err) < p.range_tol_m
+    return (0.0 if ok else v), (0.0 if ok else w), ok
+
+
+@dataclass
+class Approach:
+    """Stateful wrapper of :func:`gesture_approach_command`: done after ``settle_s`` within tolerance."""
+
+    params: GestureApproachParams = field(default_factory=GestureApproachParams)
+    _ok_since: float | None = None
+    _target_m: float | None = None  # [m] the range to settle at, chosen when first ranged
+    done: bool = False
+
+    def step(self, bearing_rad: float | None, range_m: float | None, t: float) -> CmdVel:
+        if self.done:
+            return CmdVel(stamp=max(0.0, t))
+        if self._target_m is None and range_m is not None and math.isfinite(range_m):
+            p = self.params
+            self._target_m = range_m if p.accept_min_m <= range_m <= p.accept_max_m else p.standoff_m
+        params = self.params if self._target_m is None else replace(self.params, standoff_m=self._target_m)
+        v, w, ok = gesture_approach_command(bearing_rad, range_m, params)
+        if ok:
+            self._ok_since = t if self._ok_since is None else self._ok_since
+            if t - self._ok_since >= self.params.settle_s:
+                self.done = True
+        else:
+            self._ok_since = None
+        return CmdVel(linear=v, angular=w, stamp=max(0.0, t))
+
