@@ -27,7 +27,8 @@ Rules:
   simulator's base applies). Only a new
   explicit human command (``go_to``, ``follow_me``, ``follow_messenger``)
   leaves ``stopped``; gestures and decoded goals are ignored while stopped.
-* **Gestures.** circle -> follow the messenger; square -> follow the human;
+* **Gestures** (their meanings are :data:`shared.vocabulary.MEANING_OF_SHAPE`).
+  circle -> follow the messenger; square -> follow the human;
   triangle -> expect a goal (from the decode service); unknown or
   low-confidence shapes cause no motion and no state change beyond a status.
 * **Goals.** Planned at once with A*; an invalid or unreachable goal causes
@@ -40,10 +41,12 @@ Rules:
 * **Following** uses the depth track (TrackEstimate) when there is one, and
   otherwise the detection box (:meth:`Behaviour.on_detections`, box-size
   ranging as in the paper).
-* **Commands only while in control** (see :class:`Decision`).
+* **Commands only while in control** (see :class:`~services.plan.behaviour_params.Decision`).
 
-:class:`MessengerBehaviour` is the messenger robot's counterpart: state and
-emergency stop only.
+:class:`services.plan.messenger_behaviour.MessengerBehaviour` is the
+messenger robot's counterpart: state and emergency stop only. Squaring up
+to a messenger before its gesture is its own small machine,
+:class:`services.plan.square_up.SquareUp`.
 
 The machine is pure logic over messages and the caller's clock (sim or
 sensor time); :mod:`services.plan.service` wires it to zenoh.
@@ -68,7 +71,7 @@ from __future__ import annotations
 
 import collections
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -84,106 +87,24 @@ from shared.messages import (
     Odometry,
     TrackEstimate,
 )
+from shared.vocabulary import MEANING_OF_SHAPE, MEANS_FOLLOW_HUMAN, MEANS_FOLLOW_MESSENGER, MEANS_GO_TO_GOAL, UNKNOWN
 
+from .behaviour_params import (  # re-exported: what callers import from here
+    FOLLOW_HUMAN,
+    FOLLOW_MESSENGER,
+    GOING,
+    IDLE,
+    RECEIVING,
+    STOPPED,
+    WATCHING,
+    BehaviourParams,
+    Decision,
+)
 from .costmap import Disc
 from .dwa import DWAState, safe_command
-from .follow import BoxRange, FollowParams, box_range_bearing, follow_command
-from .navigate import Navigator, NavParams
-
-IDLE, WATCHING, RECEIVING, GOING, FOLLOW_MESSENGER, FOLLOW_HUMAN, STOPPED = (
-    "idle", "watching", "receiving_gesture", "going_to_goal", "following_messenger", "following_human", "stopped")
-
-
-def _default_heights() -> dict[str, float]:
-    # Height [m] of what the detector boxes, for box-size ranging (the simulator's models; an adult).
-    return {"messenger": 0.26, "package_robot": 1.45, "person": 1.75}
-
-
-def _default_widths() -> dict[str, float]:
-    # Width [m] across what the detector boxes (an adult's shoulders; the simulator's robots).
-    return {"messenger": 0.16, "package_robot": 0.354, "person": 0.45}
-
-
-def _default_near_surface() -> dict[str, float]:
-    # Distance [m] from the visible near surface to the target's centre (as the track service uses).
-    return {"messenger": 0.07, "package_robot": 0.177, "person": 0.12}
-
-
-def _default_radii() -> dict[str, float]:
-    # Footprint radius [m] of tracked things, for obstacle avoidance.
-    return {"messenger": 0.12, "package_robot": 0.18, "person": 0.25}
-
-
-@dataclass(frozen=True)
-class BehaviourParams:
-    """Everything the state machine needs to decide."""
-
-    nav: NavParams = field(default_factory=NavParams)
-    # 2.5 m: the distance it watches gestures from (the messenger's stand-off), so a messenger it follows can
-    # draw its next gesture where it is, and the messenger's camera still sees a person beside the package robot.
-    # It does not back away from a nearer messenger: the messenger comes up to it on purpose, to gesture (the
-    # two would chase each other across the floor).
-    follow_messenger: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=2.5))
-    # 3.0 m: the down-tilted camera (0.9 m high, 15 deg down) sees a person's shoulders and chest from about
-    # 3 m on, so the person being followed can still be read (a crossed-arms stop); the feet stay in view too,
-    # so box ranging without depth still works. It backs off (slowly) from a person nearer than that, so after
-    # overshooting her stop, or when she steps closer, she gets her room back and stays readable.
-    follow_human: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=3.0, max_reverse_m_s=0.2))
-    messenger_labels: tuple[str, ...] = ("messenger",)
-    human_labels: tuple[str, ...] = ("person",)
-    obstacle_radius_m: dict[str, float] = field(default_factory=_default_radii)  # per label [m]
-    default_obstacle_radius_m: float = 0.25  # [m] for other labels
-    start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)  # map pose [m, m, rad] of the odometry origin
-    min_shape_confidence: float = 0.5  # classifications below this are ignored
-    min_command_confidence: float = 0.5  # human commands below this are ignored...
-    min_stop_confidence: float = 0.2  # ...except stop, which errs on the safe side
-    watch_timeout_s: float = 5.0  # [s] watching without seeing the messenger: back to idle
-    gesture_speed_m_s: float = 0.03  # [m/s] a tracked messenger this fast is drawing
-    gesture_timeout_s: float = 90.0  # [s] receiving without a classification: back to watching
-    goal_wait_s: float = 15.0  # [s] after a triangle, wait this long for its goal
-    track_timeout_s: float = 0.5  # [s] a track older than this is not used
-    follow_lost_s: float = 10.0  # [s] follow target lost this long: back to watching
-    odom_timeout_s: float = 0.5  # [s] odometry older than this: no motion
-    velocity_smoothing: float = 0.5  # weight of the newest finite-difference target velocity (0..1]
-    association_gate_m: float = 0.8  # [m] a track this close to a known one of the same label updates it
-    max_target_speed_m_s: float = 3.0  # [m/s] velocity estimates are clamped to this (people, robots)
-    max_tracks_per_label: int = 16  # bound on remembered tracks
-    target_height_m: dict[str, float] = field(default_factory=_default_heights)  # per label [m], box ranging
-    near_surface_m: dict[str, float] = field(default_factory=_default_near_surface)  # per label [m], box ranging
-    target_width_m: dict[str, float] = field(default_factory=_default_widths)  # per label [m], box ranging
-    min_box_score: float = 0.5  # detections below this score are not followed
-    # Commands this robot takes from a human directly; ``stop`` is always obeyed and cannot be left out.
-    # A package robot that should take its goals only from the messenger uses ("follow_me", "follow_messenger").
-    human_commands: tuple[str, ...] = ("go_to", "follow_me", "follow_messenger")
-    # After a goal, turn in place towards where the messenger was last seen, so its next gesture is in view.
-    face_messenger: bool = True
-    face_tolerance_rad: float = math.radians(10.0)  # [rad] facing its last seen spot this well is enough
-    # While watching or receiving, turn to keep a tracked messenger within this bearing (its gestures span
-    # about +-5 deg at 2.5 m, so a drawing messenger never makes it turn).
-    keep_in_view_rad: float = math.radians(15.0)  # [rad]
-    messenger_gate_m: float = 1.5  # [m] while turning back, detections farther than this from its last spot are ignored
-    head_on_tolerance_rad: float = math.radians(1.0)  # [rad] squared up to a messenger at rest this well
-    head_on_range_m: float = 4.0  # [m] only a messenger at rest this near is about to draw
-    head_on_moved_m: float = 1.0  # [m] a messenger this far from where it was squared up to left (gestures are smaller)
-    face_rate_rad_s: float = 0.8  # [rad/s] top turn rate while facing it
-
-
-@dataclass
-class Decision:
-    """What one tick produces.
-
-    ``cmd`` is only to be published when ``in_control``: while the robot
-    drives (going to a goal, following), is stopped (the emergency stop is
-    repeated every tick), or on the first tick after either (one zero
-    command). In the other states this service leaves the base alone, so it
-    never fights another publisher of the same robot's cmd_vel (the
-    messenger's dance service); the base stops by itself 0.5 s after the
-    last command anyway.
-    """
-
-    cmd: CmdVel
-    state: BehaviourState
-    in_control: bool = True
+from .follow import BoxRange, box_range_bearing, follow_command
+from .navigate import Navigator
+from .square_up import SquareUp
 
 
 @dataclass
@@ -221,13 +142,9 @@ class Behaviour:
         self._messenger_seen_at: tuple[float, float] | None = None  # [m] map frame, where it was last tracked
         self._facing = False  # turning towards the messenger's last position
         self._turning = False  # this tick turns in place to keep the messenger in view
-        # Squaring up: once per gesture, when the messenger comes to rest in front of it after moving (it is
-        # about to draw), face it head-on: the direction a triangle tells is relative to this robot's heading,
-        # and the messenger assumes it faces the messenger (as in the paper).
-        self._messenger_moved = False
-        self._squaring = False
-        self._squared_up = False
-        self._squared_at: tuple[float, float] | None = None  # [m] map frame, where the messenger was squared up to
+        # Once per gesture, face a messenger that came to rest in front of it head-on (services/plan/square_up.py).
+        p = self.params
+        self._square_up = SquareUp(p.head_on_tolerance_rad, p.head_on_range_m, p.head_on_moved_m, p.gesture_speed_m_s)
         self.notes: collections.deque[str] = collections.deque(maxlen=16)  # things worth a log line (service drains)
 
     # ------------------------------------------------------------------ state
@@ -287,6 +204,7 @@ class Behaviour:
         self._tracks[label] = known[-p.max_tracks_per_label:]
         if label in self.params.messenger_labels and track.valid:
             pose = self.pose(now)
+            seen = None
             if pose is not None:  # in this robot's own map frame, whatever frame the tracker used
                 c, s_ = math.cos(pose.yaw), math.sin(pose.yaw)
                 seen = (pose.x + c * track.x - s_ * track.y, pose.y + s_ * track.x + c * track.y)
@@ -294,11 +212,7 @@ class Behaviour:
                 if not (self._facing and self._messenger_seen_at is not None
                         and math.dist(seen, self._messenger_seen_at) > self.params.messenger_gate_m):
                     self._messenger_seen_at = seen
-                if (self._squared_up and self._squared_at is not None
-                        and math.dist(seen, self._squared_at) > self.params.head_on_moved_m):
-                    self._squared_up = False  # it went somewhere else (not a gesture): square up when it stops
-            if math.hypot(track.vx, track.vy) >= self.params.gesture_speed_m_s and not self._squared_up:
-                self._messenger_moved = True
+            self._square_up.saw(seen, math.hypot(track.vx, track.vy))
             if self.state == IDLE:
                 self._enter(WATCHING, f"watching {label}", now)
             elif (self.state == WATCHING and not self._turning
@@ -339,23 +253,24 @@ class Behaviour:
 
     def on_classification(self, result: Classification, now: float) -> bool:
         """A classified gesture. Returns True if it changed what the robot does."""
-        self._messenger_moved = self._squaring = self._squared_up = False  # square up again for the next one
+        self._square_up.reset()  # square up again for the next one
         if self.state == STOPPED:
             self.detail = f"stopped: ignored a {result.shape} gesture (only a human command resumes)"
             return False
-        if result.shape == "unknown" or result.confidence < self.params.min_shape_confidence:
+        if result.shape == UNKNOWN or result.confidence < self.params.min_shape_confidence:
             self.detail = f"ignored gesture {result.shape!r} (confidence {result.confidence:.2f}): no motion"
             return False
-        if result.shape == "circle":
-            self._enter(FOLLOW_MESSENGER, "circle: following the messenger", now)
-        elif result.shape == "square":
-            self._enter(FOLLOW_HUMAN, "square: following the human", now)
-        elif result.shape == "triangle":
+        meaning = MEANING_OF_SHAPE.get(result.shape)  # what the shape tells this robot (shared.vocabulary)
+        if meaning == MEANS_FOLLOW_MESSENGER:
+            self._enter(FOLLOW_MESSENGER, f"{result.shape}: following the messenger", now)
+        elif meaning == MEANS_FOLLOW_HUMAN:
+            self._enter(FOLLOW_HUMAN, f"{result.shape}: following the human", now)
+        elif meaning == MEANS_GO_TO_GOAL:
             self._expect_goal_until = now + self.params.goal_wait_s
             if self.state != GOING:
-                self._enter(RECEIVING, "triangle: waiting for its goal", now)
-        else:  # a shape added to the vocabulary but not to the behaviour
-            self.detail = f"no behaviour for shape {result.shape!r}: no motion"
+                self._enter(RECEIVING, f"{result.shape}: waiting for its goal", now)
+        else:  # a meaning added to the vocabulary but not to the behaviour
+            self.detail = f"no behaviour for shape {result.shape!r} ({meaning}): no motion"
             return False
         return True
 
@@ -544,22 +459,14 @@ class Behaviour:
                 return math.dist((pose.x + c * t.msg.x - s_ * t.msg.y, pose.y + s_ * t.msg.x + c * t.msg.y), seen)
 
             target = min(fresh, key=distance_to_seen).msg
-            error, tolerance = math.atan2(target.y, target.x), p.keep_in_view_rad
-            at_rest = math.hypot(target.vx, target.vy) < p.gesture_speed_m_s
-            if self._squaring and not at_rest:  # it set off before this robot faced it: keep still for the gesture
-                self._squaring, self._squared_up, self._squared_at = False, True, self._messenger_seen_at
-                self.notes.append(f"the messenger set off {math.degrees(error):+.1f} deg off head-on")
-            elif self._squaring or (not self._squared_up and self._messenger_moved and at_rest
-                                    and math.hypot(target.x, target.y) <= p.head_on_range_m):
-                if not self._squaring:
-                    self.notes.append(f"squaring up to the messenger at rest {math.hypot(target.x, target.y):.2f} m "
-                                      f"away, {math.degrees(error):+.1f} deg off")
-                self._squaring, tolerance = True, p.head_on_tolerance_rad
-                if abs(error) <= tolerance:
-                    self._squaring, self._squared_up = False, True
-                    self._squared_at = self._messenger_seen_at
-                    self.detail = f"facing the messenger head-on ({math.degrees(error):+.1f} deg)"
-                    self.notes.append(self.detail)
+            error = math.atan2(target.y, target.x)
+            square = self._square_up.step(error, math.hypot(target.x, target.y), math.hypot(target.vx, target.vy),
+                                          self._messenger_seen_at)
+            self.notes.extend(square.notes)
+            if square.detail:
+                self.detail = square.detail
+            # squaring up: face it head-on; otherwise only keep it in view
+            tolerance = p.keep_in_view_rad if square.tolerance_rad is None else square.tolerance_rad
         elif self.state == RECEIVING and seen is not None:
             error, tolerance = towards(*seen), p.face_tolerance_rad
         else:
@@ -612,69 +519,3 @@ class Behaviour:
         self.detail = f"following the {who} at {rng:.2f} m ({source}; set {fparams.set_distance_m:.2f} m)" + \
             ("" if ok else "; obstacle ahead, slowed")
         return v, w, False
-
-
-MESSENGER_COMMANDS = ("go_to", "follow_messenger", "follow_me")
-
-
-class MessengerBehaviour:
-    """The plan service's part on the messenger robot: emergency stop and state, never driving.
-
-    On the messenger the human's go_to / follow commands are the dance
-    service's job (approach the package robot, draw the shape). This machine
-    only mirrors what happens, with the messenger-side states of
-    :attr:`~shared.messages.BehaviourState.STATES`: ``approaching`` after
-    such a command, ``drawing`` while the dance service reports gesture
-    progress, ``idle`` when it is done; and it enforces the emergency stop:
-    ``stopped`` from any state, with an emergency CmdVel every tick, until a
-    new human command (which the dance service then carries out).
-
-    >>> from shared.messages import GestureProgress
-    >>> m = MessengerBehaviour()
-    >>> m.on_command(HumanCommand(command="follow_me", confidence=0.9), 0.0); m.state
-    True
-    'approaching'
-    >>> m.on_progress(GestureProgress(shape="square", phase="side1"), 1.0); m.state
-    True
-    'drawing'
-    >>> m.tick(1.1).in_control
-    False
-    """
-
-    def __init__(self, params: BehaviourParams | None = None) -> None:
-        self.params = params or BehaviourParams()
-        self.state = IDLE
-        self.detail = "waiting for a human command"
-        self.notes: collections.deque[str] = collections.deque(maxlen=16)  # as Behaviour's (none yet)
-
-    def on_command(self, command: HumanCommand, now: float) -> bool:
-        p = self.params
-        if command.command == "stop":
-            if command.confidence < p.min_stop_confidence:
-                return False
-            self.state, self.detail = STOPPED, f"emergency stop by {command.human or 'a human'}"
-            return True
-        if command.command in MESSENGER_COMMANDS and command.confidence >= p.min_command_confidence:
-            self.state, self.detail = "approaching", f"{command.command}: the dance service approaches the package robot"
-            return True
-        return False
-
-    def on_progress(self, progress, now: float) -> bool:
-        """GestureProgress from the dance service."""
-        if self.state == STOPPED:
-            return False
-        if progress.done or progress.aborted:
-            self.state = IDLE
-            self.detail = f"{progress.shape} {'aborted' if progress.aborted else 'drawn'}"
-        else:
-            self.state = "drawing"
-            self.detail = f"drawing a {progress.shape}: {progress.phase} ({100 * progress.fraction:.0f} %)"
-        return True
-
-    def tick(self, now: float) -> Decision:
-        """The state; a command (an emergency stop) only while stopped."""
-        stopped = self.state == STOPPED
-        stamp = max(now, 0.0)
-        return Decision(cmd=CmdVel(emergency=stopped, stamp=stamp),
-                        state=BehaviourState(state=self.state, detail=self.detail[:200], stamp=stamp),
-                        in_control=stopped)

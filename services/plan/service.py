@@ -21,7 +21,7 @@ on ``waggle/<robot>/base/cmd_vel``. A ``stop`` command is acted on in the
 same step it arrives, without waiting for the next tick.
 
 With ``--role messenger`` (the default for robot ids starting with
-"messenger") it runs :class:`~services.plan.behaviour.MessengerBehaviour`
+"messenger") it runs :class:`~services.plan.messenger_behaviour.MessengerBehaviour`
 instead: the messenger's state (approaching, drawing, from the human's
 commands and the dance service's GestureProgress) and the emergency stop;
 the dance service does the driving.
@@ -49,8 +49,9 @@ from shared.service import Service, Transport, run_service, service_parser
 from shared.service import parse_pose as shared_parse_pose
 
 from . import cli
-from .behaviour import Behaviour, BehaviourParams, MessengerBehaviour
+from .behaviour import Behaviour, BehaviourParams
 from .cli import CliError
+from .messenger_behaviour import MessengerBehaviour
 from .navigate import NavParams
 
 NAME = "plan"
@@ -81,7 +82,7 @@ class PlanService(Service):
     """Feeds the behaviour state machine and publishes its commands (see the module docstring).
 
     ``role="package"``: the full :class:`~services.plan.behaviour.Behaviour`.
-    ``role="messenger"``: :class:`~services.plan.behaviour.MessengerBehaviour`
+    ``role="messenger"``: :class:`~services.plan.messenger_behaviour.MessengerBehaviour`
     (state and emergency stop only; the dance service drives the messenger).
     """
 

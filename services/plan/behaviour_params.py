@@ -1,0 +1,107 @@
+"""What the package robot's behaviour decides with, and what one decision is: its states, parameters and output.
+
+:class:`BehaviourParams` holds every threshold, gain and per-label size
+(the sizes from :mod:`shared.bodies`) of
+:class:`services.plan.behaviour.Behaviour` (and the confidences of
+:class:`services.plan.messenger_behaviour.MessengerBehaviour`);
+:class:`Decision` is what one tick of either produces. Both are imported
+from :mod:`services.plan.behaviour` too.
+
+Examples
+--------
+>>> p = BehaviourParams()
+>>> p.follow_messenger.set_distance_m, p.target_height_m["messenger"], RECEIVING
+(2.5, 0.26, 'receiving_gesture')
+>>> Decision(CmdVel(), BehaviourState(state=IDLE)).in_control
+True
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from shared.bodies import per_label
+from shared.messages import BehaviourState, CmdVel
+
+from .follow import FollowParams
+from .navigate import NavParams
+
+#: The package robot's states (:attr:`shared.messages.BehaviourState.STATES`).
+IDLE, WATCHING, RECEIVING, GOING, FOLLOW_MESSENGER, FOLLOW_HUMAN, STOPPED = (
+    "idle", "watching", "receiving_gesture", "going_to_goal", "following_messenger", "following_human", "stopped")
+
+
+@dataclass(frozen=True)
+class BehaviourParams:
+    """Everything the state machine needs to decide."""
+
+    nav: NavParams = field(default_factory=NavParams)
+    # 2.5 m: the distance it watches gestures from (the messenger's stand-off), so a messenger it follows can
+    # draw its next gesture where it is, and the messenger's camera still sees a person beside the package robot.
+    # It does not back away from a nearer messenger: the messenger comes up to it on purpose, to gesture (the
+    # two would chase each other across the floor).
+    follow_messenger: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=2.5))
+    # 3.0 m: the down-tilted camera (0.9 m high, 15 deg down) sees a person's shoulders and chest from about
+    # 3 m on, so the person being followed can still be read (a crossed-arms stop); the feet stay in view too,
+    # so box ranging without depth still works. It backs off (slowly) from a person nearer than that, so after
+    # overshooting her stop, or when she steps closer, she gets her room back and stays readable.
+    follow_human: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=3.0, max_reverse_m_s=0.2))
+    messenger_labels: tuple[str, ...] = ("messenger",)
+    human_labels: tuple[str, ...] = ("person",)
+    # per label [m]: footprint radius of tracked things, for obstacle avoidance (shared.bodies)
+    obstacle_radius_m: dict[str, float] = field(default_factory=lambda: per_label("obstacle_radius_m"))
+    default_obstacle_radius_m: float = 0.25  # [m] for other labels
+    start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)  # map pose [m, m, rad] of the odometry origin
+    min_shape_confidence: float = 0.5  # classifications below this are ignored
+    min_command_confidence: float = 0.5  # human commands below this are ignored...
+    min_stop_confidence: float = 0.2  # ...except stop, which errs on the safe side
+    watch_timeout_s: float = 5.0  # [s] watching without seeing the messenger: back to idle
+    gesture_speed_m_s: float = 0.03  # [m/s] a tracked messenger this fast is drawing
+    gesture_timeout_s: float = 90.0  # [s] receiving without a classification: back to watching
+    goal_wait_s: float = 15.0  # [s] after a triangle, wait this long for its goal
+    track_timeout_s: float = 0.5  # [s] a track older than this is not used
+    follow_lost_s: float = 10.0  # [s] follow target lost this long: back to watching
+    odom_timeout_s: float = 0.5  # [s] odometry older than this: no motion
+    velocity_smoothing: float = 0.5  # weight of the newest finite-difference target velocity (0..1]
+    association_gate_m: float = 0.8  # [m] a track this close to a known one of the same label updates it
+    max_target_speed_m_s: float = 3.0  # [m/s] velocity estimates are clamped to this (people, robots)
+    max_tracks_per_label: int = 16  # bound on remembered tracks
+    # Box ranging, per label [m] (shared.bodies: the simulated models' sizes): height of what the detector boxes,
+    # distance from its visible near surface to its centre, width across its box.
+    target_height_m: dict[str, float] = field(default_factory=lambda: per_label("height_m"))
+    near_surface_m: dict[str, float] = field(default_factory=lambda: per_label("near_surface_m"))
+    target_width_m: dict[str, float] = field(default_factory=lambda: per_label("box_width_m"))
+    min_box_score: float = 0.5  # detections below this score are not followed
+    # Commands this robot takes from a human directly; ``stop`` is always obeyed and cannot be left out.
+    # A package robot that should take its goals only from the messenger uses ("follow_me", "follow_messenger").
+    human_commands: tuple[str, ...] = ("go_to", "follow_me", "follow_messenger")
+    # After a goal, turn in place towards where the messenger was last seen, so its next gesture is in view.
+    face_messenger: bool = True
+    face_tolerance_rad: float = math.radians(10.0)  # [rad] facing its last seen spot this well is enough
+    # While watching or receiving, turn to keep a tracked messenger within this bearing (its gestures span
+    # about +-5 deg at 2.5 m, so a drawing messenger never makes it turn).
+    keep_in_view_rad: float = math.radians(15.0)  # [rad]
+    messenger_gate_m: float = 1.5  # [m] while turning back, detections farther than this from its last spot are ignored
+    head_on_tolerance_rad: float = math.radians(1.0)  # [rad] squared up to a messenger at rest this well
+    head_on_range_m: float = 4.0  # [m] only a messenger at rest this near is about to draw
+    head_on_moved_m: float = 1.0  # [m] a messenger this far from where it was squared up to left (gestures are smaller)
+    face_rate_rad_s: float = 0.8  # [rad/s] top turn rate while facing it
+
+
+@dataclass
+class Decision:
+    """What one tick produces.
+
+    ``cmd`` is only to be published when ``in_control``: while the robot
+    drives (going to a goal, following), is stopped (the emergency stop is
+    repeated every tick), or on the first tick after either (one zero
+    command). In the other states this service leaves the base alone, so it
+    never fights another publisher of the same robot's cmd_vel (the
+    messenger's dance service); the base stops by itself 0.5 s after the
+    last command anyway.
+    """
+
+    cmd: CmdVel
+    state: BehaviourState
+    in_control: bool = True
