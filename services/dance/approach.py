@@ -61,7 +61,7 @@ class GestureApproachParams:
     # [m] box edges are its near surface, not its centre: add this (the simulated model's footprint radius)
     target_radius_m: float = _PACKAGE_ROBOT.near_surface_m
     # The builtin detector's boxes stop short of the package robot's thin mast top: they span this fraction
-    # of its height (median over renders, measured by `python -m services.dance.ranging_bench`).
+    # of its height (median over renders, measured by `python -m sim_bridge.checks.dance_ranging_bench`).
     box_height_scale: float = 0.90
     k_bearing: float = 1.5  # [1/s]
     k_range: float = 0.4  # [1/s]
@@ -123,7 +123,7 @@ def range_package_robot(x1: float, y1: float, x2: float, y2: float, info, params
     The box's height (:func:`shared.box_ranging.box_range_bearing`, with the height the detector's boxes
     really span and the robot's radius) when neither its top nor its bottom is cut by the image edge;
     otherwise :func:`target_from_box` (the floor under the box). From the messenger's camera 0.22 m up the
-    floor ray is about three times as sensitive to box error (``python -m services.dance.ranging_bench``).
+    floor ray is about three times as sensitive to box error (``python -m sim_bridge.checks.dance_ranging_bench``).
 
     >>> import numpy as np
     >>> from shared.camera import intrinsics_from_fov, project
