@@ -1,1 +1,2 @@
-"""Library code shared by waggle's services: messages, keys, zenoh runtime, clock, config, geometry, maps."""
+"""Library code shared by waggle's services: messages, keys, zenoh runtime, clock, config, the paper's equations,
+maps."""

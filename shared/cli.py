@@ -27,7 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     # tools
     "status": ("shared.status", "list live services of each robot with their reject counters"),
     "sim": ("sim_bridge.cli", "run the pymunk simulator bridge for a scenario"),
-    "up": ("shared.supervisor", "run a robot's services as supervised local processes"),
+    "up": ("shared.supervisor.cli", "run a robot's services as supervised local processes"),
     "demo": ("sim_bridge.demo", "run the whole simulated mission end to end (the main job)"),
     "eval": ("sim_bridge.evaluation.cli", "reproduce and beat the paper's experiment (Table 2)"),
     "detector": ("sim_bridge.detector", "train / evaluate / export the builtin detector"),

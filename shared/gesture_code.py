@@ -60,7 +60,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from shared import geometry
+from shared import equations
 
 CODES = ("paper", "full_range")
 #: TurtleBot3 Burger's top speed [m/s].
@@ -99,8 +99,8 @@ class GestureCode:
     v_min_m_s: float = 0.05  # [m/s]
     v_max_m_s: float = 0.20  # [m/s]
     v_limit_m_s: float = BURGER_MAX_SPEED_M_S  # [m/s]
-    side_m: float = geometry.SIDE_M  # [m]
-    corner_rate_rad_s: float = geometry.CORNER_RATE_RAD_S  # [rad/s]
+    side_m: float = equations.SIDE_M  # [m]
+    corner_rate_rad_s: float = equations.CORNER_RATE_RAD_S  # [rad/s]
 
     def __post_init__(self) -> None:
         if self.name not in CODES:
@@ -120,24 +120,24 @@ class GestureCode:
     @property
     def turning_s(self) -> float:
         """Time spent in the three corner turns [s] (12 s for 30°/s)."""
-        return geometry.turning_time_s(self.corner_rate_rad_s)
+        return equations.turning_time_s(self.corner_rate_rad_s)
 
     @property
     def k_m_s(self) -> float:
         """Eq. 6 gain k [m/s] of the paper's code (for a = 0.4 m and 30°/s)."""
         # eq. 6 is written for a = 0.4 m, 30°/s; the general form is
         # k = d_max / T(v_ref) with T from eq. 1, which is identical for those values.
-        return self.d_max_m / float(geometry.triangle_duration_s(self.v_ref_m_s, self.side_m, self.corner_rate_rad_s))
+        return self.d_max_m / float(equations.triangle_duration_s(self.v_ref_m_s, self.side_m, self.corner_rate_rad_s))
 
     @property
     def t0_s(self) -> float:
         """Full-range code: gesture duration for r = 0 [s]."""
-        return float(geometry.triangle_duration_s(self.v_max_m_s, self.side_m, self.corner_rate_rad_s))
+        return float(equations.triangle_duration_s(self.v_max_m_s, self.side_m, self.corner_rate_rad_s))
 
     @property
     def t_max_s(self) -> float:
         """Full-range code: gesture duration for r = d_max [s]."""
-        return float(geometry.triangle_duration_s(self.v_min_m_s, self.side_m, self.corner_rate_rad_s))
+        return float(equations.triangle_duration_s(self.v_min_m_s, self.side_m, self.corner_rate_rad_s))
 
     @property
     def c_m_s(self) -> float:
@@ -149,7 +149,7 @@ class GestureCode:
         """Smallest distance the code can express within the speed limit [m]."""
         if self.name == "full_range":
             return 0.0
-        return self.k_m_s * float(geometry.triangle_duration_s(self.v_limit_m_s, self.side_m, self.corner_rate_rad_s))
+        return self.k_m_s * float(equations.triangle_duration_s(self.v_limit_m_s, self.side_m, self.corner_rate_rad_s))
 
     # -- the code ----------------------------------------------------------
     def encode(self, r_m: float) -> float:
@@ -174,7 +174,7 @@ class GestureCode:
 
     def speed_for_distance(self, r_m: float) -> float:
         """The messenger's side speed v = 3a/(T − 12) [m/s] for distance ``r_m``."""
-        return float(geometry.speed_for_duration(self.encode(r_m), self.side_m, self.corner_rate_rad_s))
+        return float(equations.speed_for_duration(self.encode(r_m), self.side_m, self.corner_rate_rad_s))
 
     def clamp_distance(self, r_m: float) -> float:
         """The nearest distance the code can express [m]."""
@@ -190,7 +190,7 @@ class GestureCode:
         if not math.isfinite(t) or t <= 0:
             raise CodeRangeError(f"duration {duration_s!r} s must be a positive number")
         if self.name == "paper":
-            return float(geometry.distance_from_duration(t, self.k_m_s))
+            return float(equations.distance_from_duration(t, self.k_m_s))
         return min(max(self.c_m_s * (t - self.t0_s), 0.0), self.d_max_m)
 
     def to_dict(self) -> dict[str, Any]:
@@ -258,7 +258,7 @@ def vertex_direction(first_heading_rad: float, ccw: bool) -> float:
     -30.0
     """
     offset = -VERTEX_OFFSET_RAD if ccw else VERTEX_OFFSET_RAD
-    return float(geometry.wrap_angle(first_heading_rad + offset))
+    return float(equations.wrap_angle(first_heading_rad + offset))
 
 
 def triangle_plan(theta_rad: float, heading_rad: float) -> tuple[float, bool]:
@@ -284,8 +284,8 @@ def triangle_plan(theta_rad: float, heading_rad: float) -> tuple[float, bool]:
     >>> round(math.degrees(a), 6), ccw
     (-60.0, False)
     """
-    ccw_turn = float(geometry.wrap_angle(theta_rad + VERTEX_OFFSET_RAD - heading_rad))
-    cw_turn = float(geometry.wrap_angle(theta_rad - VERTEX_OFFSET_RAD - heading_rad))
+    ccw_turn = float(equations.wrap_angle(theta_rad + VERTEX_OFFSET_RAD - heading_rad))
+    cw_turn = float(equations.wrap_angle(theta_rad - VERTEX_OFFSET_RAD - heading_rad))
     if abs(ccw_turn) <= abs(cw_turn):
         return ccw_turn, True
     return cw_turn, False

@@ -181,7 +181,8 @@ class Odometry(Message):
 
     def validate(self) -> None:
         super().validate()
-        _require(abs(self.x) < MAX_ABS_POSITION_M and abs(self.y) < MAX_ABS_POSITION_M, "Odometry", "position out of range")
+        _require(abs(self.x) < MAX_ABS_POSITION_M and abs(self.y) < MAX_ABS_POSITION_M, "Odometry",
+                 "position out of range")
 
 
 @message
@@ -195,7 +196,8 @@ class Pose2D(Message):
 
     def validate(self) -> None:
         super().validate()
-        _require(abs(self.x) < MAX_ABS_POSITION_M and abs(self.y) < MAX_ABS_POSITION_M, "Pose2D", "position out of range")
+        _require(abs(self.x) < MAX_ABS_POSITION_M and abs(self.y) < MAX_ABS_POSITION_M, "Pose2D",
+                 "position out of range")
 
 
 @message
@@ -228,7 +230,8 @@ class Box(Message):
         super().validate()
         _require(0.0 <= self.score <= 1.0, "Box", f"score {self.score} not in [0, 1]")
         _require(self.x2 >= self.x1 and self.y2 >= self.y1, "Box", "box corners out of order")
-        _require(max(abs(self.x1), abs(self.x2), abs(self.y1), abs(self.y2)) < 1e5, "Box", "box coordinates out of range")
+        _require(max(abs(self.x1), abs(self.x2), abs(self.y1), abs(self.y2)) < 1e5, "Box",
+                 "box coordinates out of range")
 
 
 @message
@@ -342,7 +345,8 @@ class PoseLandmarks(Message):
 
     def validate(self) -> None:
         super().validate()
-        _require(len(self.points) == LANDMARK_COUNT, "PoseLandmarks", f"needs {LANDMARK_COUNT} points, got {len(self.points)}")
+        _require(len(self.points) == LANDMARK_COUNT, "PoseLandmarks",
+                 f"needs {LANDMARK_COUNT} points, got {len(self.points)}")
         _require(all(len(p) == 4 for p in self.points), "PoseLandmarks", "each point needs 4 values")
         _require(all(0.0 <= p[3] <= 1.0 for p in self.points), "PoseLandmarks", "visibility not in [0, 1]")
         _require(all(abs(v) < 100 for p in self.points for v in p[:3]), "PoseLandmarks", "coordinate out of range")
@@ -512,7 +516,8 @@ def _coerce(value: Any, hint: Any, where: str, nan_ok: bool) -> Any:
         key_hint, val_hint = typing.get_args(hint)
         if not isinstance(value, dict) or len(value) > 1000:
             raise MessageError(f"{where}: expected a map")
-        return {_coerce(k, key_hint, where, False): _coerce(v, val_hint, f"{where}.{k}", nan_ok) for k, v in value.items()}
+        return {_coerce(k, key_hint, where, False): _coerce(v, val_hint, f"{where}.{k}", nan_ok)
+                for k, v in value.items()}
     if isinstance(hint, type) and issubclass(hint, Message):
         return _from_plain(value, hint, where)
     if isinstance(hint, types.UnionType):  # pragma: no cover - not used by current types

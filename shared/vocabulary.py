@@ -8,7 +8,7 @@ here, so a shape cannot be added to one stage and forgotten in another
 without ``tests/test_vocabulary.py`` failing. Adding a shape takes its
 drawing (``services.dance.shapes.plan_shape``), its class model
 (``services.classify``: the calibrated ``classifier_config.json``, the
-fallback models and the paper's bands in ``shared.geometry.PAPER_BANDS``),
+fallback models and the paper's bands in ``shared.equations.PAPER_BANDS``),
 its meaning's action in ``services.plan.behaviour`` (for a new meaning) and
 a pose for its command (``services.pose.vocabulary``).
 

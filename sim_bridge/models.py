@@ -76,7 +76,8 @@ def robot_faces(kind: str) -> FaceSet:
 
 
 def human_faces(pose: str | PoseAngles | dict, x: float, y: float, heading: float, obj: int,
-                shirt=(60, 90, 160), trousers=(50, 50, 70), skin=(200, 160, 130), dims: BodyDims | None = None) -> FaceSet:
+                shirt=(60, 90, 160), trousers=(50, 50, 70), skin=(200, 160, 130),
+                dims: BodyDims | None = None) -> FaceSet:
     """Map-frame faces of a person in ``pose`` at (x, y) facing ``heading`` [rad]."""
     dims = dims or BodyDims()
     j = skeleton_body(pose, dims)
@@ -87,7 +88,8 @@ def human_faces(pose: str | PoseAngles | dict, x: float, y: float, heading: floa
     torso_w = 2 * dims.shoulder_half_width + 0.04
     # torso from just below the hips to the shoulders
     parts.append(oriented_box((hip_c + sh_c) / 2 + np.array([0, 0, 0.02]), np.eye(3),
-                              np.array([dims.torso_depth / 2, torso_w / 2, (sh_c[2] - hip_c[2]) / 2 + 0.06]), shirt, obj))
+                              np.array([dims.torso_depth / 2, torso_w / 2, (sh_c[2] - hip_c[2]) / 2 + 0.06]),
+                              shirt, obj))
     parts.append(oriented_box(np.array([0.0, 0.0, hip_c[2] - 0.02]), np.eye(3),
                               np.array([dims.torso_depth / 2 - 0.01, dims.hip_half_width + 0.07, 0.07]), trousers, obj))
     parts.append(oriented_box(np.array([0.0, 0.0, sh_c[2] + 0.07]), np.eye(3), np.array([0.05, 0.05, 0.05]), skin, obj))

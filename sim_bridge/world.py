@@ -81,7 +81,7 @@ import pymunk
 
 from shared.bodies import MESSENGER, PACKAGE_ROBOT
 from shared.camera import intrinsics_from_fov
-from shared.geometry import wrap_angle
+from shared.equations import wrap_angle
 from shared.messages import CameraInfo, Collision, Odometry
 from sim_bridge.humans import BodyDims, PoseAngles, gait_angles, human_landmarks_3d, pose_angles
 from sim_bridge.scenario import BUILTIN_TESTBED, Scenario, load_scenario, parse_scenario
@@ -656,7 +656,8 @@ class World:
     def odometry(self, robot: str) -> Odometry:
         """Wheel odometry now, odom frame (starts at 0, 0, 0 at the spawn pose)."""
         r = self.robots[robot]
-        return Odometry(x=float(r.ox), y=float(r.oy), yaw=float(r.oyaw), linear=r.odo_v, angular=r.odo_w, stamp=self.time)
+        return Odometry(x=float(r.ox), y=float(r.oy), yaw=float(r.oyaw), linear=r.odo_v, angular=r.odo_w,
+                        stamp=self.time)
 
     def odom_to_map(self, robot: str, x: float, y: float, yaw: float) -> tuple[float, float, float]:
         """An odom-frame pose of ``robot`` in the map frame, through its true spawn pose (evaluation,

@@ -51,7 +51,8 @@ def test_every_command_line_parser_is_the_one_that_takes_negative_values():
         if path == root / "shared" / "args.py":
             continue
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "ArgumentParser"
-                    and isinstance(node.func.value, ast.Name) and node.func.value.id == "argparse"):
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                    and node.func.attr == "ArgumentParser" and isinstance(node.func.value, ast.Name)
+                    and node.func.value.id == "argparse"):
                 plain.append(f"{path.relative_to(root)}:{node.lineno}")
     assert plain == [], "use shared.args.ArgumentParser: " + ", ".join(plain)

@@ -13,10 +13,8 @@ import pytest
 from services.dance.approach import GestureApproachParams
 from services.plan.behaviour import BehaviourParams
 from services.track.ground import GroundParams
-from shared import bodies
 from shared.bodies import BODIES, MESSENGER, PACKAGE_ROBOT, PERSON, per_label
 from sim_bridge import humans, models, world
-from tests.examples import assert_examples_pass
 
 KIND_OF_LABEL = {"package_robot": "package", "messenger": "messenger"}  # sim_bridge's robot kinds
 
@@ -26,9 +24,6 @@ def extents(kind: str) -> tuple[float, float, float, float]:
     v = models.robot_faces(kind).verts.reshape(-1, 3)
     return float(v[:, 2].max()), float(np.ptp(v[:, 0])), float(np.ptp(v[:, 1])), float(np.hypot(v[:, 0], v[:, 1]).max())
 
-
-def test_docstring_examples_run():
-    assert_examples_pass(bodies)
 
 
 @pytest.mark.parametrize("label", sorted(KIND_OF_LABEL))

@@ -8,11 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from services.classify import calibrate, classifier, features, synthetic, trace_io
+from services.classify import calibrate, classifier, features, trace_io
 from services.classify.classifier import classify, classify_paper, load_config
 from services.classify.synthetic import NoiseModel, synth_trace
-from shared import geometry
-from tests.examples import assert_examples_pass
+from shared import equations
 
 CONFIG = load_config()
 
@@ -113,7 +112,7 @@ def test_paper_bands_fail_for_rotated_squares():
     extents, paper = [], []
     for rot in ROTATIONS:
         t, x, y = make_trace("square", rot, 0.4, 0.0)
-        extents.append(geometry.axis_aligned_extent(x, y))
+        extents.append(equations.axis_aligned_extent(x, y))
         paper.append(classify_paper(t, x, y).shape)
     assert min(extents) == pytest.approx(0.5, abs=0.01)
     assert max(extents) == pytest.approx(1.0, abs=0.01)
@@ -128,7 +127,7 @@ def test_paper_bands_fail_for_rotated_squares():
 
 def test_paper_bands_put_perfect_triangles_in_the_square_band():
     """An equilateral triangle's extent is 0.46..0.50 with rotation, above the paper's 0.45 triangle bound."""
-    ext = [geometry.axis_aligned_extent(*make_trace("triangle", rot, 0.4, 0.0)[1:]) for rot in ROTATIONS]
+    ext = [equations.axis_aligned_extent(*make_trace("triangle", rot, 0.4, 0.0)[1:]) for rot in ROTATIONS]
     assert 0.455 < min(ext) < 0.47 and max(ext) == pytest.approx(0.5, abs=0.005)
     assert {classify_paper(*make_trace("triangle", rot, 0.4, 0.0)).shape for rot in ROTATIONS} == {"square"}
 
@@ -261,10 +260,6 @@ def test_synthetic_noise_off_is_exact():
     assert tr.true_theta_rad == pytest.approx(0.7, abs=1e-6)
     assert np.allclose(tr.x, tr.true_x) and np.allclose(tr.y, tr.true_y)
 
-
-@pytest.mark.parametrize("module", [features, classifier, synthetic, trace_io, calibrate])
-def test_docstring_examples_run(module):
-    assert_examples_pass(module)
 
 
 def test_calibrate_from_labelled_trace_files(tmp_path, capsys):

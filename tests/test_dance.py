@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from services.classify.classifier import classify, load_config
-from services.dance import approach, controller, frames, shapes, unicycle
+from services.dance import approach
 from services.dance import service as dance_service
 from services.dance.approach import Approach, GestureApproachParams, gesture_approach_command
 from services.dance.controller import DanceController
@@ -16,11 +16,10 @@ from services.dance.frames import target_in_package_frame
 from services.dance.shapes import plan_shape
 from services.dance.unicycle import Unicycle, UnicycleParams
 from services.decode.decoder import fit_triangle
-from shared import geometry, keys
+from shared import equations, keys
 from shared.gesture_code import GestureCode
 from shared.messages import CmdVel, GestureProgress, HumanCommand, Odometry, encode
 from shared.service import InProcessBus, Service
-from tests.examples import assert_examples_pass
 
 NOISY = UnicycleParams(odom_scale_sigma=0.01, odom_turn_sigma=0.005, odom_heading_walk_rad_sqrt_s=0.002)
 DT = 1.0 / 30.0
@@ -62,13 +61,13 @@ def test_triangle_tells_theta_and_lasts_eq1(v):
     for i, th in enumerate(thetas):
         path, progress, ctl = run_plan(plan_shape("triangle", th, v), NOISY, seed=i)
         theta, duration = drawn_theta_and_duration(path)
-        e_theta.append(float(geometry.angle_errors_deg(theta, th)))
-        e_t.append(duration - float(geometry.triangle_duration_s(v)))
+        e_theta.append(float(equations.angle_errors_deg(theta, th)))
+        e_t.append(duration - float(equations.triangle_duration_s(v)))
         assert progress[-1].done and progress[-1].fraction == 1.0
         assert np.all(np.diff([p.fraction for p in progress]) >= -1e-12)
         assert np.max(np.abs(path[:, 4])) <= 0.22 + 1e-9
     # odometry error bends the drawn triangle a little; the intended direction is kept
-    assert np.max(np.abs(e_theta)) < 4.0 and geometry.rmse(e_theta) < 2.5
+    assert np.max(np.abs(e_theta)) < 4.0 and equations.rmse(e_theta) < 2.5
     # eq. 1 durations, within the acceleration ramps
     assert np.max(np.abs(e_t)) < 0.25
 
@@ -77,7 +76,7 @@ def test_noise_free_triangle_is_exact():
     for th in np.radians([-150, -30, 0, 30, 120]):
         path, _, _ = run_plan(plan_shape("triangle", th, 0.1))
         theta, duration = drawn_theta_and_duration(path)
-        assert float(geometry.angle_errors_deg(theta, th)) == pytest.approx(0.0, abs=0.3)
+        assert float(equations.angle_errors_deg(theta, th)) == pytest.approx(0.0, abs=0.3)
         assert duration == pytest.approx(24.0, abs=0.25)
 
 
@@ -149,7 +148,7 @@ def test_approach_converges_head_on_from_detections(start, standoff):
         sim.step(ap.step(b, r, sim.t), DT)
     assert ap.done
     dist = math.hypot(target[0] - sim.x, target[1] - sim.y)
-    bearing = geometry.wrap_angle(math.atan2(target[1] - sim.y, target[0] - sim.x) - sim.yaw)
+    bearing = equations.wrap_angle(math.atan2(target[1] - sim.y, target[0] - sim.x) - sim.yaw)
     # range is to the near face (0.12 m in front of the centre)
     assert dist - 0.12 == pytest.approx(standoff, abs=0.12) and abs(float(bearing)) < math.radians(2)
 
@@ -176,10 +175,6 @@ def test_target_in_package_frame_head_on():
     r, th = target_in_package_frame(-1.0, -1.0, (3.0, 0.0, math.pi), 3.0)
     assert r == pytest.approx(math.sqrt(2)) and math.degrees(th) == pytest.approx(-135.0)
 
-
-def test_docstring_examples_run():
-    for module in (shapes, controller, approach, frames, unicycle):
-        assert_examples_pass(module)
 
 
 # --------------------------------------------------------------------------

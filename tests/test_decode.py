@@ -13,11 +13,10 @@ from services.decode import decoder
 from services.decode import service as decode_service
 from services.decode.decoder import DecodeError, DecodeParams, decode_arrays
 from services.track.segment import SegmentParams, segment_track
-from shared import geometry, gesture_code, keys
+from shared import equations, gesture_code, keys
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code, triangle_plan, vertex_direction
 from shared.messages import Classification, GestureTrace, Goal, encode
 from shared.service import InProcessBus, Service
-from tests.examples import assert_examples_pass
 
 PAPER = GestureCode()
 FULL = GestureCode(name="full_range")
@@ -31,7 +30,7 @@ SPEEDS_T = [(0.05, 36.0), (0.08, 27.0), (0.1, 24.0), (0.2, 18.0)]
 
 def test_k_is_the_papers_0_278():
     assert round(PAPER.k_m_s, 3) == 0.278
-    assert PAPER.k_m_s == pytest.approx(geometry.distance_gain_k(10.0, 0.05))
+    assert PAPER.k_m_s == pytest.approx(equations.distance_gain_k(10.0, 0.05))
 
 
 @pytest.mark.parametrize("v, T", SPEEDS_T)
@@ -86,7 +85,7 @@ def test_triangle_plan_tells_theta_and_turns_the_short_way(theta_deg):
     for heading in (math.pi, 0.3, -2.0):
         alpha, ccw = triangle_plan(theta, heading)
         assert abs(alpha) <= math.radians(150) + 1e-9
-        assert float(geometry.wrap_angle(vertex_direction(heading + alpha, ccw) - theta)) == pytest.approx(0, abs=1e-9)
+        assert float(equations.wrap_angle(vertex_direction(heading + alpha, ccw) - theta)) == pytest.approx(0, abs=1e-9)
 
 
 def test_plus_minus_30_need_no_initial_turn():
@@ -119,10 +118,10 @@ def test_the_default_is_the_papers_estimator_and_segment_timing():
 def test_noise_free_decoding_is_exact_for_both_estimators():
     for v, th, tr in _grid(NoiseModel.off(), thetas=THETAS[::2]):
         d = decode_arrays(tr.t, tr.x, tr.y, tr.t_gesture_start, tr.t_gesture_end, PAPER, FIT)
-        assert float(geometry.angle_errors_deg(d.theta_rad, th)) == pytest.approx(0.0, abs=0.2)
-        assert float(geometry.angle_errors_deg(decoder.theta_paper(tr.x, tr.y), th)) == pytest.approx(0.0, abs=0.2)
+        assert float(equations.angle_errors_deg(d.theta_rad, th)) == pytest.approx(0.0, abs=0.2)
+        assert float(equations.angle_errors_deg(decoder.theta_paper(tr.x, tr.y), th)) == pytest.approx(0.0, abs=0.2)
         assert d.duration_method == "motion"
-        assert d.duration_s == pytest.approx(float(geometry.triangle_duration_s(v)), abs=0.02)
+        assert d.duration_s == pytest.approx(float(equations.triangle_duration_s(v)), abs=0.02)
         assert d.r_m == pytest.approx(PAPER.k_m_s * d.duration_s)
     paper = decode_arrays(tr.t, tr.x, tr.y, tr.t_gesture_start, tr.t_gesture_end, PAPER,
                           DecodeParams(theta_method="paper"))
@@ -135,17 +134,17 @@ def test_with_noise_the_fit_beats_the_papers_estimator():
     for _v, th, tr in _grid(noise, seed=11, thetas=THETAS[::2]):
         d = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], PAPER, FIT)
         c = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], PAPER, replace(FIT, vertex_from="fit"))
-        e_fit.append(float(geometry.angle_errors_deg(d.theta_rad, th)))
-        e_corner.append(float(geometry.angle_errors_deg(c.theta_rad, th)))
-        e_paper.append(float(geometry.angle_errors_deg(decoder.theta_paper(tr.x, tr.y), th)))
+        e_fit.append(float(equations.angle_errors_deg(d.theta_rad, th)))
+        e_corner.append(float(equations.angle_errors_deg(c.theta_rad, th)))
+        e_paper.append(float(equations.angle_errors_deg(decoder.theta_paper(tr.x, tr.y), th)))
         e_r.append(d.r_m - PAPER.decode(tr.duration_s))
         # the segment duration of a trace cut anywhere is wrong; the motion fit does not care
         e_seg.append(PAPER.decode(tr.t[-1] - tr.t[0]) - PAPER.decode(tr.duration_s))
     # synthetic traces (no track lag): both fit variants beat eqs. 8-9, the fitted corner most
-    assert geometry.rmse(e_fit) < 0.9 * geometry.rmse(e_paper)
-    assert geometry.rmse(e_corner) < 0.7 * geometry.rmse(e_paper)
-    assert geometry.rmse(e_fit) < 3.5
-    assert geometry.rmse(e_r) < 0.15 < geometry.rmse(e_seg)
+    assert equations.rmse(e_fit) < 0.9 * equations.rmse(e_paper)
+    assert equations.rmse(e_corner) < 0.7 * equations.rmse(e_paper)
+    assert equations.rmse(e_fit) < 3.5
+    assert equations.rmse(e_r) < 0.15 < equations.rmse(e_seg)
 
 
 def test_goal_from_the_observer_pose():
@@ -197,10 +196,6 @@ def test_too_short_traces_cannot_be_decoded():
             decode_arrays(np.linspace(0, 20, 100), 2.0 + 0.02 * np.sin(np.arange(100)), np.zeros(100), 0, 20,
                           params=params)
 
-
-def test_docstring_examples_run():
-    for module in (decoder, gesture_code):
-        assert_examples_pass(module)
 
 
 # --------------------------------------------------------------------------

@@ -17,7 +17,7 @@ import pytest
 from services.classify.classifier import classify, classify_paper, load_config
 from services.classify.trace_io import read_trace
 from services.decode.decoder import DecodeParams, decode_arrays, theta_paper
-from shared import geometry
+from shared import equations
 from shared.gesture_code import GestureCode
 
 SIM = Path(__file__).parent / "data" / "traces" / "sim"
@@ -52,11 +52,11 @@ def test_recorded_triangles_decode_theta_and_duration():
         d = decode_arrays(t, x, y, meta["t_start"], meta["t_end"], code,
                           DecodeParams(theta_method="fit", duration_method="motion"), *meta["observer"])
         th = math.radians(meta["theta_deg"])
-        e_fit.append(float(geometry.angle_errors_deg(d.theta_rad, th)))
-        e_paper.append(float(geometry.angle_errors_deg(theta_paper(x, y), th)))
-        e_t.append(d.duration_s - float(geometry.triangle_duration_s(meta["speed_m_s"])))
+        e_fit.append(float(equations.angle_errors_deg(d.theta_rad, th)))
+        e_paper.append(float(equations.angle_errors_deg(theta_paper(x, y), th)))
+        e_t.append(d.duration_s - float(equations.triangle_duration_s(meta["speed_m_s"])))
         assert d.duration_method == "motion" and math.isfinite(d.goal_x)
     assert len(e_fit) >= 10
     # the messenger's own odometry error (about 1.4 deg RMS, sim_bridge.checks.dance_sim_check) is included
-    assert geometry.rmse(e_fit) < 1.6 and geometry.rmse(e_paper) < 1.6
-    assert geometry.rmse(e_t) < 0.2 and abs(np.mean(e_t)) < 0.1
+    assert equations.rmse(e_fit) < 1.6 and equations.rmse(e_paper) < 1.6
+    assert equations.rmse(e_t) < 0.2 and abs(np.mean(e_t)) < 0.1

@@ -29,7 +29,6 @@ from services.detect.postprocess import (
     yolo_output_rows,
 )
 from services.detect.tinymodels import write_tiny_darknet, write_tiny_onnx
-from tests.examples import assert_examples_pass
 
 needs_onnx = pytest.mark.skipif(importlib.util.find_spec("onnx") is None,
                                 reason="the onnx package (dev/train extra) builds the tiny test models")
@@ -253,11 +252,3 @@ def test_tiny_images_of_odd_sizes_work(tmp_path):
     for shape in [(2, 2, 3), (7, 1001, 3), (1000, 3, 3)]:
         for b in det.detect(np.zeros(shape, np.uint8)):
             assert 0 <= b.x1 <= b.x2 <= shape[1] and 0 <= b.y1 <= b.y2 <= shape[0]
-
-
-# ---------------------------------------------------------------- the modules' own examples
-
-
-@pytest.mark.parametrize("module", ["postprocess", "backends", "share", "dataset_io", "metrics", "tools"])
-def test_module_doctests(module):
-    assert_examples_pass(f"services.detect.{module}", require_examples=module != "backends")

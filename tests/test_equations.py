@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from shared import geometry as g
+from shared import equations as g
 
 
 @pytest.mark.parametrize("v, T", [(0.05, 36.0), (0.08, 27.0), (0.1, 24.0), (0.2, 18.0)])

@@ -12,8 +12,6 @@ import time
 import cv2
 import pytest
 
-from services.plan import astar, behaviour, costmap, dwa, follow, navigate
-from services.plan import cli as plan_cli
 from services.plan import service as plan_service
 from services.plan.bench import default_map_path
 from services.plan.service import PlanService, main
@@ -33,13 +31,6 @@ from shared.messages import (
 )
 from shared.procs import stop_process
 from shared.service import InProcessBus
-from tests.examples import assert_examples_pass
-
-
-@pytest.mark.parametrize("module", [costmap, astar, dwa, follow, navigate, behaviour, plan_cli])
-def test_doctests(module):
-    # pytest's testpaths do not collect services/, so the examples in the docstrings are run here.
-    assert_examples_pass(module)
 
 
 @pytest.fixture

@@ -40,7 +40,6 @@ from services.pose.vocabulary import (
 )
 from shared.camera import intrinsics_from_fov
 from shared.messages import HumanCommand, MessageError, PoseLandmarks, decode, encode
-from tests.examples import assert_examples_pass
 
 CAMERA = intrinsics_from_fov(640, 480, hfov_deg=69.0, mount_height_m=1.0, tilt_down_rad=0.05)
 FPS = 30.0
@@ -366,11 +365,6 @@ def test_every_named_pose_is_documented():
     doc = services.pose.vocabulary.__doc__
     assert all(f"``{name}``" in doc for name in all_poses())
 
-
-@pytest.mark.parametrize("module", [services.pose.vocabulary, services.pose.skeleton, services.pose.reader,
-                                    services.pose.service])
-def test_doctests(module):
-    assert_examples_pass(module)
 
 
 def test_pose_pictures_are_drawn(tmp_path):

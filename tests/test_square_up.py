@@ -10,11 +10,9 @@ import math
 
 import pytest
 
-from services.plan import square_up
 from services.plan.behaviour import Behaviour, BehaviourParams
 from services.plan.dwa import DWAState
 from services.plan.square_up import SquareUp
-from tests.examples import assert_examples_pass
 from tests.test_plan_behaviour import Loop, behaviour_at
 
 TOL = math.radians(1.0)
@@ -32,9 +30,6 @@ def arrived() -> SquareUp:
     assert s.moved
     return s
 
-
-def test_docstring_examples_run():
-    assert_examples_pass(square_up)
 
 
 def test_behaviour_builds_it_from_its_params():

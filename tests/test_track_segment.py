@@ -11,7 +11,7 @@ from services.track.depth import d435_depth_rms_m
 from services.track.kalman import TargetTracker
 from services.track.segment import GestureSegmenter, SegmentParams, fit_onset, fit_ramp, fit_stop, segment_track
 from services.track.simulate import Phase, sample_motion, triangle_phases
-from shared.geometry import triangle_duration_s
+from shared.equations import triangle_duration_s
 
 FOCAL_PX = 466.0
 RATE_HZ = 30.0

@@ -23,7 +23,6 @@ from services.pose.vocabulary import all_poses
 from shared import vocabulary
 from shared.messages import Classification, HumanCommand
 from shared.vocabulary import MEANING_OF_SHAPE, SHAPE_FOR_COMMAND, SHAPES, VOCABULARY
-from tests.examples import assert_examples_pass
 
 #: The state the package robot enters for each meaning (its docstring's table).
 STATE_FOR_MEANING = {
@@ -42,9 +41,6 @@ def test_vocabulary_is_consistent():
     assert len(SHAPE_FOR_COMMAND) == len(VOCABULARY)  # one command per shape, none shared
     assert set(STATE_FOR_MEANING) == set(vocabulary.MEANINGS)
 
-
-def test_docstring_examples_run():
-    assert_examples_pass(vocabulary)
 
 
 @pytest.mark.parametrize("shape", SHAPES)

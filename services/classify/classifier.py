@@ -3,7 +3,7 @@
 ``paper``
     §3.2.3 / §5.1: the trace's area (eq. 2) over its *axis-aligned* bounding
     box, mapped to fixed bands (triangle < 0.45 ≤ square < 0.63 ≤ circle < 0.9,
-    :data:`shared.geometry.PAPER_BANDS`, configurable). For perfect shapes a
+    :data:`shared.equations.PAPER_BANDS`, configurable). For perfect shapes a
     square's axis-aligned extent runs from 0.5 (at 45°) to 1.0 (at 0°) with
     rotation, and an equilateral triangle's from 0.46 to 0.50, so the fixed
     bands hold only for the orientations the paper tried: a square turned
@@ -75,7 +75,7 @@ from services.classify.features import (
     prepare_contour,
     shape_features,
 )
-from shared import geometry
+from shared import equations
 from shared.vocabulary import SHAPES  # the classes a config may model (calibrate.py imports it from here)
 
 METHODS = ("robust", "paper")
@@ -136,7 +136,7 @@ class RobustParams:
 class PaperParams:
     """The paper's method: extent bands (lower inclusive, upper exclusive)."""
 
-    bands: dict[str, tuple[float, float]] = field(default_factory=lambda: dict(geometry.PAPER_BANDS))
+    bands: dict[str, tuple[float, float]] = field(default_factory=lambda: dict(equations.PAPER_BANDS))
 
 
 @dataclass(frozen=True)
@@ -196,8 +196,8 @@ def classify_paper(t, x, y, params: PaperParams | None = None, prep: PrepParams 
         return ShapeResult("unknown", 0.0, 0.0, "paper", reason=str(exc))
     if t.size < prep.min_points:
         return ShapeResult("unknown", 0.0, 0.0, "paper", reason=f"too few points ({t.size} < {prep.min_points})")
-    extent = geometry.axis_aligned_extent(x, y)
-    shape = geometry.paper_band_shape(extent, params.bands)
+    extent = equations.axis_aligned_extent(x, y)
+    shape = equations.paper_band_shape(extent, params.bands)
     if shape == "unknown":
         return ShapeResult("unknown", 0.0, extent, "paper", reason=f"extent {extent:.3f} outside every band")
     low, high = params.bands[shape]
@@ -330,7 +330,8 @@ def config_from_dict(doc: Any) -> ClassifierConfig:
                               cov_floor=float(r.get("cov_floor", 0.01)))
         if not 0.0 <= robust.threshold <= 1.0:
             raise ValueError("threshold not in [0, 1]")
-        bands = {str(k): (float(v[0]), float(v[1])) for k, v in doc.get("paper", {}).get("bands", geometry.PAPER_BANDS).items()}
+        paper_bands = doc.get("paper", {}).get("bands", equations.PAPER_BANDS)
+        bands = {str(k): (float(v[0]), float(v[1])) for k, v in paper_bands.items()}
         bad_bands = [k for k in bands if k not in SHAPES]
         if bad_bands:
             raise ValueError(f"unknown band(s) {bad_bands}")

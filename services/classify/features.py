@@ -66,7 +66,7 @@ from dataclasses import asdict, dataclass
 import cv2
 import numpy as np
 
-from shared import geometry
+from shared import equations
 
 
 class TraceRejected(ValueError):
@@ -264,7 +264,7 @@ def count_corners(contour: np.ndarray, tol_frac: float = 0.08) -> int:
 
     The tolerance is ``tol_frac`` times sqrt(area), so it scales with the shape.
     """
-    area = geometry.shoelace_area(contour[:, 0], contour[:, 1])
+    area = equations.shoelace_area(contour[:, 0], contour[:, 1])
     eps = tol_frac * math.sqrt(max(area, 1e-12))
     approx = cv2.approxPolyDP(contour.astype(np.float32).reshape(-1, 1, 2), eps, True)
     return int(approx.shape[0])
@@ -308,11 +308,11 @@ def shape_features(contour: np.ndarray, corner_tol: float = 0.08) -> ShapeFeatur
     c = np.asarray(contour, dtype=float)
     centred = c - c.mean(axis=0)  # float32 in OpenCV loses precision far from the origin
     hull = cv2.convexHull(centred.astype(np.float32)).reshape(-1, 2).astype(float)
-    hull_area = geometry.shoelace_area(hull[:, 0], hull[:, 1])
+    hull_area = equations.shoelace_area(hull[:, 0], hull[:, 1])
     hull_perim = float(np.sum(np.hypot(*np.diff(np.vstack([hull, hull[:1]]), axis=0).T)))
     (_, _), (w, h), _ = cv2.minAreaRect(hull.astype(np.float32))
     rect_area = float(w * h)
-    area = geometry.shoelace_area(c[:, 0], c[:, 1])
+    area = equations.shoelace_area(c[:, 0], c[:, 1])
     ok = hull_area > 0
     return ShapeFeatures(
         rect_extent=hull_area / rect_area if rect_area > 0 else 0.0,
@@ -320,7 +320,7 @@ def shape_features(contour: np.ndarray, corner_tol: float = 0.08) -> ShapeFeatur
         tri_fill=max_inscribed_triangle_area(hull) / hull_area if ok else 0.0,
         solidity=area / hull_area if ok else 0.0,
         corners=count_corners(hull, corner_tol) if ok else 0,
-        axis_extent=geometry.axis_aligned_extent(c[:, 0], c[:, 1]),
+        axis_extent=equations.axis_aligned_extent(c[:, 0], c[:, 1]),
         size_m=float(max(w, h)),
         area_m2=hull_area,
         perimeter_m=hull_perim,

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from shared import geometry
+from shared import equations
 from shared.gesture_code import triangle_plan
 from shared.vocabulary import SHAPES
 
@@ -58,10 +58,10 @@ class ShapeSpec:
         Initial alignment turn rate [rad/s] (15°/s).
     """
 
-    side_m: float = geometry.SIDE_M  # [m]
+    side_m: float = equations.SIDE_M  # [m]
     circle_radius_m: float = 0.2  # [m]
-    corner_rate_rad_s: float = geometry.CORNER_RATE_RAD_S  # [rad/s]
-    align_rate_rad_s: float = geometry.ALIGN_RATE_RAD_S  # [rad/s]
+    corner_rate_rad_s: float = equations.CORNER_RATE_RAD_S  # [rad/s]
+    align_rate_rad_s: float = equations.ALIGN_RATE_RAD_S  # [rad/s]
 
 
 @dataclass(frozen=True)
@@ -304,7 +304,8 @@ def synth_trace(
         corners = _corner_points(tg, xg, yg, t_start, speed_m_s, spec)
         cx, cy = corners[:, 0].mean(), corners[:, 1].mean()
         true_theta = math.atan2(y0 - cy, x0 - cx)
-    duration = float(geometry.triangle_duration_s(speed_m_s, spec.side_m, spec.corner_rate_rad_s)) if shape == "triangle" else t_end - t_start
+    duration = (float(equations.triangle_duration_s(speed_m_s, spec.side_m, spec.corner_rate_rad_s))
+                if shape == "triangle" else t_end - t_start)
     return SynthTrace(shape=shape, t=t_obs[keep], x=ox[keep], y=oy[keep], true_x=tx[keep], true_y=ty[keep],
                       theta_rad=theta, true_theta_rad=true_theta, duration_s=duration,
                       t_gesture_start=t_start, t_gesture_end=t_end, speed_m_s=speed_m_s, ccw=ccw,

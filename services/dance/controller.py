@@ -35,7 +35,7 @@ import math
 from dataclasses import dataclass, field
 
 from services.dance.shapes import DanceParams, Segment, ShapePlan, plan_shape
-from shared import geometry
+from shared import equations
 from shared.messages import CmdVel, GestureProgress, Odometry
 
 __all__ = ["DanceController", "DanceParams", "Segment", "ShapePlan", "plan_shape", "trapezoid_peak", "trapezoid_ref"]
@@ -167,7 +167,7 @@ class DanceController:
             return None if late else (0.0, 0.0)
         if seg.kind == "turn":
             ref, rate = trapezoid_ref(tau, seg.amount, seg.duration_s, p.accel_angular_rad_s2)
-            err = float(geometry.wrap_angle(st.yaw0 + ref - odom.yaw))
+            err = float(equations.wrap_angle(st.yaw0 + ref - odom.yaw))
             if late and (abs(err) < p.angle_tol_rad or tau > seg.duration_s + p.grace_s):
                 return None
             return self._clip(0.0, rate + p.k_angle * err)
@@ -180,10 +180,10 @@ class DanceController:
             err = ref - along
             if late and (abs(err) < p.along_tol_m or tau > seg.duration_s + p.grace_s):
                 return None
-            heading_err = float(geometry.wrap_angle(h - odom.yaw)) - 2.0 * across  # back onto the line
+            heading_err = float(equations.wrap_angle(h - odom.yaw)) - 2.0 * across  # back onto the line
             return self._clip(rate + p.k_along * err, p.k_heading * heading_err)
         if seg.kind == "arc":
-            st.turned += float(geometry.wrap_angle(odom.yaw - st.last_yaw))
+            st.turned += float(equations.wrap_angle(odom.yaw - st.last_yaw))
             st.last_yaw = odom.yaw
             ref, rate = trapezoid_ref(tau, seg.amount, seg.duration_s, p.accel_angular_rad_s2 * 0.25)
             err = ref - st.turned

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from services.dance.shapes import DanceParams
-from shared import geometry
+from shared import equations
 
 
 def compose_pose(origin: tuple[float, float, float], local: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -24,7 +24,7 @@ def compose_pose(origin: tuple[float, float, float], local: tuple[float, float, 
     ox, oy, oyaw = origin
     x, y, yaw = local
     c, s = math.cos(oyaw), math.sin(oyaw)
-    return ox + c * x - s * y, oy + s * x + c * y, float(geometry.wrap_angle(oyaw + yaw))
+    return ox + c * x - s * y, oy + s * x + c * y, float(equations.wrap_angle(oyaw + yaw))
 
 
 def target_in_package_frame(target_x: float, target_y: float, messenger_pose: tuple[float, float, float],
@@ -44,5 +44,5 @@ def target_in_package_frame(target_x: float, target_y: float, messenger_pose: tu
     px, py = mx + package_range_m * math.cos(myaw), my + package_range_m * math.sin(myaw)
     pyaw = myaw + math.pi + p.observer_yaw_offset_rad
     r = math.hypot(target_x - px, target_y - py)
-    theta = float(geometry.wrap_angle(math.atan2(target_y - py, target_x - px) - pyaw))
+    theta = float(equations.wrap_angle(math.atan2(target_y - py, target_x - px) - pyaw))
     return r, theta

@@ -39,7 +39,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from shared import geometry
+from shared import equations
 from shared.gesture_code import triangle_plan
 from shared.vocabulary import SHAPES
 
@@ -80,12 +80,12 @@ class DanceParams:
         The messenger's heading in the package robot's frame is π + this [rad].
     """
 
-    side_m: float = geometry.SIDE_M  # [m]
+    side_m: float = equations.SIDE_M  # [m]
     circle_radius_m: float = 0.2  # [m]
     circle_speed_m_s: float = 0.1  # [m/s]
     square_speed_m_s: float = 0.1  # [m/s]
-    corner_rate_rad_s: float = geometry.CORNER_RATE_RAD_S  # [rad/s]
-    align_rate_rad_s: float = geometry.ALIGN_RATE_RAD_S  # [rad/s]
+    corner_rate_rad_s: float = equations.CORNER_RATE_RAD_S  # [rad/s]
+    align_rate_rad_s: float = equations.ALIGN_RATE_RAD_S  # [rad/s]
     lead_still_s: float = 6.5  # [s]
     tail_still_s: float = 2.5  # [s]
     accel_linear_m_s2: float = 0.8  # [m/s^2]
@@ -184,7 +184,7 @@ def plan_shape(shape: str, theta_rad: float = 0.0, speed_m_s: float = 0.1, param
         return ShapePlan(shape, tuple(_budget(segs, p)), theta_rad=float(theta_rad), speed_m_s=speed_m_s, ccw=ccw_t)
     ccw = True if ccw is None else bool(ccw)
     sign = 1.0 if ccw else -1.0
-    first = float(geometry.wrap_angle(theta_rad))
+    first = float(equations.wrap_angle(theta_rad))
     if abs(first) > 1e-9:
         segs.append(turn(first, p.align_rate_rad_s, "align"))
     if shape == "square":

@@ -3,7 +3,7 @@
 Direction θ (observer frame)
 ----------------------------
 ``paper`` (default)
-    Eq. 8–9 via :func:`shared.geometry.direction_rad`: the centroid is the
+    Eq. 8–9 via :func:`shared.equations.direction_rad`: the centroid is the
     mean of all observed points, the start/end vertex the mean of the first
     5 and last 5 points, ``θ = atan2(vertex − centroid)``. Both means are
     raw: a depth outlier among the 10 end points moves the vertex, and the
@@ -53,7 +53,7 @@ Duration T
 
 Distance ``r = code.decode(T)`` (:mod:`shared.gesture_code`: the paper's
 ``r = k·T`` or the full-range code), and the map goal is
-``observer + r·(cos, sin)(yaw + θ)`` (:func:`shared.geometry.polar_to_map`).
+``observer + r·(cos, sin)(yaw + θ)`` (:func:`shared.equations.polar_to_map`).
 
 Examples
 --------
@@ -74,7 +74,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.classify.features import despike, prepare_contour
-from shared import geometry
+from shared import equations
 from shared.gesture_code import GestureCode
 
 THETA_METHODS = ("fit", "paper")
@@ -126,7 +126,7 @@ class DecodeParams:
     theta_method: str = "paper"
     duration_method: str = "segment"
     min_points: int = 12
-    vertex_points: int = geometry.VERTEX_END_POINTS
+    vertex_points: int = equations.VERTEX_END_POINTS
     median_window_s: float = 0.7  # [s]
     end_window_s: float = 1.0  # [s]
     side_keep: float = 0.6
@@ -312,9 +312,9 @@ def polygon_centroid(points: np.ndarray) -> tuple[float, float]:
     return float(((x + x1) * cross).sum() / (6 * a)), float(((y + y1) * cross).sum() / (6 * a))
 
 
-def theta_paper(x, y, n: int = geometry.VERTEX_END_POINTS) -> float:
+def theta_paper(x, y, n: int = equations.VERTEX_END_POINTS) -> float:
     """The paper's direction, eqs. 8–9 [rad]."""
-    return geometry.direction_rad(x, y, n)
+    return equations.direction_rad(x, y, n)
 
 
 def _path_weights(t: np.ndarray, t_leave: float, side_s: float, turn_s: float) -> np.ndarray:
@@ -467,7 +467,7 @@ def decode_arrays(t, x, y, t_start: float, t_end: float, code: GestureCode | Non
         raise DecodeError(str(exc)) from exc
     gx = gy = math.nan
     if all(math.isfinite(v) for v in (observer_x, observer_y, observer_yaw)):
-        gx, gy = geometry.polar_to_map(r, theta, observer_x, observer_y, observer_yaw)
+        gx, gy = equations.polar_to_map(r, theta, observer_x, observer_y, observer_yaw)
     return Decoded(r_m=float(r), theta_rad=float(theta), duration_s=float(duration), theta_method=p.theta_method,
                    duration_method=duration_method, code=code.name, goal_x=gx, goal_y=gy, side_m=side)
 

@@ -20,7 +20,6 @@ track. Section 5 reads traces recorded from the simulator pipeline
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
@@ -33,7 +32,8 @@ from services.classify.classifier import classify, classify_paper, load_config
 from services.classify.features import prepare_contour, resample_closed
 from services.classify.synthetic import NoiseModel, synth_trace
 from services.decode.decoder import DecodeError, DecodeParams, decode_arrays, theta_paper
-from shared import geometry
+from shared import equations
+from shared.args import ArgumentParser
 from shared.gesture_code import GestureCode
 from shared.vocabulary import SHAPES
 
@@ -72,7 +72,7 @@ def report(seed: int, per_shape: int, out=sys.stdout) -> None:
                     t, x, y = _perfect(shape, rot, scale, start)
                     rob += classify(t, x, y, cfg).shape == shape
                     pap += classify_paper(t, x, y, cfg.paper).shape == shape
-                    ext.append(geometry.axis_aligned_extent(x, y))
+                    ext.append(equations.axis_aligned_extent(x, y))
                     n += 1
         w(f"{shape:9s} robust {rob / n:.3f}  paper {pap / n:.3f}  axis-aligned extent {min(ext):.3f}..{max(ext):.3f}\n")
 
@@ -94,7 +94,7 @@ def report(seed: int, per_shape: int, out=sys.stdout) -> None:
                 pap[shape] += classify_paper(tr.t, tr.x, tr.y, cfg.paper).shape == shape
                 if level == 1.0 and r.features:
                     contour = prepare_contour(tr.t, tr.x, tr.y, cfg.robust.prep)
-                    area = geometry.shoelace_area(contour[:, 0], contour[:, 1])
+                    area = equations.shoelace_area(contour[:, 0], contour[:, 1])
                     perim = float(np.sum(np.hypot(*np.diff(np.vstack([contour, contour[:1]]), axis=0).T)))
                     feats[shape].append([r.features[k] for k in cfg.robust.features]
                                         + [4 * math.pi * area / perim**2, r.features["corners"]])
@@ -135,19 +135,19 @@ def report(seed: int, per_shape: int, out=sys.stdout) -> None:
                 except DecodeError:
                     fails += 1
                     continue
-                e_fit.append(float(geometry.angle_errors_deg(d.theta_rad, th)))
+                e_fit.append(float(equations.angle_errors_deg(d.theta_rad, th)))
                 dc = decode_arrays(tr.t, tr.x, tr.y, tr.t[0], tr.t[-1], code, replace(FIT, vertex_from="fit"))
-                e_corner.append(float(geometry.angle_errors_deg(dc.theta_rad, th)))
-                e_pap.append(float(geometry.angle_errors_deg(theta_paper(tr.x, tr.y), th)))
+                e_corner.append(float(equations.angle_errors_deg(dc.theta_rad, th)))
+                e_pap.append(float(equations.angle_errors_deg(theta_paper(tr.x, tr.y), th)))
                 e_r.append(d.r_m - r_true)
-                gx, gy = geometry.polar_to_map(r_true, float(th), 0.0, 0.0, 0.0)
+                gx, gy = equations.polar_to_map(r_true, float(th), 0.0, 0.0, 0.0)
                 e_d.append(math.hypot(d.goal_x - gx, d.goal_y - gy))
         per = (time.perf_counter() - t0) / max(1, len(e_fit))
-        w(f"noise x{level:<3g} theta RMSE: paper {geometry.rmse(e_pap):.3f} deg, fit {geometry.rmse(e_fit):.3f} deg "
-          f"(vertex from the fit: {geometry.rmse(e_corner):.3f}) | "
-          f"r RMSE {geometry.rmse(e_r):.3f} m | d RMSE {geometry.rmse(e_d):.3f} m | paper form (1/N)sqrt(sum e^2): "
-          f"theta fit {geometry.paper_form_error(e_fit):.3f} deg, r {geometry.paper_form_error(e_r):.4f} m, "
-          f"d {geometry.paper_form_error(e_d):.4f} m | failures {fails} | {per * 1000:.0f} ms/case incl. generation\n")
+        w(f"noise x{level:<3g} theta RMSE: paper {equations.rmse(e_pap):.3f} deg, fit {equations.rmse(e_fit):.3f} deg "
+          f"(vertex from the fit: {equations.rmse(e_corner):.3f}) | "
+          f"r RMSE {equations.rmse(e_r):.3f} m | d RMSE {equations.rmse(e_d):.3f} m | paper form (1/N)sqrt(sum e^2): "
+          f"theta fit {equations.paper_form_error(e_fit):.3f} deg, r {equations.paper_form_error(e_r):.4f} m, "
+          f"d {equations.paper_form_error(e_d):.4f} m | failures {fails} | {per * 1000:.0f} ms/case incl. generation\n")
 
 
 def report_recorded(directory: Path, out=sys.stdout) -> None:
@@ -177,28 +177,30 @@ def report_recorded(directory: Path, out=sys.stdout) -> None:
         if meta["shape"] != "triangle" or "t_start" not in meta:
             continue
         th = math.radians(meta["theta_deg"])
-        eq1 = float(geometry.triangle_duration_s(meta["speed_m_s"]))
+        eq1 = float(equations.triangle_duration_s(meta["speed_m_s"]))
         for name, dp in variants:
             d = decode_arrays(t, x, y, meta["t_start"], meta["t_end"], code, dp)
-            e[name].append(float(geometry.angle_errors_deg(d.theta_rad, th)))
+            e[name].append(float(equations.angle_errors_deg(d.theta_rad, th)))
             if dp == FIT:
                 e_t["motion"].append(d.duration_s - eq1)
-        e["paper eqs. 8-9"].append(float(geometry.angle_errors_deg(theta_paper(x, y), th)))
+        e["paper eqs. 8-9"].append(float(equations.angle_errors_deg(theta_paper(x, y), th)))
         e_t["segment"].append(meta["t_end"] - meta["t_start"] - eq1)
     n = max(1, len(files))
     w(f"shape accuracy: robust {right['robust'] / n:.3f}, paper bands {right['paper'] / n:.3f} ({len(files)} traces)\n")
     for name, errs in e.items():
-        w(f"theta RMSE vs intended, {name}: {geometry.rmse(errs):.3f} deg (mean {np.mean(errs):+.3f}, n={len(errs)})\n")
+        w(f"theta RMSE vs intended, {name}: {equations.rmse(errs):.3f} deg "
+          f"(mean {np.mean(errs):+.3f}, n={len(errs)})\n")
     for name, errs in e_t.items():
-        w(f"T - eq. 1, {name}: RMS {geometry.rmse(errs):.3f} s (mean {np.mean(errs):+.3f}) -> "
-          f"r error k*dT {code.k_m_s * geometry.rmse(errs):.3f} m\n")
+        w(f"T - eq. 1, {name}: RMS {equations.rmse(errs):.3f} s (mean {np.mean(errs):+.3f}) -> "
+          f"r error k*dT {code.k_m_s * equations.rmse(errs):.3f} m\n")
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m services.decode.synth_report", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="python -m services.decode.synth_report", description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--per-shape", type=int, default=60)
-    parser.add_argument("--recorded", type=Path, default=Path(__file__).resolve().parents[2] / "tests" / "data" / "traces" / "sim",
+    parser.add_argument("--recorded", type=Path,
+                        default=Path(__file__).resolve().parents[2] / "tests" / "data" / "traces" / "sim",
                         help="directory of traces recorded from the simulator (section 5)")
     parser.add_argument("--only-recorded", action="store_true", help="print section 5 only")
     args = parser.parse_args(argv)

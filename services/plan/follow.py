@@ -133,7 +133,8 @@ def follow_command(range_m: float, bearing_rad: float, params: FollowParams | No
 
 
 def approach_command(x: float, y: float, yaw: float, goal_x: float, goal_y: float,
-                     params: ApproachParams | None = None, limits: RobotLimits | None = None) -> tuple[float, float, bool]:
+                     params: ApproachParams | None = None,
+                     limits: RobotLimits | None = None) -> tuple[float, float, bool]:
     """(v [m/s], w [rad/s], arrived) for the final approach from pose (x, y, yaw) to a goal point [m].
 
     The robot turns towards the goal and drives at a speed proportional to

@@ -181,7 +181,8 @@ def _service_parser() -> argparse.ArgumentParser:
     parser = service_parser(NAME, "the package robot's behaviour: gestures, goals and human commands -> cmd_vel")
     parser.epilog = ("one-shot planning instead: waggle plan --map FILE|testbed --from X,Y --to X,Y "
                      "[--json PATH] [--png PATH] [--radius M]")
-    parser.add_argument("--map", default=None, help="map_server YAML or 'testbed' (without a map: no goals, following only)")
+    parser.add_argument("--map", default=None,
+                        help="map_server YAML or 'testbed' (without a map: no goals, following only)")
     parser.add_argument("--pose", default="0,0,0", help="map pose of the odometry origin X,Y,YAW [m, m, rad]")
     parser.add_argument("--rate", type=float, default=10.0, help="control rate [Hz of sim time] (default 10)")
     parser.add_argument("--role", choices=ROLES, default=None,

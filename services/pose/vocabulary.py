@@ -132,8 +132,11 @@ ARM_UP = ArmAngles(165.0, 90.0, 170.0, 90.0)
 ARM_HAND_ON_HEAD = ArmAngles(145.0, 80.0, 100.0, -90.0)
 #: Hand on the waist above the hip, elbow out to the side and a little back (akimbo).
 ARM_HAND_ON_HIP = ArmAngles(50.0, 125.0, 45.0, -65.0)
-#: Elbow low in front, forearm rising across the chest to in front of the other shoulder (arms crossed in an X).
-ARM_CROSSED = ArmAngles(40.0, -25.0, 120.0, -69.0)
+#: Upper arm forward and down, forearm level across the chest: forearms crossed in front of it. These are the
+#: angles the simulated humans had before they took their arms from here; the X with the hands raised to the
+#: shoulders (40, -25, 120, -69) reads as "unknown" in about 30 % of the package robot's frames at 2.5-3.1 m in
+#: the simulator against about 20 % for these, and the demo's stop failed with it.
+ARM_CROSSED = ArmAngles(55.0, 0.0, 93.0, -96.0)
 
 POSES: dict[str, PoseDef] = {
     "neutral": PoseDef(ARM_DOWN, ARM_DOWN, "none", 0, "standing, both arms hanging"),
@@ -149,7 +152,8 @@ POSES: dict[str, PoseDef] = {
 
 #: Other poses that mean the same command as a named one (also recognised, also drawn).
 POSE_VARIANTS: dict[str, PoseDef] = {
-    "stop_crossed": PoseDef(ARM_CROSSED, ARM_CROSSED, "stop", 0, "EMERGENCY STOP: forearms crossed in front of the chest"),
+    "stop_crossed": PoseDef(ARM_CROSSED, ARM_CROSSED, "stop", 0,
+                            "EMERGENCY STOP: forearms crossed in front of the chest"),
     "follow_me_left": PoseDef(ARM_UP, ARM_DOWN, "follow_me", 0, "follow me with the left arm raised"),
     "package_1_left": PoseDef(ARM_HAND_ON_HEAD, ARM_DOWN, "package", 1, "package 1 with the left hand on the head"),
 }
@@ -327,7 +331,8 @@ def _angles(v: np.ndarray, side: float) -> tuple[float, float]:
 def read_arm(frame: BodyFrame, lm: np.ndarray, side: str, params: ClassifierParams = ClassifierParams()) -> ArmReading:
     """Classify one arm (``side`` = "left" or "right", the person's own) into one of :data:`ARM_STATES`."""
     s = 1.0 if side == "left" else -1.0
-    sh, el, wr = (LEFT_SHOULDER, LEFT_ELBOW, LEFT_WRIST) if side == "left" else (RIGHT_SHOULDER, RIGHT_ELBOW, RIGHT_WRIST)
+    sh, el, wr = ((LEFT_SHOULDER, LEFT_ELBOW, LEFT_WRIST) if side == "left"
+                  else (RIGHT_SHOULDER, RIGHT_ELBOW, RIGHT_WRIST))
     hip = LEFT_HIP if side == "left" else RIGHT_HIP
     visibility = float(min(lm[sh, 3], lm[el, 3], lm[wr, 3]))
     if visibility < params.min_visibility:
@@ -352,7 +357,8 @@ def read_arm(frame: BodyFrame, lm: np.ndarray, side: str, params: ClassifierPara
 
     if straight and elev >= params.up_min_elev_deg:
         reading.state = "up"
-    elif bent and np.linalg.norm(W - head_top) <= params.head_max_dist_sw and elbow_elev >= params.head_min_elbow_elev_deg:
+    elif (bent and np.linalg.norm(W - head_top) <= params.head_max_dist_sw
+          and elbow_elev >= params.head_min_elbow_elev_deg):
         reading.state = "head"
     elif (across <= params.cross_max_wrist_out_sw and fore_az <= params.cross_max_fore_az_deg
           and params.cross_min_fore_elev_deg <= fore_elev <= params.cross_max_fore_elev_deg
@@ -544,7 +550,8 @@ def pointing_target(origin, direction, stations: list[Station] | tuple[Station, 
         dist = math.hypot(dx, dy)
         if dist < 1e-6 or dist > params.max_range_m:
             continue
-        off = abs(math.degrees(math.atan2(math.sin(math.atan2(dy, dx) - heading), math.cos(math.atan2(dy, dx) - heading))))
+        rel = math.atan2(dy, dx) - heading
+        off = abs(math.degrees(math.atan2(math.sin(rel), math.cos(rel))))
         if off <= params.max_station_angle_deg and (best is None or off < best.angle_off_deg):
             best = PointingTarget(kind="station", x=st.x, y=st.y, station=st.name, angle_off_deg=off)
     if best is not None and (params.prefer_station or floor.kind == "none"):
@@ -577,7 +584,8 @@ class Held:
     held_s: float  # [s]
     frames: int
     confidence: float  # mean per-frame confidence over the hold
-    payloads: list = field(default_factory=list)  # per-frame extras (targets, positions) of the last frames, oldest first
+    # per-frame extras (targets, positions) of the last frames, oldest first
+    payloads: list = field(default_factory=list)
     first: bool = True  # True on the first emission of this hold
 
 

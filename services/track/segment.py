@@ -68,7 +68,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from shared.geometry import CORNER_RATE_RAD_S
+from shared.equations import CORNER_RATE_RAD_S
 from shared.messages import GestureTrace
 
 

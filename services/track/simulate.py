@@ -28,7 +28,7 @@ import numpy as np
 
 from services.track.depth import D435Noise, d435_depth_rms_m
 from shared.camera import camera_origin, optical_axes
-from shared.geometry import ALIGN_RATE_RAD_S, CORNER_RATE_RAD_S, SIDE_M
+from shared.equations import ALIGN_RATE_RAD_S, CORNER_RATE_RAD_S, SIDE_M
 from shared.messages import CameraInfo
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from services.dance.controller import DanceController, DanceParams, plan_shape
 from services.decode.decoder import fit_triangle
-from shared import geometry
+from shared import equations
 from shared.args import ArgumentParser
 
 
@@ -52,13 +52,13 @@ def run(control_hz: float, seed: int, params: DanceParams | None = None, out=sys
                 path.append((world.time, c * (x - ox) + s * (y - oy), -s * (x - ox) + c * (y - oy)))
             p = np.array(path)
             fit = fit_triangle(p[:, 0], p[:, 1], p[:, 2])
-            e_theta.append(float(geometry.angle_errors_deg(fit.theta_rad, math.radians(th))))
-            e_t.append(t2 - t1 - float(geometry.triangle_duration_s(v)))
+            e_theta.append(float(equations.angle_errors_deg(fit.theta_rad, math.radians(th))))
+            e_t.append(t2 - t1 - float(equations.triangle_duration_s(v)))
             out.write(f"v {v:.2f} theta {th:5d} deg: drawn - intended {e_theta[-1]:+6.2f} deg, "
                       f"T - eq.1 {e_t[-1]:+.3f} s, side {fit.side_m:.3f} m\n")
-    out.write(f"RMS: drawn theta error {geometry.rmse(e_theta):.3f} deg, T error {geometry.rmse(e_t):.3f} s "
+    out.write(f"RMS: drawn theta error {equations.rmse(e_theta):.3f} deg, T error {equations.rmse(e_t):.3f} s "
               f"(control {control_hz:g} Hz)\n")
-    return geometry.rmse(e_theta), geometry.rmse(e_t)
+    return equations.rmse(e_theta), equations.rmse(e_t)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -31,7 +31,7 @@ Errors (direction cases): ``e_theta`` = decoded θ − intended θ, wrapped,
 degrees; ``e_r`` = decoded r − intended r [m]; ``e_d`` = distance between
 decoded and intended map goals [m]. Each is summarised as the true RMSE
 sqrt(mean e²) and in the form printed in the paper's eqs. 10-11,
-(1/N)·sqrt(Σe²) (:func:`shared.geometry.paper_form_error`), each labelled.
+(1/N)·sqrt(Σe²) (:func:`shared.equations.paper_form_error`), each labelled.
 
 Cases
 -----

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from shared import geometry
+from shared import equations
 from shared.gesture_code import GestureCode
 from shared.vocabulary import SHAPES  # the shapes scored (grid.SHAPES)
 
@@ -22,7 +22,8 @@ DIRECTIONS_DEG = tuple(float(d) for d in np.linspace(-150.0, 150.0, 16))  # 20°
 #: Development directions: even multiples of 20 deg, none of them in DIRECTIONS_DEG (odd multiples of 10 deg).
 DEV_DIRECTIONS_DEG = tuple(float(d) for d in np.linspace(-140.0, 140.0, 8))
 #: grid name -> (seed, directions [deg]). Defaults are chosen on "development" and reported on "report".
-SPLITS: dict[str, tuple[int, tuple[float, ...]]] = {"report": (0, DIRECTIONS_DEG), "development": (1, DEV_DIRECTIONS_DEG)}
+SPLITS: dict[str, tuple[int, tuple[float, ...]]] = {"report": (0, DIRECTIONS_DEG),
+                                                    "development": (1, DEV_DIRECTIONS_DEG)}
 #: direction/distance estimators scored: the paper's eqs. 8-9 + segmenter T (the decoder's default), the triangle
 #: fit, and a candidate
 ESTIMATORS = ("fit", "paper", "vertices")
@@ -139,5 +140,5 @@ def _control_hz(params: EvalParams) -> float:
 
 def intended(case: Case, code: GestureCode) -> tuple[float, float]:
     """Intended (r [m], θ [rad]) of a direction case: r = code.decode(T(v)) so the messenger drives at v."""
-    t = float(geometry.triangle_duration_s(case.speed_m_s))
+    t = float(equations.triangle_duration_s(case.speed_m_s))
     return code.decode(t), math.radians(case.theta_deg)

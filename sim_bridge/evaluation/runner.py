@@ -9,7 +9,7 @@ import sys
 import time
 from typing import Any
 
-from shared import geometry
+from shared import equations
 
 from .grid import Case, EvalParams
 from .trial import _make_detector, run_case
@@ -50,7 +50,7 @@ def run_cases(cases: list[Case], params: EvalParams, workers: int = 1, progress:
         _progress(0, len(cases), t0, label)
     jobs = [(c, params_for(c, params, shape_rate_hz)) for c in cases]
     # longest first, so the pool does not end on one straggler
-    order = sorted(range(len(cases)), key=lambda i: -float(geometry.triangle_duration_s(cases[i].speed_m_s)))
+    order = sorted(range(len(cases)), key=lambda i: -float(equations.triangle_duration_s(cases[i].speed_m_s)))
     if workers <= 1:
         detector = _make_detector(params)
         for n, i in enumerate(order, 1):

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from shared import geometry
+from shared import equations
 
 from .grid import DEFAULT_ESTIMATOR, ESTIMATOR_TEXT, ESTIMATORS, PAPER_TABLE2, SHAPES, TARGETS, EvalParams
 
@@ -17,8 +17,8 @@ def _errors_block(errors: list[dict[str, float]]) -> tuple[dict[str, float], dic
     rm, pf = {}, {}
     for key in ("theta_deg", "r_m", "d_m"):
         e = np.array([er[key] for er in errors], dtype=float)
-        rm[key] = geometry.rmse(e)
-        pf[key] = geometry.paper_form_error(e)
+        rm[key] = equations.rmse(e)
+        pf[key] = equations.paper_form_error(e)
     return rm, pf
 
 
@@ -57,14 +57,14 @@ def summarize(records: list[dict[str, Any]], noise: str, estimator: str = DEFAUL
     # diagnostics: how much of e_theta the messenger drew (odometry) vs the observation
     drawn = [(r["drawn_theta_deg"], r) for r in directions if "drawn_theta_deg" in r and f"decoded_{estimator}" in r]
     if drawn:
-        draw_err = [float(geometry.wrap_deg(d - r["theta_deg"])) for d, r in drawn]
-        obs_err = [float(geometry.wrap_deg(r[f"decoded_{estimator}"]["theta_deg"] - d)) for d, r in drawn]
+        draw_err = [float(equations.wrap_deg(d - r["theta_deg"])) for d, r in drawn]
+        obs_err = [float(equations.wrap_deg(r[f"decoded_{estimator}"]["theta_deg"] - d)) for d, r in drawn]
         t_err = [r[f"decoded_{estimator}"]["T_s"] - r["true_T_s"] for _, r in drawn]
-        out["diagnostics"] = {"theta_drawn_vs_intended_rmse_deg": geometry.rmse(draw_err),
-                              "theta_decoded_vs_drawn_rmse_deg": geometry.rmse(obs_err),
-                              "T_decoded_vs_true_rmse_s": geometry.rmse(t_err),
-                              "true_T_vs_eq1_rmse_s": geometry.rmse(
-                                  [r["true_T_s"] - float(geometry.triangle_duration_s(r["speed_m_s"]))
+        out["diagnostics"] = {"theta_drawn_vs_intended_rmse_deg": equations.rmse(draw_err),
+                              "theta_decoded_vs_drawn_rmse_deg": equations.rmse(obs_err),
+                              "T_decoded_vs_true_rmse_s": equations.rmse(t_err),
+                              "true_T_vs_eq1_rmse_s": equations.rmse(
+                                  [r["true_T_s"] - float(equations.triangle_duration_s(r["speed_m_s"]))
                                    for _, r in drawn])}
     triangles = [r for r in directions]
     out["direction_cases_classified_triangle"] = {

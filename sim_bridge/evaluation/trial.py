@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from shared import geometry
+from shared import equations
 from shared.gesture_code import GestureCode
 
 from .grid import ESTIMATORS, OBSERVER_POSE, Case, EvalParams, intended, scenario_for
@@ -156,20 +156,20 @@ def run_case(case: Case, params: EvalParams, detector=None) -> dict[str, Any]:
                 except DecodeError as exc:
                     record["decode_vertices_error"] = str(exc)
                 else:
-                    gxv, gyv = geometry.polar_to_map(fit["r_m"], th, trace.observer_x, trace.observer_y,
+                    gxv, gyv = equations.polar_to_map(fit["r_m"], th, trace.observer_x, trace.observer_y,
                                                      trace.observer_yaw)
                     record["decoded_vertices"] = dict(fit, theta_deg=math.degrees(th), goal_x=gxv, goal_y=gyv)
     else:
         record["shape_robust"] = record["shape_paper"] = "unknown"
     if case.kind == "direction":
         r_int, th_int = intended(case, code)
-        gx, gy = geometry.polar_to_map(r_int, th_int, ox, oy, oyaw)
+        gx, gy = equations.polar_to_map(r_int, th_int, ox, oy, oyaw)
         record.update(intended_r_m=r_int, intended_goal_x=gx, intended_goal_y=gy)
         for name in ESTIMATORS:
             d = record.get(f"decoded_{name}")
             if d is not None:
                 record[f"errors_{name}"] = {
-                    "theta_deg": float(geometry.angle_errors_deg(math.radians(d["theta_deg"]), th_int)),
+                    "theta_deg": float(equations.angle_errors_deg(math.radians(d["theta_deg"]), th_int)),
                     "r_m": d["r_m"] - r_int,
                     "d_m": math.hypot(d["goal_x"] - gx, d["goal_y"] - gy),
                 }
