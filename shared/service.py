@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
 import logging
 import math
 import os
@@ -493,6 +494,55 @@ def install_stop_handlers(stop: Callable[[], None]) -> None:
 
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, handler)
+
+
+@contextlib.contextmanager
+def _environment(overrides: dict[str, str]):
+    """Set environment variables for the duration of a ``with`` block (a service's compose environment)."""
+    saved = {k: os.environ.get(k) for k in overrides}
+    os.environ.update({k: str(v) for k, v in overrides.items()})
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def build_in_process(build_parser: Callable[[], argparse.ArgumentParser],
+                     build: Callable[[Transport, argparse.Namespace], Service], argv: Iterable[str],
+                     transport: Transport, environ: dict[str, str] | None = None) -> Service:
+    """Build a service as its process would (its own parser and factory), on a transport of this process.
+
+    ``environ`` is laid over the environment while the command line is parsed and the service built (the
+    parsers take their defaults from ``WAGGLE_*`` variables, as under compose). A command line or config the
+    service rejects raises ValueError with the parser's reason, where the process would exit 2.
+
+    >>> bus = InProcessBus()
+    >>> parser = lambda: service_parser("x", "test")
+    >>> svc = build_in_process(parser, lambda t, a: Service(t, a.robot, "x"), ["--robot", "r1"], bus.transport())
+    >>> svc.robot, svc.name
+    ('r1', 'x')
+    >>> build_in_process(parser, lambda t, a: None, ["--robot", "R!"], bus.transport())
+    Traceback (most recent call last):
+    ...
+    ValueError: robot id 'R!' must match ^[a-z][a-z0-9_-]{0,31}$
+    """
+    argv = list(argv)
+    with _environment(environ or {}):
+        parser = build_parser()
+
+        def error(message: str):
+            raise ValueError(f"{parser.prog}: {message}")
+
+        parser.error = error  # one line instead of usage text and SystemExit
+        args = parser.parse_args(argv)
+        if not args.robot:
+            raise ValueError(f"{parser.prog}: --robot (or env WAGGLE_ROBOT) is required")
+        keys.validate_robot_id(args.robot)
+        return build(transport, args)
 
 
 def run_service(argv: Iterable[str] | None, parser: argparse.ArgumentParser,

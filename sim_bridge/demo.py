@@ -53,11 +53,9 @@ from shared.args import ArgumentParser
 from sim_bridge.mission.judge import Judge
 from sim_bridge.mission.phases import DemoError, MissionRunner
 from sim_bridge.mission.report import build_report, write_judged_views
-from sim_bridge.mission.scenario import DEFAULT_SCENARIO, load_mission, prepare_scenario, write_robot_config
+from sim_bridge.mission.scenario import DEFAULT_SCENARIO, load_mission, prepare_scenario
+from sim_bridge.mission.stacks import robot_specs, stack_names
 from sim_bridge.mission.walks import pointing_arm_offset
-
-PACKAGE_SERVICES = ("pose", "detect", "track", "classify", "decode", "plan")
-MESSENGER_SERVICES = ("pose", "detect", "track", "dance", "plan")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -143,15 +141,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.seed is not None:
         env["WAGGLE_SEED"] = str(args.seed)
     specs = {"sim": list(load_stack(None, profile="sim", environ=env).services)}
-    stacks = {mission.package: PACKAGE_SERVICES, mission.messenger: MESSENGER_SERVICES}
-    config_dir = out_dir / "config"
-    config_dir.mkdir(exist_ok=True)
-    for robot, names in stacks.items():
-        x, y, yaw = starts[robot]
-        config = write_robot_config(config_dir / f"{robot}.yaml", data, stations, (x, y, yaw))
-        robot_env = {**env, "WAGGLE_CONNECT": endpoints[robot], "WAGGLE_POSE": f"{x},{y},{yaw}",
-                     "WAGGLE_CONFIG": str(config.resolve())}
-        specs[robot] = list(load_stack(None, robot=robot, names=names, environ=robot_env).services)
+    stacks = stack_names(mission)
+    specs.update(robot_specs(mission, data, starts, stations, out_dir / "config", env, endpoints))
     print(f"waggle demo: scenario {source.name}, map {map_arg}, rate {args.rate}x, "
           f"{sum(len(v) for v in specs.values())} processes, logs in {out_dir / 'logs'}/<robot>/", flush=True)
 
@@ -169,23 +160,7 @@ def main(argv: list[str] | None = None) -> int:
         runner = MissionRunner(judge, mission, static, wall_start + args.wall_timeout,
                                check_processes=lambda: step_supervisors(supervisors))
         runner.arm_offset_rad = arm_offset
-        runner.run_phase("startup", lambda: runner.startup(stacks, timeout_wall_s=90.0))
-        runner.run_phase("point", runner.point)
-        judge.watch_everything(True)  # both stacks at their busiest: drawing, tracking, classifying
-        runner.run_phase("triangle", runner.triangle)
-        runner.run_phase("decode", runner.decode_goal)
-        judge.watch_everything(False)
-        runner.run_phase("go_to_goal", runner.go_to_goal)
-        runner.run_phase("circle", lambda: runner.order("circle", "follow_messenger", "follow_messenger", "circle",
-                                                        "following_messenger"))
-        runner.run_phase("follow_messenger", runner.follow_messenger)
-        runner.run_phase("square", lambda: runner.order("square", "follow_me", "follow_me", "square",
-                                                        "following_human"))
-        judge.watch_everything(True)
-        runner.run_phase("follow_human", runner.follow_human)
-        runner.run_phase("stop", runner.stop)
-        judge.watch_everything(False)
-        runner.run_phase("isolation", runner.isolation)
+        runner.run_all(stacks, startup_timeout_wall_s=90.0)
     except DemoError as exc:
         failure = exc
     except KeyboardInterrupt:

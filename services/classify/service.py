@@ -92,15 +92,21 @@ def _file_main(argv: list[str]) -> int:
     return 0
 
 
-def _service_main(argv: list[str]) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The service's flags (``waggle classify --robot ID``)."""
     parser = service_parser(NAME, "classify gesture traces into triangle / square / circle / unknown")
     parser.add_argument("--method", choices=METHODS, default="robust", help="classifier (default robust)")
     parser.add_argument("--classifier-config", default=None, help="classifier config (default: the shipped one)")
+    return parser
 
-    def factory(transport: Transport, args: argparse.Namespace) -> ClassifyService:
-        return ClassifyService(transport, args.robot, load_config(args.classifier_config), args.method, args.worker)
 
-    return run_service(argv, parser, factory)
+def build(transport: Transport, args: argparse.Namespace) -> ClassifyService:
+    """The service for parsed flags (``waggle classify`` runs it over zenoh, ``waggle trials`` in-process)."""
+    return ClassifyService(transport, args.robot, load_config(args.classifier_config), args.method, args.worker)
+
+
+def _service_main(argv: list[str]) -> int:
+    return run_service(argv, build_parser(), build)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -212,7 +212,7 @@ def _config_origin(path: str | None) -> tuple[float, float, float] | None:
         raise ValueError(f"{path}: dance.odom_origin: {exc}") from None
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     """``waggle dance --robot ID [--no-approach] [--odom-origin X,Y,YAW] [--target-label L] [--standoff M]``."""
     parser = service_parser(NAME, "the messenger: approach the package robot and draw gesture shapes")
     parser.add_argument("--no-approach", action="store_true", help="skip the approach (already facing it)")
@@ -220,16 +220,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--target-label", default="package_robot", help="detection label of the package robot")
     parser.add_argument("--standoff", type=float, default=GestureApproachParams().standoff_m,
                         help="approach distance [m]")
+    return parser
 
-    def factory(transport: Transport, args: argparse.Namespace) -> DanceService:
-        if not 0.5 <= args.standoff <= 10.0:
-            raise ValueError("--standoff must be in [0.5, 10] m")
-        origin = args.odom_origin or _config_origin(args.config) or (0.0, 0.0, 0.0)
-        settings = DanceServiceParams(target_label=args.target_label, approach=not args.no_approach, odom_origin=origin)
-        return DanceService(transport, args.robot, load_gesture_code(args.config), settings,
-                            approach=GestureApproachParams(standoff_m=args.standoff), worker=args.worker)
 
-    return run_service(argv, parser, factory)
+def build(transport: Transport, args: argparse.Namespace) -> DanceService:
+    """The service for parsed flags (``waggle dance`` runs it over zenoh, ``waggle trials`` in-process)."""
+    if not 0.5 <= args.standoff <= 10.0:
+        raise ValueError("--standoff must be in [0.5, 10] m")
+    origin = args.odom_origin or _config_origin(args.config) or (0.0, 0.0, 0.0)
+    settings = DanceServiceParams(target_label=args.target_label, approach=not args.no_approach, odom_origin=origin)
+    return DanceService(transport, args.robot, load_gesture_code(args.config), settings,
+                        approach=GestureApproachParams(standoff_m=args.standoff), worker=args.worker)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_service(argv, build_parser(), build)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -72,7 +72,7 @@ class DecodeService(Service):
             self.handle(msg)
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     """``waggle decode --robot ID [--theta-method paper|fit] [--duration-method segment|motion] ...``."""
     parser = service_parser(NAME, "decode triangle gestures into map goals")
     defaults = DecodeParams()
@@ -81,15 +81,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration-method", choices=DURATION_METHODS, default=defaults.duration_method,
                         help=f"duration estimator (default {defaults.duration_method})")
     parser.add_argument("--min-confidence", type=float, default=0.7, help="least classifier confidence (default 0.7)")
+    return parser
 
-    def factory(transport: Transport, args: argparse.Namespace) -> DecodeService:
-        if not 0.0 <= args.min_confidence <= 1.0:
-            raise ValueError("--min-confidence must be in [0, 1]")
-        code = load_gesture_code(args.config)
-        params = DecodeParams(theta_method=args.theta_method, duration_method=args.duration_method)
-        return DecodeService(transport, args.robot, code, params, args.min_confidence, args.worker)
 
-    return run_service(argv, parser, factory)
+def build(transport: Transport, args: argparse.Namespace) -> DecodeService:
+    """The service for parsed flags (``waggle decode`` runs it over zenoh, ``waggle trials`` in-process)."""
+    if not 0.0 <= args.min_confidence <= 1.0:
+        raise ValueError("--min-confidence must be in [0, 1]")
+    code = load_gesture_code(args.config)
+    params = DecodeParams(theta_method=args.theta_method, duration_method=args.duration_method)
+    return DecodeService(transport, args.robot, code, params, args.min_confidence, args.worker)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_service(argv, build_parser(), build)
 
 
 if __name__ == "__main__":  # pragma: no cover

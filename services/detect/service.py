@@ -170,12 +170,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    def factory(transport: Transport, args: argparse.Namespace) -> DetectService:
-        try:
-            detector, error = detector_from_args(args), ""
-        except ModelLoadError as exc:
-            detector, error = None, str(exc)
-        return DetectService(transport, args.robot, detector, worker=args.worker, load_error=error)
+def build(transport: Transport, args: argparse.Namespace) -> DetectService:
+    """The service for parsed flags (``waggle detect`` runs it over zenoh, ``waggle trials`` in-process)."""
+    try:
+        detector, error = detector_from_args(args), ""
+    except ModelLoadError as exc:
+        detector, error = None, str(exc)
+    return DetectService(transport, args.robot, detector, worker=args.worker, load_error=error)
 
-    return run_service(argv, build_parser(), factory)
+
+def main(argv: list[str] | None = None) -> int:
+    return run_service(argv, build_parser(), build)

@@ -227,28 +227,39 @@ def plan_config(path: str | None) -> dict:
     return out
 
 
-def _service_main(argv: list[str]) -> int:
-    parser = _service_parser()
-    args, _ = parser.parse_known_args(argv)
+def _settings(args: argparse.Namespace) -> tuple[OccupancyMap | None, BehaviourParams]:
+    """The map and behaviour parameters from the flags and the robot config; ValueError naming the bad one."""
     try:
         start = parse_pose(args.pose)
         if not (math.isfinite(args.rate) and 1.0 <= args.rate <= 100.0):
             raise CliError(f"--rate {args.rate}: expected Hz in [1, 100]")
         occupancy = load_any_map(args.map) if args.map else None
     except (CliError, MapError) as exc:
-        print(f"waggle plan: {exc}", file=sys.stderr)
-        return 2
+        raise ValueError(str(exc)) from None
+    return occupancy, BehaviourParams(nav=NavParams(), start_pose=start, **plan_config(args.config))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The service's flags (``waggle plan --robot ID``; the one-shot planner has its own, services.plan.cli)."""
+    return _service_parser()
+
+
+def build(transport: Transport, args: argparse.Namespace) -> PlanService:
+    """The service for parsed flags (``waggle plan`` runs it over zenoh, ``waggle trials`` in-process)."""
+    occupancy, params = _settings(args)
+    role = args.role or default_role(args.robot)
+    return PlanService(transport, args.robot, occupancy, params, rate_hz=args.rate, worker=args.worker, role=role)
+
+
+def _service_main(argv: list[str]) -> int:
+    parser = _service_parser()
+    args, _ = parser.parse_known_args(argv)
     try:
-        params = BehaviourParams(nav=NavParams(), start_pose=start, **plan_config(args.config))
+        _settings(args)  # before any zenoh session opens: a bad flag, map or config is one line and exit 2
     except ValueError as exc:
         print(f"waggle plan: {exc}", file=sys.stderr)
         return 2
-
-    def factory(transport: Transport, ns: argparse.Namespace) -> PlanService:
-        role = ns.role or default_role(ns.robot)
-        return PlanService(transport, ns.robot, occupancy, params, rate_hz=args.rate, worker=ns.worker, role=role)
-
-    return run_service(argv, parser, factory)
+    return run_service(argv, parser, build)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -204,33 +204,40 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _settings(args: argparse.Namespace) -> tuple[tuple[float, float, float], list, ReaderParams]:
+    """Start pose, stations and reader parameters from the flags; ValueError/OSError naming the bad one."""
+    start = parse_pose(args.pose)
+    stations = [parse_station(s) for s in args.station]
+    stations_file = args.stations or args.config
+    if stations_file:
+        stations += load_stations(stations_file)
+    if not (math.isfinite(args.hold) and 0.0 < args.hold <= 10.0):
+        raise ValueError(f"--hold {args.hold}: expected seconds in (0, 10]")
+    if args.backend == "mediapipe" and not mediapipe_available():
+        raise ValueError(f"--backend mediapipe needs the 'human' extra: {INSTALL_HINT}")
+    params = ReaderParams()
+    params = ReaderParams(classifier=params.classifier, pointing=params.pointing, body=params.body,
+                          debounce=type(params.debounce)(hold_s=args.hold))
+    return start, stations, params
+
+
+def build(transport: Transport, args: argparse.Namespace) -> PoseService:
+    """The service for parsed flags (``waggle pose`` runs it over zenoh, ``waggle trials`` in-process)."""
+    start, stations, params = _settings(args)
+    return PoseService(transport, args.robot, args.backend, start_pose=start, stations=stations, params=params,
+                       worker=args.worker)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, _ = parser.parse_known_args(argv)
     # Check what run_service cannot: our own flags, before any zenoh session opens.
     try:
-        start = parse_pose(args.pose)
-        stations = [parse_station(s) for s in args.station]
-        stations_file = args.stations or args.config
-        if stations_file:
-            stations += load_stations(stations_file)
-        if not (math.isfinite(args.hold) and 0.0 < args.hold <= 10.0):
-            raise ValueError(f"--hold {args.hold}: expected seconds in (0, 10]")
+        _settings(args)
     except (ValueError, OSError) as exc:
         print(f"waggle pose: {exc}", file=sys.stderr)
         return 2
-    if args.backend == "mediapipe" and not mediapipe_available():
-        print(f"waggle pose: --backend mediapipe needs the 'human' extra: {INSTALL_HINT}", file=sys.stderr)
-        return 2
-    params = ReaderParams()
-    params = ReaderParams(classifier=params.classifier, pointing=params.pointing, body=params.body,
-                          debounce=type(params.debounce)(hold_s=args.hold))
-
-    def factory(transport: Transport, ns: argparse.Namespace) -> PoseService:
-        return PoseService(transport, ns.robot, ns.backend, start_pose=start, stations=stations, params=params,
-                           worker=ns.worker)
-
-    return run_service(argv, parser, factory)
+    return run_service(argv, parser, build)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -23,7 +23,6 @@ rejects, logged rate-limited, and yields no measurement.
 from __future__ import annotations
 
 import argparse
-import time
 
 from services.track.depth import METHODS, DepthParams
 from services.track.pipeline import TrackParams, TrackPipeline
@@ -56,9 +55,12 @@ class TrackService(Service):
         for image in self.depth_in.drain():
             self.pipeline.on_depth(image)
         results = []
+        # The reorder wait (a detection waiting for its depth frame) runs on sim time, as in waggle eval, so that
+        # a run in lock-step with the simulator is deterministic and the wait means the same at any sim rate.
+        now = self.now()
         for det in self.detections.drain():
-            results += self.pipeline.on_detections(det, time.monotonic())
-        results += self.pipeline.poll(time.monotonic())
+            results += self.pipeline.on_detections(det, now)
+        results += self.pipeline.poll(now)
         for res in results:
             self.processed += 1
             if res.estimate is not None:
@@ -88,10 +90,10 @@ def params_from_args(args: argparse.Namespace) -> TrackParams:
                        odom_to_map=args.pose)
 
 
+def build(transport: Transport, args: argparse.Namespace) -> TrackService:
+    """The service for parsed flags (``waggle track`` runs it over zenoh, ``waggle trials`` in-process)."""
+    return TrackService(transport, args.robot, params_from_args(args), worker=args.worker)
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-
-    def factory(transport: Transport, args: argparse.Namespace) -> TrackService:
-        return TrackService(transport, args.robot, params_from_args(args), worker=args.worker)
-
-    return run_service(argv, parser, factory)
+    return run_service(argv, build_parser(), build)

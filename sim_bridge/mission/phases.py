@@ -68,6 +68,7 @@ class MissionRunner:
     def __init__(self, judge: Judge, mission: Mission, static, wall_deadline: float,
                  check_processes: Callable[[], str | None], pump: Callable[[], None] | None = None) -> None:
         self.pump = pump or (lambda: time.sleep(0.05))
+        self.say: Callable[[str], None] = lambda line: print(line, flush=True)  # one line per phase
         self.judge = judge
         self.m = mission
         self.static = static
@@ -122,7 +123,7 @@ class MissionRunner:
         t = self.judge.now()
         beliefs = (f"[{self.m.package}: {self.judge.state(self.m.package)} | "
                    f"{self.m.messenger}: {self.judge.state(self.m.messenger)}]")
-        print(f"[sim {t:7.1f} s] {'ok  ' if ok else 'FAIL'} {name:<17} {detail}  {beliefs}", flush=True)
+        self.say(f"[sim {t:7.1f} s] {'ok  ' if ok else 'FAIL'} {name:<17} {detail}  {beliefs}")
 
     # helpers ------------------------------------------------------------------------
     def where(self) -> str:
@@ -205,6 +206,27 @@ class MissionRunner:
         x, y = walk.route[-1]
         self._walk(phase, x, y, heading_rad=walk.heading_rad)
         self.hold(1.0)
+
+    def run_all(self, stacks: dict[str, tuple[str, ...]], startup_timeout_wall_s: float = 90.0) -> None:
+        """Every phase in order (the module docstring); raises DemoError at the first that fails."""
+        self.run_phase("startup", lambda: self.startup(stacks, timeout_wall_s=startup_timeout_wall_s))
+        self.run_phase("point", self.point)
+        self.judge.watch_everything(True)  # both stacks at their busiest: drawing, tracking, classifying
+        self.run_phase("triangle", self.triangle)
+        self.run_phase("decode", self.decode_goal)
+        self.judge.watch_everything(False)
+        self.run_phase("go_to_goal", self.go_to_goal)
+        self.run_phase("circle", lambda: self.order("circle", "follow_messenger", "follow_messenger", "circle",
+                                                    "following_messenger"))
+        self.run_phase("follow_messenger", self.follow_messenger)
+        self.run_phase("square", lambda: self.order("square", "follow_me", "follow_me", "square",
+                                                    "following_human"))
+        self.judge.watch_everything(True)
+        self.run_phase("follow_human", self.follow_human)
+        self.run_phase("stop", self.stop)
+        self.judge.watch_everything(False)
+        if self.judge.sessions:  # in-process buses are one per domain: there is nothing to breach
+            self.run_phase("isolation", self.isolation)
 
     # the phases --------------------------------------------------------------------
     def startup(self, services: dict[str, tuple[str, ...]], timeout_wall_s: float) -> str:
