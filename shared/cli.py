@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("sim_bridge.cli", "run the pymunk simulator bridge for a scenario"),
     "up": ("shared.supervisor.cli", "run a robot's services as supervised local processes"),
     "demo": ("sim_bridge.demo", "run the whole simulated mission end to end (the main job)"),
+    "trials": ("sim_bridge.trials.cli", "random missions on any map, judged as the demo is"),
     "eval": ("sim_bridge.evaluation.cli", "reproduce and beat the paper's experiment (Table 2)"),
     "detector": ("sim_bridge.detector", "train / evaluate / export the builtin detector"),
     "bench": ("shared.bench", "run the speed benchmarks and print their figures"),

@@ -122,6 +122,13 @@ def trials_section(path: Path, doc: dict) -> list[str]:
            "| phase | ok | failed |", "|---|---|---|"]
     for phase, tally in doc.get("by_phase", {}).items():
         out.append(f"| {phase} | {tally['ok']} | {tally['failed']} |")
+    stop = doc.get("stop")
+    if stop:
+        out += ["", f"The stop, timed from the robots' own stamps, over the {stop['robots_that_saw_it']} robots that "
+                f"saw it: debounced command {stop['command_s']['p50']:.2f} s after her arms reached the pose (p50; "
+                f"max {stop['command_s']['max']:.2f} s; target 0.5 s), zero commanded speed "
+                f"{stop['zero_s']['p50']:.2f} s after the command (max {stop['zero_s']['max']:.2f} s; target 0.1 s); "
+                f"both met by {stop['met']}."]
     if doc.get("failures"):
         out += ["", "Failures: " + "; ".join(f"seed {f['seed']} in {f['phase']}: {f['reason']}"
                                                for f in doc["failures"]) + "."]

@@ -210,19 +210,26 @@ class MissionRunner:
     def run_all(self, stacks: dict[str, tuple[str, ...]], startup_timeout_wall_s: float = 90.0) -> None:
         """Every phase in order (the module docstring); raises DemoError at the first that fails."""
         self.run_phase("startup", lambda: self.startup(stacks, timeout_wall_s=startup_timeout_wall_s))
-        self.run_phase("point", self.point)
-        self.judge.watch_everything(True)  # both stacks at their busiest: drawing, tracking, classifying
-        self.run_phase("triangle", self.triangle)
-        self.run_phase("decode", self.decode_goal)
-        self.judge.watch_everything(False)
-        self.run_phase("go_to_goal", self.go_to_goal)
-        self.run_phase("circle", lambda: self.order("circle", "follow_messenger", "follow_messenger", "circle",
-                                                    "following_messenger"))
-        self.run_phase("follow_messenger", self.follow_messenger)
-        self.run_phase("square", lambda: self.order("square", "follow_me", "follow_me", "square",
-                                                    "following_human"))
+        for i, command in enumerate(self.m.order):  # the human's commands, in the mission's order
+            if command == "go_to":
+                # at the start she stands before the messenger; later she first walks back into its view
+                self.run_phase("point", lambda first=(i == 0): self.point(walk=not first))
+                self.judge.watch_everything(True)  # both stacks at their busiest: drawing, tracking, classifying
+                self.run_phase("triangle", self.triangle)
+                self.run_phase("decode", self.decode_goal)
+                self.judge.watch_everything(False)
+                self.run_phase("go_to_goal", self.go_to_goal)
+            elif command == "follow_messenger":
+                self.run_phase("circle", lambda: self.order("circle", "follow_messenger", "follow_messenger",
+                                                            "circle", "following_messenger"))
+                self.run_phase("follow_messenger", self.follow_messenger)
+            else:
+                self.run_phase("square", lambda: self.order("square", "follow_me", "follow_me", "square",
+                                                            "following_human"))
+                self.judge.watch_everything(True)
+                self.run_phase("follow_human", self.follow_human)
+                self.judge.watch_everything(False)
         self.judge.watch_everything(True)
-        self.run_phase("follow_human", self.follow_human)
         self.run_phase("stop", self.stop)
         self.judge.watch_everything(False)
         if self.judge.sessions:  # in-process buses are one per domain: there is nothing to breach
@@ -244,7 +251,9 @@ class MissionRunner:
                         "missing " + "; ".join(f"{r}: {', '.join(sorted(s))}" for r, s in missing.items() if s)
                         or "no truth poses")
 
-    def point(self) -> str:
+    def point(self, walk: bool = False) -> str:
+        if walk:
+            self.human_walks_in_front_of_messenger("point")
         # she turns so that her pointing arm aims at the destination, as a person would
         hx, hy, _ = self.judge.pose(self.m.human)
         aim = math.atan2(self.intended[1] - hy, self.intended[0] - hx)

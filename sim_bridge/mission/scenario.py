@@ -44,6 +44,12 @@ class Mission:
     stop_body: str = "stop_crossed"  # arms crossed: in view of the package robot's down-tilted camera at 3 m
     # besides stop, what the package robot takes from a human
     package_human_commands: list = field(default_factory=list)
+    # the human's commands to the messenger, in the order she gives them (each once); the stop comes last
+    order: list = field(default_factory=lambda: list(MISSION_COMMANDS))
+
+
+#: The commands a mission's human gives the messenger (the shapes' commands), in the demo's order.
+MISSION_COMMANDS = ("go_to", "follow_messenger", "follow_me")
 
 
 def load_mission(data: dict, stations: dict[str, tuple[float, float, float]]) -> Mission:
@@ -68,7 +74,12 @@ def load_mission(data: dict, stations: dict[str, tuple[float, float, float]]) ->
     for name, value in section.items():
         if not hasattr(mission, name):
             raise ValueError(f"scenario field 'mission.{name}': unknown (allowed: {', '.join(vars(mission))})")
-        if name in ("destination", "walk_to"):
+        if name == "order":
+            if not (isinstance(value, list) and sorted(value) == sorted(MISSION_COMMANDS)):
+                raise ValueError(f"scenario field 'mission.order': must list {', '.join(MISSION_COMMANDS)} "
+                                 "once each")
+            value = [str(v) for v in value]
+        elif name in ("destination", "walk_to"):
             if isinstance(value, str):
                 if value not in stations:
                     raise ValueError(f"scenario field 'mission.{name}': unknown station {value!r}")

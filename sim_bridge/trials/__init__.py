@@ -1,0 +1,1 @@
+"""``waggle trials``: random missions on any map (placement, runner, command line)."""

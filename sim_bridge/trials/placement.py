@@ -1,0 +1,188 @@
+"""Where a random mission puts everyone: places a real user could choose, drawn per seed on any map.
+
+The rules (not tuned to any seed; see :class:`PlacementParams` for the numbers):
+
+* the **package robot** stands anywhere with room to turn and follow (``package_clearance_m`` from walls),
+  at a random heading;
+* the **messenger** stands 3-6 m from it with a clear straight line between them (today's messenger reaches
+  the package robot along the line of sight and has no map), facing the human;
+* the **human** stands 2-6 m from the messenger, facing it, in its view and off the line between the robots;
+* the **destination** is one of the map's named stations (on a map without any: a free spot) that the package
+  robot can reach (A* on its own costmap), at a distance the gesture code can tell (``r_min`` to ``d_max`` of
+  the code) from where the triangle is drawn (the package robot's place), with no other station within
+  ``station_clear_deg`` of her aim (she points at places, and the pointing snaps to the station nearest her
+  ray), and such that pointing at it
+  with one arm (left or right, the one that turns her less) still leaves her facing the messenger within
+  ``max_turn_from_messenger_deg``;
+* the **order** of her three commands is a random permutation; the stop comes last.
+
+A draw that breaks a rule is drawn again (at most ``max_draws`` times); a map with no room raises
+:class:`PlacementError` saying which rule could not be met.
+
+Examples
+--------
+>>> import numpy as np
+>>> _angle_deg(np.pi / 2, -np.pi / 2)
+180.0
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim_bridge.mission import walks
+from sim_bridge.mission.scenario import MISSION_COMMANDS
+
+POINT_BODIES = ("point_left", "point_right")
+
+
+class PlacementError(ValueError):
+    """No placement met the rules within the allowed draws."""
+
+
+@dataclass(frozen=True)
+class PlacementParams:
+    """The placement rules' numbers (chosen from the robots' sizes and the paper's set-up, never per seed)."""
+
+    package_clearance_m: float = 0.8  # [m] from walls: a 0.35 m robot turning and following
+    messenger_clearance_m: float = 0.6  # [m]
+    human_clearance_m: float = 0.6  # [m]
+    messenger_distance_m: tuple[float, float] = (3.0, 6.0)  # [m] from the package robot
+    human_distance_m: tuple[float, float] = (2.0, 6.0)  # [m] from the messenger (issue: 2-6 m)
+    goal_clearance_m: float = 0.7  # [m] from walls
+    goal_margin_m: float = 0.3  # [m] inside the code's range at both ends
+    goal_away_from_people_m: float = 1.2  # [m] from the human and the messenger
+    station_clear_deg: float = 20.0  # [deg] no other station this near her aim (she points within 15 deg)
+    max_turn_from_messenger_deg: float = 60.0  # [deg] her front stays this near the messenger while pointing
+    facing_noise_deg: float = 10.0  # [deg] how exactly the messenger and the human face each other
+    max_draws: int = 4000
+
+
+def _angle_deg(a: float, b: float) -> float:
+    """|a - b| wrapped to [0, 180] [deg] (a, b in rad)."""
+    return abs(math.degrees(math.remainder(a - b, 2 * math.pi)))
+
+
+def _uniform_free(rng, static, clearance, clearance_m: float) -> tuple[float, float] | None:
+    for _ in range(200):
+        x = rng.uniform(static.x_min, static.x_max)
+        y = rng.uniform(static.y_min, static.y_max)
+        if walks.is_free(x, y, static, clearance, clearance_m=clearance_m):
+            return x, y
+    return None
+
+
+def _around(rng, centre, distance_range, static, clearance, clearance_m: float) -> tuple[float, float] | None:
+    d = rng.uniform(*distance_range)
+    b = rng.uniform(-math.pi, math.pi)
+    x, y = centre[0] + d * math.cos(b), centre[1] + d * math.sin(b)
+    return (x, y) if walks.is_free(x, y, static, clearance, clearance_m=clearance_m) else None
+
+
+def place_mission(rng: np.random.Generator, static, clearance: walks.Clearance, reachable, code,
+                  arm_offsets: dict[str, float], stations: dict[str, tuple[float, float, float]] | None = None,
+                  params: PlacementParams | None = None) -> dict:
+    """One random mission's places (see the module docstring).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The mission's own generator (seeded per mission).
+    static : sim_bridge.static.StaticWorld
+        The map as the simulator builds it (bounds and walls).
+    clearance : Clearance
+        Its wall-distance field (:func:`sim_bridge.mission.walks.clearance_field`).
+    reachable : callable
+        ``reachable((x0, y0), (x1, y1)) -> bool``: whether the package robot's planner finds a path.
+    code : shared.gesture_code.GestureCode
+        The robots' gesture code (the destination's distance range).
+    arm_offsets : dict
+        Pointing body -> where that arm aims relative to her heading [rad].
+    stations : dict, optional
+        The map's named stations (the destination must stand clear of them in her aim).
+    params : PlacementParams, optional
+
+    Returns
+    -------
+    dict
+        ``package``, ``messenger``, ``human`` (x [m], y [m], yaw [rad]), ``destination`` (x, y), ``point_body``,
+        ``walk_to`` (x, y), ``order`` (list of commands), ``station`` (the destination's station name, or None)
+        and ``draws`` (how many draws it took).
+    """
+    p = params or PlacementParams()
+    stations = dict(stations or {})
+    r_lo, r_hi = code.r_min_m + p.goal_margin_m, code.d_max_m - p.goal_margin_m
+    failures: dict[str, int] = {}
+
+    def fail(rule: str) -> None:
+        failures[rule] = failures.get(rule, 0) + 1
+
+    for draw in range(1, p.max_draws + 1):
+        pkg = _uniform_free(rng, static, clearance, p.package_clearance_m)
+        if pkg is None:
+            fail("package robot: no free spot")
+            continue
+        msg = _around(rng, pkg, p.messenger_distance_m, static, clearance, p.messenger_clearance_m)
+        if msg is None or not walks.clear_walk(pkg, msg, static, clearance):
+            fail("messenger: free and in a clear line from the package robot")
+            continue
+        hum = _around(rng, msg, p.human_distance_m, static, clearance, p.human_clearance_m)
+        if (hum is None or not walks.clear_walk(msg, hum, static, clearance)
+                or not walks.in_sight(msg, hum, pkg) or not walks.in_sight(pkg, msg, hum)):
+            fail("human: free, in the messenger's sight and off the robots' line")
+            continue
+        if stations:  # a map with named places: she sends the package to one of them
+            name = str(rng.choice(sorted(stations)))
+            goal = tuple(float(v) for v in stations[name][:2])
+            others = [s for n, s in stations.items() if n != name]
+            if not r_lo <= math.dist(goal, pkg) <= r_hi:
+                fail("destination: a station at a distance the code can tell")
+                continue
+        else:
+            r = rng.uniform(r_lo, r_hi)
+            b = rng.uniform(-math.pi, math.pi)
+            goal, others = (pkg[0] + r * math.cos(b), pkg[1] + r * math.sin(b)), []
+            if not walks.is_free(goal[0], goal[1], static, clearance, clearance_m=p.goal_clearance_m):
+                fail("destination: free")
+                continue
+        if min(math.dist(goal, hum), math.dist(goal, msg)) < p.goal_away_from_people_m:
+            fail("destination: away from the people")
+            continue
+        aim = math.atan2(goal[1] - hum[1], goal[0] - hum[0])
+        if any(_angle_deg(math.atan2(s[1] - hum[1], s[0] - hum[0]), aim) < p.station_clear_deg for s in others):
+            fail("destination: another station near her aim")
+            continue
+        to_messenger = math.atan2(msg[1] - hum[1], msg[0] - hum[0])
+        body = min(POINT_BODIES, key=lambda bd: _angle_deg(aim - arm_offsets[bd], to_messenger))
+        if _angle_deg(aim - arm_offsets[body], to_messenger) > p.max_turn_from_messenger_deg:
+            fail("destination: she cannot point at it and face the messenger")
+            continue
+        if not reachable(pkg, goal):
+            fail("destination: no path for the package robot")
+            continue
+        walk_to = None
+        for _ in range(20):
+            spot = _around(rng, hum, (2.5, 3.5), static, clearance, p.human_clearance_m)
+            if spot is not None and walks.clear_walk(hum, spot, static, clearance, robots=(pkg, msg)):
+                walk_to = spot
+                break
+        if walk_to is None:
+            fail("human: nowhere to walk on to be followed")
+            continue
+        noise = math.radians(p.facing_noise_deg)
+        return {
+            "package": (*pkg, rng.uniform(-math.pi, math.pi)),
+            "messenger": (*msg, math.atan2(hum[1] - msg[1], hum[0] - msg[0]) + rng.uniform(-noise, noise)),
+            "human": (*hum, to_messenger + rng.uniform(-noise, noise)),
+            "destination": goal,
+            "station": name if stations else None,
+            "point_body": body,
+            "walk_to": walk_to,
+            "order": [str(c) for c in rng.permutation(list(MISSION_COMMANDS))],
+            "draws": draw,
+        }
+    counts = ", ".join(f"{rule} {n}" for rule, n in sorted(failures.items(), key=lambda kv: -kv[1]))
+    raise PlacementError(f"no mission placed in {p.max_draws} draws; draws that failed each rule: {counts}")
