@@ -11,6 +11,7 @@ import pytest
 from services.pose import service as pose_service
 from services.pose.service import PoseService, load_stations, parse_pose, parse_station
 from services.pose.skeleton import human_landmarks
+from services.pose.vocabulary import DebounceParams
 from shared import keys
 from shared.camera import intrinsics_from_fov
 from shared.messages import HumanCommand, Image, Odometry, PoseLandmarks, decode, encode
@@ -59,7 +60,7 @@ def test_stop_pose_publishes_stop_with_position(rig):
     _feed(svc, pub, "stop", 0.8)
     assert [c.command for c in commands.items] == ["stop"]
     cmd = commands.items[0]
-    assert cmd.stamp == pytest.approx(0.5, abs=0.04) and cmd.human == "bob"
+    assert cmd.stamp == pytest.approx(DebounceParams().stop_hold_s, abs=0.04) and cmd.human == "bob"
     assert (cmd.human_x, cmd.human_y) == pytest.approx((6.0, 1.5), abs=0.05)  # map frame, via the start pose
     assert len(landmarks.items) == svc.processed == 25
     assert svc.rejects == {}
@@ -135,9 +136,9 @@ def test_wrong_landmark_count_is_rejected_and_counted(rig):
 
 def test_landmark_stamps_going_backwards_are_counted(rig):
     svc, pub, commands, _ = rig
-    _feed(svc, pub, "stop", 0.2, t0=5.0)
-    _feed(svc, pub, "stop", 0.2, t0=1.0)
-    assert svc.rejects["stamp went backwards"] == 7
+    _feed(svc, pub, "stop", 0.15, t0=5.0)  # shorter than the stop's hold: nothing may count
+    _feed(svc, pub, "stop", 0.15, t0=1.0)  # int(0.15 * 30) + 1 = 5 frames, every one older than the first batch
+    assert svc.rejects["stamp went backwards"] == 5
     assert commands.items == []
 
 

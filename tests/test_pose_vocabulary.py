@@ -122,8 +122,10 @@ def test_each_pose_gives_its_command(name, place):
     expected = all_poses()[name]
     assert first.command == expected.command
     assert first.package == expected.package
-    # it counted only after holding 0.5 s of stamps, never before
-    assert first.stamp - stream[0].stamp == pytest.approx(0.5, abs=1.5 / FPS)
+    # it counted only after holding 0.5 s of stamps (the stop: its own, shorter hold), never before
+    params = DebounceParams()
+    hold = params.stop_hold_s if expected.command == "stop" else params.hold_s
+    assert first.stamp - stream[0].stamp == pytest.approx(hold, abs=1.5 / FPS)
     assert 0.5 < first.confidence <= 1.0
     assert first.human == "alice"
     assert math.hypot(first.human_x - hx, first.human_y - hy) < 0.25, "human position off"
@@ -272,7 +274,7 @@ def test_go_to_without_geometry_is_not_issued():
 
 def test_debounce_needs_half_a_second_of_stamps():
     rng = np.random.default_rng(2)
-    stream, _ = _stream(POSES["stop"], PLACES[0], rng, seconds=2.0)
+    stream, _ = _stream(POSES["follow_me"], PLACES[0], rng, seconds=2.0)
     short = [lm for lm in stream if lm.stamp - stream[0].stamp < 0.48]
     assert _run(CommandReader(), short, PLACES[0][3]) == []
     cmds = _run(CommandReader(), stream, PLACES[0][3])
@@ -280,9 +282,19 @@ def test_debounce_needs_half_a_second_of_stamps():
     assert [round(c.stamp - stream[0].stamp, 1) for c in cmds] == [0.5, 1.5]
 
 
+def test_the_stop_counts_after_its_own_shorter_hold():
+    rng = np.random.default_rng(2)
+    stream, _ = _stream(POSES["stop"], PLACES[0], rng, seconds=2.0)
+    hold = DebounceParams().stop_hold_s
+    short = [lm for lm in stream if lm.stamp - stream[0].stamp < hold - 0.02]
+    assert _run(CommandReader(), short, PLACES[0][3]) == []
+    cmds = _run(CommandReader(), stream, PLACES[0][3])
+    assert [round(c.stamp - stream[0].stamp, 1) for c in cmds] == [round(hold, 1), round(hold + 1.0, 1)]
+
+
 def test_debounce_uses_stamps_not_the_wall_clock():
     # 2 s of stamps fed in a few milliseconds of wall time: it fires; 0.4 s fed slowly would not.
-    deb = Debouncer(DebounceParams(hold_s=0.5))
+    deb = Debouncer(DebounceParams(hold_s=0.5, stop_hold_s=None))
     fired = [deb.update(100.0 + 0.05 * i, "stop") for i in range(40)]
     assert sum(f is not None for f in fired) == 2  # t = 0.5 and the 1 s repeat
     assert fired[10] is not None and fired[10].held_s == pytest.approx(0.5) and fired[10].first
@@ -290,24 +302,24 @@ def test_debounce_uses_stamps_not_the_wall_clock():
 
 
 def test_debounce_resets_on_another_pose_a_gap_or_old_stamps():
-    deb = Debouncer(DebounceParams(hold_s=0.5, max_gap_s=0.3))
+    deb = Debouncer(DebounceParams(hold_s=0.5, stop_hold_s=None, max_gap_s=0.3))
     for t in (0.0, 0.1, 0.2, 0.3):
         assert deb.update(t, "stop") is None
     assert deb.update(0.35, "follow_me") is None  # another pose restarts
     for t in (0.6, 0.8, 1.0, 1.05):
         assert deb.update(t, "stop") is None  # at most 0.45 s held since 0.6, not yet
     assert deb.update(1.1, "stop") is not None
-    deb = Debouncer(DebounceParams(hold_s=0.5, max_gap_s=0.3))
+    deb = Debouncer(DebounceParams(hold_s=0.5, stop_hold_s=None, max_gap_s=0.3))
     assert deb.update(0.0, "stop") is None and deb.update(0.2, "stop") is None
     assert deb.update(0.6, "stop") is None  # 0.4 s silence > max_gap: restarts at 0.6
     assert deb.update(0.8, "stop") is None and deb.update(1.0, "stop") is None
     assert deb.update(1.1, "stop") is not None
     assert deb.update(0.5, "stop") is None and deb.out_of_order == 1
-    deb = Debouncer(DebounceParams(hold_s=0.5, max_dropout_s=0.2))
+    deb = Debouncer(DebounceParams(hold_s=0.5, stop_hold_s=None, max_dropout_s=0.2))
     assert deb.update(0.0, "stop") is None
     assert deb.update(0.1, "unknown") is None and deb.update(0.2, "unknown") is None  # brief dropout
     assert deb.update(0.5, "stop") is not None
-    deb = Debouncer(DebounceParams(hold_s=0.5, max_dropout_s=0.2))
+    deb = Debouncer(DebounceParams(hold_s=0.5, stop_hold_s=None, max_dropout_s=0.2))
     assert deb.update(0.0, "stop") is None
     assert deb.update(0.3, "unknown") is None  # a 0.3 s dropout breaks the hold
     assert deb.update(0.5, "stop") is None and deb.update(1.0, "stop") is not None

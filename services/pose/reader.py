@@ -15,9 +15,9 @@ Examples
 >>> reader = CommandReader()
 >>> out = [reader.update(human_landmarks("stop", 3.0, 0.0, math.pi, (0, 0, 0), info, stamp=0.1 * i),
 ...                      info, (0.0, 0.0, 0.0))[1] for i in range(7)]
->>> [o.command if o else None for o in out]
-[None, None, None, None, None, 'stop', None]
->>> round(out[5].human_x, 2), round(out[5].human_y, 2)
+>>> [o.command if o else None for o in out]  # the stop holds 0.2 s, other poses 0.5 s (DebounceParams)
+[None, None, 'stop', None, None, None, None]
+>>> round(out[2].human_x, 2), round(out[2].human_y, 2)
 (3.0, 0.0)
 """
 

@@ -569,6 +569,12 @@ class DebounceParams:
     """Settings of :class:`Debouncer`."""
 
     hold_s: float = 0.5  # [s] of stamps a label must hold before it counts
+    # [s] the same for the emergency stop, shorter: a robot must halt within 0.5 s of her arms reaching the pose
+    # (None: hold_s). Chosen on development seeds by python -m sim_bridge.checks.stop_hold: the longest of 0.2,
+    # 0.25, 0.3 and 0.5 s whose every latency stayed within 0.5 s, with no false stop in 90 transitions between
+    # the other poses (docs/pose/stop_hold_development.json); its figures on the report seeds are in
+    # docs/pose/stop_hold_report.json.
+    stop_hold_s: float | None = 0.2
     max_gap_s: float = 0.5  # [s] a longer silence between frames restarts the hold (the stream stalled)
     repeat_s: float = 1.0  # [s] while the pose is held, repeat the command this often (lost-message safety)
     max_dropout_s: float = 0.2  # [s] "unknown" frames (noise, brief occlusion) this short do not break a hold
@@ -601,7 +607,7 @@ class Debouncer:
 
     Examples
     --------
-    >>> deb = Debouncer(DebounceParams(hold_s=0.5))
+    >>> deb = Debouncer(DebounceParams(hold_s=0.5, stop_hold_s=None))  # the stop's own hold is shorter
     >>> [deb.update(t, "stop") is not None for t in (0.0, 0.2, 0.4, 0.5, 0.6)]
     [False, False, False, True, False]
     >>> deb.update(0.7, "neutral") is None, deb.update(0.8, "stop") is None
@@ -651,7 +657,9 @@ class Debouncer:
         self.confidences.append(float(confidence))
         self.payloads.append(payload)
         held = stamp - self.since
-        if label in self.quiet or held < self.params.hold_s - 1e-9:
+        stop_hold = self.params.stop_hold_s
+        need = stop_hold if label == "stop" and stop_hold is not None else self.params.hold_s
+        if label in self.quiet or held < need - 1e-9:
             return None
         first = self.last_emit is None
         if not first and stamp - self.last_emit < self.params.repeat_s - 1e-9:

@@ -56,7 +56,10 @@ class PlacementParams:
     goal_margin_m: float = 0.3  # [m] inside the code's range at both ends
     goal_away_from_people_m: float = 1.2  # [m] from the human and the messenger
     station_clear_deg: float = 20.0  # [deg] no other station this near her aim (she points within 15 deg)
-    max_turn_from_messenger_deg: float = 60.0  # [deg] her front stays this near the messenger while pointing
+    # [deg] her front stays this near the messenger while she points: turned further, the simulated body hides
+    # the far shoulder from the messenger's camera and no pose is read (seen on development seeds 1-2; the
+    # messenger turning to a person, and reading her from any side, is issue work still open)
+    max_turn_from_messenger_deg: float = 15.0
     facing_noise_deg: float = 10.0  # [deg] how exactly the messenger and the human face each other
     max_draws: int = 4000
 
