@@ -1,5 +1,9 @@
 """Vectorised RGB-D rendering of a robot's camera: z-buffered convex faces, noise, boxes, landmarks.
 
+One piece on purpose (about 680 lines): the steps below share one camera model, one face batch and one
+z-buffer per frame, and :class:`Renderer` keeps the precomputed floor and static faces between frames; the
+faces themselves are built in :mod:`sim_bridge.faces` and :mod:`sim_bridge.models`.
+
 How a frame is made (:meth:`Renderer.render`)
 ---------------------------------------------
 1. **Floor**: the floor is a plane, so its image is a homography of a top-view

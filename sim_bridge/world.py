@@ -4,6 +4,11 @@ This module is pure: no zenoh, no threads, no wall clock. A :class:`World` is
 deterministic for a scenario and seed, and is stepped by its owner (the zenoh
 bridge in :mod:`sim_bridge.bridge`, or evaluation code directly).
 
+It is one piece on purpose (about 620 lines): :class:`World` is a single object whose physics step, command
+handling, odometry and sensor queries share the pymunk space and each robot's state. What stands apart
+lives apart: the robots' specs in :mod:`sim_bridge.robot_specs`, the scripted humans' motion in
+:mod:`sim_bridge.human_script`, their bodies in :mod:`sim_bridge.humans`, the map in :mod:`sim_bridge.static`.
+
 API (others depend on these names)
 ----------------------------------
 * ``World.from_scenario(scenario, seed=None)`` -- a :class:`~sim_bridge.scenario.Scenario`,
@@ -73,17 +78,17 @@ import collections
 import math
 import os
 import weakref
-from dataclasses import dataclass, fields, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 import pymunk
 
-from shared.bodies import MESSENGER, PACKAGE_ROBOT
-from shared.camera import intrinsics_from_fov
 from shared.equations import wrap_angle
 from shared.messages import CameraInfo, Collision, Odometry
+from sim_bridge.human_script import BODY_BLEND_S, ScriptedHuman  # noqa: F401 - re-exported
 from sim_bridge.humans import BodyDims, PoseAngles, gait_angles, human_landmarks_3d, pose_angles
+from sim_bridge.robot_specs import ROBOT_KINDS, CameraSpec, OdometryParams, RobotSpec  # noqa: F401 - re-exported
 from sim_bridge.scenario import BUILTIN_TESTBED, Scenario, load_scenario, parse_scenario
 from sim_bridge.static import StaticWorld, map_world
 from sim_bridge.static import testbed_world as _testbed_world
@@ -99,119 +104,6 @@ WHEEL_TORQUE_PER_KGM2 = 200.0  # [N m / (kg m^2)] turning traction limit
 _CT_ROBOT, _CT_HUMAN, _CT_STATIC = 1, 2, 3
 
 
-#: [s] a human's body pose blends into the next one over this long (limbs move, they do not jump)
-BODY_BLEND_S = 0.5
-
-
-@dataclass(frozen=True)
-class CameraSpec:
-    """A robot camera: image size, horizontal field of view, mounting and frame rate."""
-
-    width: int = 640
-    height: int = 480
-    hfov_deg: float = 69.4  # RealSense D435 colour camera
-    mount_height_m: float = 0.90
-    tilt_down_deg: float = 15.0
-    mount_x_m: float = 0.10
-    has_depth: bool = True
-    rate_hz: float = 30.0  # [Hz] of sim time
-
-    def __post_init__(self) -> None:
-        for name in ("width", "height", "hfov_deg", "mount_height_m", "tilt_down_deg", "mount_x_m", "rate_hz"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"camera {name} must be a finite number, not {v!r}")
-        if not isinstance(self.has_depth, bool):
-            raise ValueError("camera has_depth must be true or false")
-        if abs(self.mount_x_m) > 2.0:
-            raise ValueError("camera mount_x_m must lie in [-2, 2]")
-        if not (16 <= int(self.width) <= 4096 and 16 <= int(self.height) <= 4096):
-            raise ValueError("camera width/height must lie in [16, 4096]")
-        if not 10.0 <= float(self.hfov_deg) <= 150.0:
-            raise ValueError("camera hfov_deg must lie in [10, 150]")
-        if not 0.0 <= float(self.mount_height_m) < 5.0:
-            raise ValueError("camera mount_height_m must lie in [0, 5)")
-        if not -80.0 <= float(self.tilt_down_deg) <= 80.0:
-            raise ValueError("camera tilt_down_deg must lie in [-80, 80]")
-        if not 0.0 < float(self.rate_hz) <= 120.0:
-            raise ValueError("camera rate_hz must lie in (0, 120]")
-
-    def info(self) -> CameraInfo:
-        return intrinsics_from_fov(int(self.width), int(self.height), float(self.hfov_deg),
-                                   mount_height_m=float(self.mount_height_m),
-                                   tilt_down_rad=math.radians(float(self.tilt_down_deg)),
-                                   mount_x_m=float(self.mount_x_m), has_depth=bool(self.has_depth))
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """Physical limits and shape of a robot kind."""
-
-    kind: str
-    label: str  # detector label
-    radius_m: float  # disc footprint (0: use the box)
-    length_m: float  # box footprint along x
-    width_m: float  # box footprint along y
-    max_linear_mps: float
-    max_angular_rps: float
-    max_linear_acc_mps2: float
-    max_angular_acc_rps2: float
-    mass_kg: float
-    camera: CameraSpec
-
-
-ROBOT_KINDS: dict[str, RobotSpec] = {  # footprints from shared.bodies, the sizes the robots assume of each other
-    "package": RobotSpec("package", PACKAGE_ROBOT.label, PACKAGE_ROBOT.footprint_radius_m, PACKAGE_ROBOT.length_m,
-                         PACKAGE_ROBOT.width_m, 0.7, math.pi, 1.0, 3.0, 6.5, CameraSpec()),
-    "messenger": RobotSpec("messenger", MESSENGER.label, MESSENGER.footprint_radius_m, MESSENGER.length_m,
-                           MESSENGER.width_m, 0.22, 2.84, 1.0, 4.0, 1.0,
-                           CameraSpec(hfov_deg=62.2, mount_height_m=0.22, tilt_down_deg=-12.0, mount_x_m=0.05,
-                                      has_depth=False, rate_hz=10.0)),
-}
-
-
-@dataclass(frozen=True)
-class OdometryParams:
-    """Wheel odometry error model. ``None`` systematic errors are drawn per robot from the seed."""
-
-    scale_error: float | None = None  # fractional distance scale error; None: +/- U(1 %, 2 %)
-    heading_drift_deg_per_m: float | None = None  # [deg/m]; None: +/- U(0.7, 1.3)
-    turn_scale_error: float | None = None  # fractional; None: +/- U(0, 1 %)
-    slip_std: float = 0.01  # fractional ground slip (OU process std)
-    slip_tau_s: float = 2.0  # [s] slip correlation time
-    noise_dist_m_per_sqrt_m: float = 0.003
-    noise_yaw_deg_per_sqrt_m: float = 0.15
-    noise_yaw_deg_per_sqrt_rad: float = 0.3
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if v is None:
-                continue
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"odometry {f.name} must be a finite number or null")
-            if f.name != "scale_error" and f.name not in ("heading_drift_deg_per_m", "turn_scale_error") and v < 0:
-                raise ValueError(f"odometry {f.name} must be >= 0")
-        if self.slip_tau_s <= 0:
-            raise ValueError("odometry slip_tau_s must be > 0")
-        if self.scale_error is not None and abs(self.scale_error) > 0.5:
-            raise ValueError("odometry scale_error must lie in [-0.5, 0.5]")
-
-    @classmethod
-    def perfect(cls) -> OdometryParams:
-        return cls(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
-
-    def resolve(self, rng: np.random.Generator) -> OdometryParams:
-        """Draw the systematic errors left as None (always in the same order, for determinism)."""
-        s = rng.choice([-1.0, 1.0], 3)
-        u = rng.random(3)
-        return replace(
-            self,
-            scale_error=self.scale_error if self.scale_error is not None else float(s[0] * (0.01 + 0.01 * u[0])),
-            heading_drift_deg_per_m=(self.heading_drift_deg_per_m if self.heading_drift_deg_per_m is not None
-                                     else float(s[1] * (0.7 + 0.6 * u[1]))),
-            turn_scale_error=self.turn_scale_error if self.turn_scale_error is not None else float(s[2] * 0.01 * u[2]),
-        )
 
 
 class _Robot:
@@ -235,88 +127,6 @@ class _Robot:
         self.body: pymunk.Body | None = None
         self.control: pymunk.Body | None = None
         self.frames = 0
-
-
-class _Human:
-    """A scripted person: x/y and heading move linearly from the previous keyframe's time (any
-    keyframe, or 0) to each keyframe's t; the body pose switches at t, blended over 0.5 s."""
-
-    def __init__(self, entry, dims: BodyDims) -> None:
-        self.entry, self.name, self.dims = entry, entry.name, dims
-        x0, y0, h0 = entry.pose
-        self.start = (x0, y0, h0)
-        self.pos_keys: list[tuple[float, float, float, float]] = []  # (t0, t1, x, y)
-        self.head_keys: list[tuple[float, float, float]] = []  # (t0, t1, heading)
-        prev_t = 0.0
-        for k in entry.script:
-            if k.x is not None:
-                self.pos_keys.append((prev_t, k.t, k.x, k.y))
-            if k.heading is not None:
-                self.head_keys.append((prev_t, k.t, k.heading))
-            prev_t = k.t
-        self.body_keys = [(0.0, entry.body)] + [(k.t, k.body) for k in entry.script if k.body is not None]
-        self.x, self.y, self.heading = x0, y0, h0
-        self.angles: PoseAngles = entry.body
-        self.distance = 0.0  # walked [m], drives the gait
-        self.body: pymunk.Body | None = None
-        self.trail: collections.deque[tuple[float, float, float]] = collections.deque(maxlen=50_000)
-
-    def position_at(self, t: float) -> tuple[float, float]:
-        x, y = self.start[0], self.start[1]
-        for t0, t1, xk, yk in self.pos_keys:
-            if t >= t1:
-                x, y = xk, yk
-                continue
-            if t > t0:
-                s = (t - t0) / (t1 - t0)
-                x, y = x + s * (xk - x), y + s * (yk - y)
-            break
-        return x, y
-
-    def heading_at(self, t: float) -> float:
-        h = self.start[2]
-        for t0, t1, hk in self.head_keys:
-            if t >= t1:
-                h = hk
-                continue
-            if t > t0:
-                h = h + (t - t0) / (t1 - t0) * wrap_angle(hk - h)
-            break
-        return h
-
-    def order(self, now: float, body: PoseAngles | None, x: float | None, y: float | None,
-              heading: float | None, walk_speed_m_s: float) -> None:
-        """Replace the rest of the script from ``now``: walk to (x, y), then turn to ``heading``.
-
-        While walking the person faces where she goes, as people do.
-        """
-        cur_x, cur_y = self.position_at(now)
-        cur_h = self.heading_at(now)
-        self.start = (cur_x, cur_y, cur_h)
-        self.pos_keys = [(now, now, cur_x, cur_y)]
-        self.head_keys = [(now, now, cur_h)]
-        t = now
-        if x is not None and y is not None and math.hypot(x - cur_x, y - cur_y) > 1e-3:
-            walk_dir = math.atan2(y - cur_y, x - cur_x)
-            turn_s = max(0.3, abs(float(wrap_angle(walk_dir - cur_h))) / 2.0)
-            self.head_keys.append((t, t + turn_s, walk_dir))
-            t_arrive = t + turn_s + math.hypot(x - cur_x, y - cur_y) / walk_speed_m_s
-            self.pos_keys.append((t + turn_s, t_arrive, x, y))
-            t, cur_h = t_arrive, walk_dir
-        if heading is not None:
-            self.head_keys.append((t, t + max(0.3, abs(float(wrap_angle(heading - cur_h))) / 2.0), heading))
-        self.body_keys = [(tk, a) for tk, a in self.body_keys if tk <= now]
-        if body is not None:
-            self.body_keys.append((now, body))
-
-    def angles_at(self, t: float, blend_s: float = BODY_BLEND_S) -> PoseAngles:
-        prev, cur, t_cur = self.body_keys[0][1], self.body_keys[0][1], 0.0
-        for tk, angles in self.body_keys[1:]:
-            if t >= tk:
-                prev, cur, t_cur = cur, angles, tk
-        if t - t_cur < blend_s:
-            return prev.lerp(cur, (t - t_cur) / blend_s)
-        return cur
 
 
 class World:
@@ -353,9 +163,9 @@ class World:
             robot = _Robot(entry.name, spec, entry.pose, odom, camera, rng, i)
             self._add_robot_body(robot)
             self.robots[entry.name] = robot
-        self.humans: dict[str, _Human] = {}
+        self.humans: dict[str, ScriptedHuman] = {}
         for entry in scenario.humans:
-            human = _Human(entry, BodyDims().scaled(entry.height_m / 1.75))
+            human = ScriptedHuman(entry, BodyDims().scaled(entry.height_m / 1.75))
             self._add_human_body(human)
             self.humans[entry.name] = human
         me = weakref.ref(self)  # no World <-> Space cycle: both go when the World does
@@ -440,7 +250,7 @@ class World:
         r.body = body
         r.control = control
 
-    def _add_human_body(self, h: _Human) -> None:
+    def _add_human_body(self, h: ScriptedHuman) -> None:
         body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         body.position = (h.x, h.y)
         shape = pymunk.Circle(body, h.dims.collision_radius)
