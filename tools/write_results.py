@@ -35,6 +35,14 @@ EVAL_RUNS = (
      "waggle eval --split report --noise off --rate 15 --shape-trials 0 --workers 2 --json docs/eval/noise_off.json"),
 )
 BENCH_FILE = ("bench/bench.json", "waggle bench --json docs/bench/bench.json")
+#: The report grid's plots (``--plots docs/eval``), shown under its table when present.
+EVAL_PLOTS = (("eval/confusion.png", "confusion matrices"), ("eval/theta_error.png", "direction error per case"),
+              ("eval/r_error.png", "distance error per case"), ("eval/polar_goals.png", "intended and decoded goals"))
+#: The stop's hold, chosen on development seeds and reported on others.
+STOP_HOLD_FILES = (("pose/stop_hold_development.json", "python -m sim_bridge.checks.stop_hold --trials 40 "
+                    "--holds 0.2,0.25,0.3,0.5 --json docs/pose/stop_hold_development.json"),
+                   ("pose/stop_hold_report.json", "python -m sim_bridge.checks.stop_hold --trials 40 --holds 0.2,0.5 "
+                    "--split report --json docs/pose/stop_hold_report.json"))
 TRIALS_GLOB = "trials/*.json"
 
 
@@ -104,6 +112,29 @@ def eval_section(doc: dict, title: str, role: str, command: str, source: str) ->
     return out + [""]
 
 
+def stop_hold_section(docs: Path) -> list[str]:
+    out = ["## The stop's hold (`sim_bridge.checks.stop_hold`)", "",
+           "How long the stop pose must hold before it counts: the latency from her arms reaching the pose to the "
+           "debounced stop, and false stops over transitions between every other pair of poses (simulated humans, "
+           "the package robot's camera at 15 Hz). The default is chosen on the development seeds and reported on "
+           "the report seeds.", ""]
+    for source, command in STOP_HOLD_FILES:
+        doc = _load(docs / source)
+        if doc is None:
+            out += [f"- missing: `docs/{source}` (`{command}`)"]
+            continue
+        out += [f"`{command}` ({doc['split']} seeds; {_machine(doc)}; the latencies are sim time, not machine "
+                "time)", "",
+                "| stop hold [s] | latency p50 [s] | p90 [s] | max [s] | missed | false stops |",
+                "|---|---|---|---|---|---|"]
+        for row in doc["rows"]:
+            lat = row["latency_s"]
+            out.append(f"| {row['stop_hold_s']} | {lat['p50']:.3f} | {lat['p90']:.3f} | {lat['max']:.3f} | "
+                       f"{row['missed']}/{row['trials']} | {row['false_stops']}/{row['transitions']} |")
+        out.append("")
+    return out
+
+
 def bench_section(doc: dict) -> list[str]:
     out = ["## Speed (`waggle bench`)", "", f"`{BENCH_FILE[1]}`; {_machine(doc)}.", "",
            "| figure | median | spread | unit | what |", "|---|---|---|---|---|"]
@@ -150,6 +181,9 @@ def render(docs: Path) -> str:
             missing.append(f"docs/{source} (`{command}`)")
             continue
         lines += eval_section(doc, title, role, command, source)
+        if source == "eval/report.json":
+            lines += [f"![{what}]({png})" for png, what in EVAL_PLOTS if (docs / png).is_file()] + [""]
+    lines += stop_hold_section(docs)
     bench = _load(docs / BENCH_FILE[0])
     if bench is None:
         missing.append(f"docs/{BENCH_FILE[0]} (`{BENCH_FILE[1]}`)")

@@ -27,6 +27,7 @@ from services.pose.reader import CommandReader, ReaderParams
 from services.pose.vocabulary import DebounceParams, all_poses
 from shared.args import ArgumentParser
 from shared.camera import intrinsics_from_fov
+from shared.machine import machine_info
 from shared.messages import PoseLandmarks
 from sim_bridge import humans, render
 from sim_bridge.world import BODY_BLEND_S
@@ -113,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{row['false_stops']}/{row['transitions']} transitions", flush=True)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump({"split": args.split, "rows": rows}, fh, indent=2)
+            json.dump({"split": args.split, "rows": rows, "machine": machine_info()}, fh, indent=2)
     return 0
 
 
