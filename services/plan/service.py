@@ -244,9 +244,12 @@ def build_parser() -> argparse.ArgumentParser:
     return _service_parser()
 
 
-def build(transport: Transport, args: argparse.Namespace) -> PlanService:
-    """The service for parsed flags (``waggle plan`` runs it over zenoh, ``waggle trials`` in-process)."""
-    occupancy, params = _settings(args)
+def build(transport: Transport, args: argparse.Namespace, settings: tuple | None = None) -> PlanService:
+    """The service for parsed flags (``waggle plan`` runs it over zenoh, ``waggle trials`` in-process).
+
+    ``settings``: what :func:`_settings` made of the same flags, when the caller already has it (the map
+    is loaded once)."""
+    occupancy, params = settings or _settings(args)
     role = args.role or default_role(args.robot)
     return PlanService(transport, args.robot, occupancy, params, rate_hz=args.rate, worker=args.worker, role=role)
 
@@ -255,11 +258,11 @@ def _service_main(argv: list[str]) -> int:
     parser = _service_parser()
     args, _ = parser.parse_known_args(argv)
     try:
-        _settings(args)  # before any zenoh session opens: a bad flag, map or config is one line and exit 2
+        settings = _settings(args)  # before any zenoh session opens: a bad flag, map or config is one line, exit 2
     except ValueError as exc:
         print(f"waggle plan: {exc}", file=sys.stderr)
         return 2
-    return run_service(argv, parser, build)
+    return run_service(argv, parser, lambda transport, ns: build(transport, ns, settings))
 
 
 def main(argv: list[str] | None = None) -> int:

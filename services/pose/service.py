@@ -221,9 +221,10 @@ def _settings(args: argparse.Namespace) -> tuple[tuple[float, float, float], lis
     return start, stations, params
 
 
-def build(transport: Transport, args: argparse.Namespace) -> PoseService:
-    """The service for parsed flags (``waggle pose`` runs it over zenoh, ``waggle trials`` in-process)."""
-    start, stations, params = _settings(args)
+def build(transport: Transport, args: argparse.Namespace, settings: tuple | None = None) -> PoseService:
+    """The service for parsed flags (``waggle pose`` runs it over zenoh, ``waggle trials`` in-process);
+    ``settings``: what :func:`_settings` made of the same flags, when the caller already has it."""
+    start, stations, params = settings or _settings(args)
     return PoseService(transport, args.robot, args.backend, start_pose=start, stations=stations, params=params,
                        worker=args.worker)
 
@@ -233,11 +234,11 @@ def main(argv: list[str] | None = None) -> int:
     args, _ = parser.parse_known_args(argv)
     # Check what run_service cannot: our own flags, before any zenoh session opens.
     try:
-        _settings(args)
+        settings = _settings(args)
     except (ValueError, OSError) as exc:
         print(f"waggle pose: {exc}", file=sys.stderr)
         return 2
-    return run_service(argv, parser, build)
+    return run_service(argv, parser, lambda transport, ns: build(transport, ns, settings))
 
 
 if __name__ == "__main__":  # pragma: no cover
