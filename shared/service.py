@@ -542,7 +542,10 @@ def build_in_process(build_parser: Callable[[], argparse.ArgumentParser],
         if not args.robot:
             raise ValueError(f"{parser.prog}: --robot (or env WAGGLE_ROBOT) is required")
         keys.validate_robot_id(args.robot)
-        return build(transport, args)
+        try:
+            return build(transport, args)
+        except OSError as exc:  # a config or model file it cannot read: the process would exit 2 too
+            raise ValueError(f"{parser.prog}: {exc}") from None
 
 
 def run_service(argv: Iterable[str] | None, parser: argparse.ArgumentParser,

@@ -74,11 +74,15 @@ class LockStep:
         self.buses = {d: InProcessBus() for d in (*core.world.robot_names, TRUTH_DOMAIN)}
         self.bridge = Bridge(core, {d: b.transport() for d, b in self.buses.items()}, rate=0.0)
         self.services: list[tuple[str, str, Service]] = []
-        for robot, specs in stacks.items():
-            if robot not in self.buses:
-                raise ValueError(f"no robot {robot!r} in the world (robots: {', '.join(core.world.robot_names)})")
-            for spec in specs:
-                self.services.append((robot, spec.name, build_from_spec(spec, self.buses[robot].transport())))
+        try:
+            for robot, specs in stacks.items():
+                if robot not in self.buses:
+                    raise ValueError(f"no robot {robot!r} in the world (robots: {', '.join(core.world.robot_names)})")
+                for spec in specs:
+                    self.services.append((robot, spec.name, build_from_spec(spec, self.buses[robot].transport())))
+        except Exception:
+            self.close()  # what was built so far lets go of its buses
+            raise
         self.errors: collections.Counter[str] = collections.Counter()  # "robot/service" -> exceptions in step()
 
     @property
@@ -109,5 +113,6 @@ class LockStep:
 
     def close(self) -> None:
         for _robot, _name, svc in self.services:
-            svc.stop()
+            svc.close()  # its tokens and subscriptions go with its transport
+        self.services = []
         self.bridge.close()

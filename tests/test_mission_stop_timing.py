@@ -31,3 +31,8 @@ def test_a_stop_from_before_the_order_does_not_count():
 def test_a_robot_at_rest_stops_at_once():
     t = stop_timing(10.0, 0.5, [10.7], [])
     assert t.zero_s == 0.0 and t.met
+
+
+def test_a_driven_robot_that_sends_nothing_after_the_stop_is_not_counted_as_stopped():
+    t = stop_timing(10.0, 0.5, [10.6], [(10.5, 0.4, 0.0)])
+    assert t.heard and math.isnan(t.zero_s) and not t.met

@@ -200,7 +200,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="a named place to point at (repeatable)")
     parser.add_argument("--stations", default=None, metavar="FILE",
                         help="YAML with 'stations: {name: [x, y]}' (default: --config's)")
-    parser.add_argument("--hold", type=float, default=0.5, help="seconds of stamps a pose must hold (default 0.5)")
+    parser.add_argument("--hold", type=float, default=0.5,
+                        help="seconds of stamps a pose must hold (default 0.5; the stop has its own, shorter hold, "
+                             "DebounceParams.stop_hold_s)")
     return parser
 
 

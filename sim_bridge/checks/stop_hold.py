@@ -50,7 +50,7 @@ def _frames(rng, reader, poses: list, seconds_each: float, x: float, y: float, h
     for prev, cur in itertools.pairwise(poses):
         a, b = humans.pose_angles(prev), humans.pose_angles(cur)
         for i in range(int(seconds_each * FPS)):
-            s = min(1.0, (i / FPS) / BODY_BLEND_S)
+            s = min(1.0, ((i + 1) / FPS) / BODY_BLEND_S)  # the pose at this frame's stamp
             pts = humans.human_landmarks_3d(a.lerp(b, s), x=x, y=y, heading=heading)
             lm = render.project_landmarks(pts, (0.0, 0.0, 0.0), CAMERA, None, noise, rng)
             t += 1.0 / FPS

@@ -99,6 +99,9 @@ def run_mission(scenario: str | Path | None, out_dir: Path, seed: int | None = N
         runner.run_all(stack_names(mission), startup_timeout_wall_s=60.0)
     except DemoError as exc:
         failure = exc
+    except Exception as exc:  # a bug, not a verdict: the report says so, then the caller sees it
+        failure = DemoError("error", "the mission to run", f"{type(exc).__name__}: {exc}")
+        raise
     finally:
         report = build_report(runner, judge, mission, failure, time.monotonic() - wall0)
         report["sim_s"] = round(world.time, 2)

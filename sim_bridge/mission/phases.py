@@ -230,7 +230,8 @@ class MissionRunner:
                 self.run_phase("follow_human", self.follow_human)
                 self.judge.watch_everything(False)
         self.judge.watch_everything(True)
-        self.run_phase("stop", self.stop)
+        # a package robot that follows her sees her; after another order she first steps into its view
+        self.run_phase("stop", lambda: self.stop(walk=self.m.order[-1] != "follow_me"))
         self.judge.watch_everything(False)
         if self.judge.sessions:  # in-process buses are one per domain: there is nothing to breach
             self.run_phase("isolation", self.isolation)
@@ -422,8 +423,11 @@ class MissionRunner:
                             f"state {self.judge.state(self.m.package)}")
         return f"followed the human {moved:.2f} m; now {d:.2f} m behind her (set {self.m.follow_human_m} m)"
 
-    def stop(self) -> str:
-        # she turns round to face the package robot (it follows her), then gives the stop
+    def stop(self, walk: bool = False) -> str:
+        if walk:
+            self.human_walks_in_front_of("stop", self.m.package, distances=(3.0, 3.3, 2.7),
+                                         offsets=(0, 8, -8, 15, -15))
+        # she turns round to face the package robot, then gives the stop
         hx, hy, _ = self.judge.pose(self.m.human)
         px, py, _ = self.judge.pose(self.m.package)
         self.judge.human(heading_rad=math.atan2(py - hy, px - hx))

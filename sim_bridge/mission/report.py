@@ -48,7 +48,7 @@ def build_report(runner: MissionRunner | None, judge: Judge | None, mission: Mis
         # per robot: stop command and zero-speed latencies [s] (sim_bridge.mission.stop_timing)
         "stop": {r: t.as_dict() for r, t in runner.stop_timings.items()} if runner else {},
         "wall_s": round(wall_s, 1),
-        "isolation": judge.isolation() if judge is not None else None,
+        "isolation": judge.isolation() if judge is not None and judge.sessions else None,
     }
     if failure is not None:
         report["failure"] = {"phase": failure.phase, "expected": failure.expected, "seen": failure.seen}

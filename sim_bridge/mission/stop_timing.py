@@ -79,11 +79,13 @@ def stop_timing(t_order: float, blend_s: float, stop_stamps: Iterable[float],
     after = sorted(c for c in cmd_vels if c[0] >= t_cmd - 1e-9)
     moving_before = [c for c in sorted(cmd_vels) if c[0] < t_cmd]
     was_driven = bool(moving_before) and _moving(moving_before[-1])
+    if not after:  # nothing commanded since: at rest if it was, else unknown (never seen to stop)
+        return StopTiming(t_cmd - t_pose, math.nan if was_driven else 0.0)
     last_moving = max((i for i, c in enumerate(after) if _moving(c)), default=-1)
-    if last_moving == len(after) - 1 and after:
+    if last_moving == len(after) - 1:
         return StopTiming(t_cmd - t_pose, math.nan)  # still commanding motion at the end of the record
     if last_moving < 0:
-        zero_s = (after[0][0] - t_cmd) if (after and was_driven) else 0.0
+        zero_s = (after[0][0] - t_cmd) if was_driven else 0.0
     else:
         zero_s = after[last_moving + 1][0] - t_cmd
     return StopTiming(t_cmd - t_pose, max(0.0, zero_s))

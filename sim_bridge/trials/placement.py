@@ -15,7 +15,8 @@ The rules (not tuned to any seed; see :class:`PlacementParams` for the numbers):
   ray), and such that pointing at it
   with one arm (left or right, the one that turns her less) still leaves her facing the messenger within
   ``max_turn_from_messenger_deg``;
-* the **order** of her three commands is a random permutation; the stop comes last.
+* the **order** of her commands: ``go_to`` first (her place and arm are checked for pointing at the start),
+  then the other two in a random order; the stop comes last.
 
 A draw that breaks a rule is drawn again (at most ``max_draws`` times); a map with no room raises
 :class:`PlacementError` saying which rule could not be met.
@@ -191,7 +192,9 @@ def place_mission(rng: np.random.Generator, static, clearance: walks.Clearance, 
             "station": name if stations else None,
             "point_body": body,
             "walk_to": walk_to,
-            "order": [str(c) for c in rng.permutation(list(MISSION_COMMANDS))],
+            # go_to first: her place and arm are checked for pointing here, at the start; later in the mission
+            # she would point from wherever she stands then (choosing that place is open work)
+            "order": ["go_to"] + [str(c) for c in rng.permutation([c for c in MISSION_COMMANDS if c != "go_to"])],
             "draws": draw,
         }
     counts = ", ".join(f"{rule} {n}" for rule, n in sorted(failures.items(), key=lambda kv: -kv[1]))

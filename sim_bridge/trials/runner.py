@@ -47,14 +47,14 @@ class MapContext:
         costmap = build_costmap(occupancy, NavParams().costmap_params())
         self.reachable = lambda a, b: plan_path(costmap, tuple(a), tuple(b)).ok
         probe = self._probe_places(costmap)
-        world = World.from_scenario(self.scenario(map_ref, probe, check=False))
+        world = World.from_scenario(self.scenario(map_ref, probe, with_mission=False))
         self.map_ref = map_ref
         self.static = world.static
         self.stations = dict(world.stations)
         self.clearance = walks.clearance_field(self.static)
         self.code = GestureCode()
         self.arm_offsets = {body: walks.pointing_arm_offset(World.from_scenario(self.scenario(map_ref, probe,
-                                                                                              check=False)),
+                                                                                              with_mission=False)),
                                                             HUMAN, body)
                             for body in POINT_BODIES}
 
@@ -78,7 +78,7 @@ class MapContext:
         return {name: (float(p[0]), float(p[1]), 0.0) for name, p in zip(names, spots, strict=True)}
 
     @staticmethod
-    def scenario(map_ref: str, places: dict, seed: int = 0, check: bool = True) -> dict:
+    def scenario(map_ref: str, places: dict, seed: int = 0, with_mission: bool = True) -> dict:
         """A scenario (with its ``mission:`` section) for ``places`` (a placement)."""
         def pose(name):
             x, y, yaw = places[name]
@@ -93,7 +93,7 @@ class MapContext:
             ],
             "humans": [{"name": HUMAN, "pose": pose("human"), "body": "neutral", "shirt": [200, 60, 40]}],
         }
-        if check:
+        if with_mission:
             gx, gy = places["destination"]
             data["stations"] = {"destination": [round(float(gx), 3), round(float(gy), 3), 0.0]}
             data["mission"] = {"human": HUMAN, "point_body": places["point_body"], "destination": "destination",
