@@ -165,6 +165,9 @@ def main(argv: list[str] | None = None) -> int:
         failure = exc
     except KeyboardInterrupt:
         failure = DemoError("interrupted", "the demo to finish", "Ctrl-C")
+    except Exception as exc:  # a bug, not a verdict: report.json says so, then the traceback follows
+        failure = DemoError("error", "the demo to run", f"{type(exc).__name__}: {exc}")
+        raise
     finally:
         wall_s = time.monotonic() - wall_start
         report = build_report(runner, judge, mission, failure, wall_s)
