@@ -117,7 +117,8 @@ def test_depot_map_becomes_merged_static_geometry(depot_yaml):
     assert area == pytest.approx(occupied.sum() * occ.resolution ** 2)
 
 
-def test_depot_scenario_robots_stop_at_walls(team_shared):
+def test_depot_scenario_robots_stop_at_walls(team_shared, monkeypatch):
+    monkeypatch.setenv("WAGGLE_TEAM_SHARED", str(team_shared))  # where the fixture found it, for "team:" maps
     assert World.from_scenario(example_path("depot")).static.occupancy is not None  # the shipped one builds
     world = World.from_scenario({"map": "team:maps/depot.yaml",
                                  "robots": [{"name": "package", "kind": "package", "pose": [4.0, 7.5, 180]}]})

@@ -128,6 +128,10 @@ class ComposeLauncher:
             self._started.append(project)
             self.run(project, "up", "-d", *scale, *project.services)
 
+    #: Always None: the engine restarts containers itself (restart: unless-stopped) and reports no exit codes
+    #: here; the same attribute as :attr:`shared.supervisor.Supervisor.failure`, so a caller can poll either.
+    failure: str | None = None
+
     def step(self, now: float | None = None) -> None:
         """Nothing to do: the engine restarts containers (restart: unless-stopped)."""
 
