@@ -146,6 +146,14 @@ def run_one(ctx: MapContext, seed: int, out_dir: Path, processes: bool, params: 
     }
 
 
+def _p50_max(values) -> dict:
+    """Median and maximum of ``values``, rounded to 3 decimals (NaN for none)."""
+    values = [float(v) for v in values]
+    if not values:
+        return {"p50": math.nan, "max": math.nan}
+    return {"p50": round(float(np.median(values)), 3), "max": round(max(values), 3)}
+
+
 def tally(records: list[dict]) -> dict:
     """The JSON summary of many missions' records."""
     n = len(records)
@@ -164,14 +172,9 @@ def tally(records: list[dict]) -> dict:
         "by_phase": by_phase,
         "failures": [{"seed": r["seed"], "phase": r["phase"], "reason": r["reason"]} for r in records
                      if not r["success"]],
-        "goal_error_m": ({"p50": round(float(np.median(errs)), 3), "max": round(float(max(errs)), 3)}
-                         if errs else None),
-        "stop": ({"command_s": {"p50": round(float(np.median([s["command_s"] for s in stops])), 3),
-                                "max": round(float(max(s["command_s"] for s in stops)), 3)},
-                  "zero_s": {"p50": round(float(np.median([s["zero_s"] for s in stops if s["zero_s"] is not None]
-                                                          or [math.nan])), 3),
-                             "max": round(float(max([s["zero_s"] for s in stops if s["zero_s"] is not None]
-                                                    or [math.nan])), 3)},
+        "goal_error_m": _p50_max(errs) if errs else None,
+        "stop": ({"command_s": _p50_max(s["command_s"] for s in stops),
+                  "zero_s": _p50_max(s["zero_s"] for s in stops if s["zero_s"] is not None),
                   "met": sum(bool(s["met"]) for s in stops), "robots_that_saw_it": len(stops)}
                  if stops else None),
     }
