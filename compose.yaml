@@ -76,6 +76,12 @@ services:
     command: [detect, --robot, "${WAGGLE_ROBOT:-}"]
     environment: *waggle-env
 
+  localize:
+    <<: *waggle
+    profiles: [package, messenger]
+    command: [localize, --robot, "${WAGGLE_ROBOT:-}", --map, "${WAGGLE_MAP:-testbed}", --pose, "${WAGGLE_POSE:-0,0,0}"]
+    environment: *waggle-env
+
   track:
     <<: *waggle
     profiles: [package, messenger]
@@ -97,7 +103,7 @@ services:
   dance:
     <<: *waggle
     profiles: [messenger]
-    command: [dance, --robot, "${WAGGLE_ROBOT:-}"]
+    command: [dance, --robot, "${WAGGLE_ROBOT:-}", --map, "${WAGGLE_MAP:-testbed}"]
     environment: *waggle-env
 
   plan:

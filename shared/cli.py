@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plan": ("services.plan.service",
              "service: behaviour state machine, A* + DWA; also `plan --map FILE --from X,Y --to X,Y`"),
     "dance": ("services.dance.service", "service (messenger): approach the package robot and draw gesture shapes"),
+    "localize": ("services.localize.service", "service: the robot's odometry frame on the map, from its scans"),
     # tools
     "status": ("shared.status", "list live services of each robot with their reject counters"),
     "sim": ("sim_bridge.cli", "run the pymunk simulator bridge for a scenario"),

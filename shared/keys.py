@@ -66,6 +66,16 @@ def odom(robot: str) -> str:
     return robot_key(robot, "base", "odom")
 
 
+def scan(robot: str) -> str:
+    """The robot's planar range scan (a lidar, or its depth camera's middle rows)."""
+    return robot_key(robot, "base", "scan")
+
+
+def map_to_odom(robot: str) -> str:
+    """Where the robot's odometry frame lies on the map (Pose2D), as its localize service last matched it."""
+    return robot_key(robot, "localize", "map_to_odom")
+
+
 def cmd_vel(robot: str) -> str:
     return robot_key(robot, "base", "cmd_vel")
 

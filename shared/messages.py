@@ -186,6 +186,32 @@ class Odometry(Message):
 
 
 @message
+class LaserScan(Message):
+    """A planar range scan in the robot's frame (``sensor_msgs/LaserScan``'s core fields).
+
+    Beam ``i`` points ``angle_min_rad + i * angle_increment_rad`` from the robot's heading (left positive);
+    its range is measured from the robot's centre. 0 means no return (nothing within ``range_max_m``).
+    """
+
+    angle_min_rad: float = 0.0  # [rad]
+    angle_increment_rad: float = 0.0  # [rad]
+    range_min_m: float = 0.0  # [m]
+    range_max_m: float = 0.0  # [m]
+    ranges: list[float] = field(default_factory=list)  # [m]
+
+    def validate(self) -> None:
+        super().validate()
+        n = len(self.ranges)
+        _require(0 < n <= 4096, "LaserScan", f"{n} beams (1..4096)")
+        _require(0.0 < self.angle_increment_rad and n * self.angle_increment_rad <= 2 * math.pi + 1e-6,
+                 "LaserScan", "beams must span at most one turn with a positive increment")
+        _require(abs(self.angle_min_rad) <= 2 * math.pi, "LaserScan", "angle_min out of range")
+        _require(0.0 <= self.range_min_m < self.range_max_m <= 100.0, "LaserScan", "range limits out of order")
+        _require(all(isinstance(r, (int, float)) and math.isfinite(r) and 0.0 <= r <= 1.5 * self.range_max_m
+                     for r in self.ranges), "LaserScan", "ranges must be finite, >= 0 and within range_max")
+
+
+@message
 class Pose2D(Message):
     """A pose in the map frame (ground truth on ``sim/`` keys, or a robot's belief)."""
 

@@ -31,7 +31,8 @@ cameras with depth; at the camera's ``rate_hz`` of sim time, 30 Hz for the packa
 robot; RGB and depth of one frame share ``frame_seq`` and ``stamp``), ``camera/info``
 (``CameraInfo``, 1 Hz), ``camera/landmarks`` (``PoseLandmarks`` per human seen, with
 each frame), ``base/odom`` (``Odometry``, 50 Hz), ``base/collision`` (``Collision``, on
-contact), ``clock/sim`` (``Clock``, 50 Hz). Subscribed: ``base/cmd_vel`` (``CmdVel``).
+contact), ``base/scan`` (``LaserScan``: the messenger's lidar, the package robot's depth-camera scan; 5 Hz,
+:mod:`sim_bridge.scan`), ``clock/sim`` (``Clock``, 50 Hz). Subscribed: ``base/cmd_vel`` (``CmdVel``).
 In the truth domain: ``sim/truth/poses`` (``SimPoses``, 20 Hz: robots, humans, and each
 robot's odometry origin as ``<robot>/odom_origin``) and ``sim/truth/boxes/<robot>``
 (``Detections`` with the ground-truth boxes of each camera frame). Subscribed there:
@@ -72,6 +73,7 @@ from shared.messages import (
     decode,
 )
 from shared.service import RateLimitedLog
+from sim_bridge.scan import SCANNERS, raycast_scan
 from sim_bridge.world import World
 
 TRUTH_DOMAIN = "sim"
@@ -107,6 +109,7 @@ class CoreParams:
     camera_robots: tuple[str, ...] | None = None  # None: every robot's camera
     landmarks: bool = True
     truth: bool = True
+    scans: bool = True  # each robot's planar scan (sim_bridge.scan.SCANNERS), for its localize service
 
 
 class _Every:
@@ -137,6 +140,10 @@ class SimCore:
         self._camera = ({r: _Every(world.camera_spec(r).rate_hz) for r in cams if r in world.robots}
                         if self.p.cameras else {})
         self.frames: dict[str, int] = dict.fromkeys(world.robot_names, 0)
+        self._scanners = {r: SCANNERS[world.robot_spec(r).kind] for r in world.robot_names
+                          if self.p.scans and world.robot_spec(r).kind in SCANNERS}
+        self._scan_every = {r: _Every(spec.rate_hz) for r, spec in self._scanners.items()}
+        self.scans: dict[str, int] = dict.fromkeys(self._scanners, 0)
         self.last_frames: dict[str, object] = {}  # robot -> newest CameraFrame (for dumps)
         self.real_time_factor = 1.0
         self._primed = False
@@ -166,6 +173,9 @@ class SimCore:
                 out.append((r, keys.camera_info(r), w.camera_info(r)))
             for c in w.pop_collisions(r):
                 out.append((r, keys.collisions(r), c))
+            if r in self._scan_every and self._scan_every[r].due(t):
+                n = self.scans[r] = self.scans[r] + 1
+                out.append((r, keys.scan(r), raycast_scan(w, r, self._scanners[r], n)))
         for r, every in self._camera.items():
             if every.due(t):
                 out.extend(self._camera_frame(r, t))

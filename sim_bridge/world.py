@@ -232,6 +232,7 @@ class World:
         body.position = (r.spawn[0], r.spawn[1])
         body.angle = r.spawn[2]
         shape.friction, shape.elasticity, shape.collision_type = 0.5, 0.0, _CT_ROBOT
+        shape.filter = pymunk.ShapeFilter(group=r.index + 1)  # its own scanner's rays pass through it
         # The wheels: a kinematic control body moves at the wheel speeds, and force-limited joints drag
         # the robot after it (pymunk's top-down "tank" pattern). Contacts are hard constraints, so a
         # robot cannot push through a wall; the pivot also keeps it from sliding sideways.

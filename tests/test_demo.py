@@ -1,4 +1,4 @@
-"""`waggle demo`, the README's main job, for real: the sim bridge and both robots' stacks as 12 processes
+"""`waggle demo`, the README's main job, for real: the sim bridge and both robots' stacks as 14 processes
 over zenoh on loopback, the whole mission, within its wall-time budget.
 
 It also is the isolation test: during the demo, subscribers on ``**`` in each robot's domain record

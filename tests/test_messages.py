@@ -13,9 +13,9 @@ from shared import messages as m
 ALL_TYPES = sorted(m.message_types().values(), key=lambda c: c.__name__)
 
 
-def example(cls):
-    """A valid, non-default instance of each message type."""
-    samples = {
+def samples() -> dict:
+    """A valid, non-default instance of each message type, by name."""
+    return {
         "Image": m.Image.from_array(np.arange(24, dtype=np.uint8).reshape(2, 4, 3), "rgb8", frame_seq=7),
         "CameraInfo": m.CameraInfo(fx=600.0, fy=600.0, cx=320.0, cy=240.0, mount_height_m=0.9, tilt_down_rad=0.26,
                                    has_depth=True),
@@ -38,15 +38,21 @@ def example(cls):
         "Collision": m.Collision(a="package", b="wall", impulse=0.3),
         "HumanControl": m.HumanControl(human="alice", body="stop", x=1.0, y=2.0),
         "ServiceStatus": m.ServiceStatus(robot="r1", service="classify", worker="w", rejected={"bad": 2}),
+        "LaserScan": m.LaserScan(angle_min_rad=-math.pi, angle_increment_rad=math.pi / 180, range_min_m=0.12,
+                                 range_max_m=3.5, ranges=[0.0, 1.25, 3.4]),
     }
-    msg = samples.get(cls.__name__, cls())
+
+
+def example(cls):
+    """The sample of ``cls``, with a sequence number and stamp."""
+    msg = samples()[cls.__name__]
     msg.seq, msg.stamp = 11, 12.5
     return msg
 
 
 def test_every_type_has_an_example():
-    names = {c.__name__ for c in ALL_TYPES}
-    assert names <= {c.__name__ for c in ALL_TYPES}
+    missing = {c.__name__ for c in ALL_TYPES} - set(samples())
+    assert not missing, f"message types without a sample here: {sorted(missing)}"
     for cls in ALL_TYPES:
         assert type(example(cls)) is cls
 

@@ -112,3 +112,22 @@ def test_the_report_has_the_goals_the_phases_and_the_failure():
     assert early["success"] is True and early["phases"] == [] and "failure" not in early
     assert early["goal"] == {"intended": [1.0, -2.0], "decoded": None, "error_m": None, "reached": False}
     assert math.isclose(early["wall_s"], 3.0)
+
+
+def test_stop_after_decode_is_the_only_value_a_scenario_may_give():
+    from sim_bridge.mission.scenario import load_mission
+
+    assert load_mission({"mission": {"stop_after": "decode"}}, {}).stop_after == "decode"
+    assert load_mission({}, {}).stop_after == ""
+    with pytest.raises(ValueError, match="mission.stop_after"):
+        load_mission({"mission": {"stop_after": "go_to_goal"}}, {})
+
+
+def test_the_report_carries_the_decoded_triangle_against_truth():
+    r = runner(lambda: None)
+    r.decoded = (2.5, 3.0)
+    r.decode_measure = {"theta_decoded_deg": 10.0, "theta_needed_deg": 12.0, "r_decoded_m": 4.9,
+                        "r_needed_m": 5.0, "goal_error_m": 0.2}
+    rep = build_report(r, None, Mission(), None, 1.0)
+    assert rep["decode"]["theta_needed_deg"] == 12.0 and rep["decode"]["goal_error_m"] == 0.2
+    assert build_report(runner(lambda: None), None, Mission(), None, 1.0)["decode"] is None

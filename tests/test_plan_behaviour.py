@@ -399,3 +399,34 @@ def test_squares_up_to_a_messenger_that_came_to_rest_then_keeps_still_while_it_d
     for _ in range(200):
         turned |= loop.step([("messenger", *elsewhere, 0.0, 0.0)]).cmd.angular != 0.0
     assert turned and abs(bearing_deg(*elsewhere)) <= 1.0  # squared up to it again
+
+
+def test_idle_without_a_messenger_it_looks_round_once_then_holds_still():
+    start = DWAState(5.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start)
+    p = loop.b.params
+    rates = [loop.step().cmd.angular for _ in range(int((p.search_after_s + 20.0) / loop.dt))]
+    turning = [i for i, w in enumerate(rates) if w != 0.0]
+    assert turning and turning[0] * loop.dt >= p.search_after_s - 0.1  # not before it has been alone a while
+    turned_s = (turning[-1] - turning[0]) * loop.dt
+    assert turned_s == pytest.approx(2 * math.pi / p.search_rate_rad_s, rel=0.15)  # one full circle...
+    assert rates[-1] == 0.0 and "looking again" in loop.b.detail  # ...then still, saying when it looks again
+    out = loop.step([("messenger", 7.0, 5.0, 0.0, 0.0)])
+    assert loop.b.state == "watching" and out.cmd.angular == 0.0  # seen: no more looking round
+
+
+def test_following_a_human_who_stopped_it_turns_to_a_messenger_that_came_up_to_gesture():
+    start = DWAState(5.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start)
+    drawn_at = (8.0, 2.0)
+    loop.step([("messenger", *drawn_at, 0.0, 0.0)])
+    loop.b.on_classification(Classification(shape="square", confidence=0.9), loop.t)
+    assert loop.b.state == "following_human"
+    human = (8.0, 5.0)
+    for _ in range(40):  # she stands still, 3 m ahead; the messenger stays where it drew: keep following her
+        loop.step([("person", *human, 0.0, 0.0), ("messenger", *drawn_at, 0.0, 0.0)])
+    assert loop.b.state == "following_human"
+    came_to = (6.5, 7.0)  # it drove 5 m and came to rest 2.5 m from the package robot
+    for _ in range(40):
+        loop.step([("person", *human, 0.0, 0.0), ("messenger", *came_to, 0.0, 0.0)])
+    assert loop.b.state == "watching" and "came up to gesture" in loop.b.detail

@@ -41,9 +41,22 @@ def test_a_placement_keeps_every_rule(testbed, seed):
     assert again == got  # a mission is reproduced by its seed
 
 
+@pytest.mark.parametrize("theta_deg", [-110.0, 0.0, 70.0])
+def test_a_direction_case_puts_the_destination_at_theta_and_r_from_the_package_robot(testbed, theta_deg):
+    got = place_mission(np.random.default_rng(5), testbed.static, testbed.clearance, testbed.reachable,
+                        testbed.code, testbed.arm_offsets, testbed.stations, PlacementParams(),
+                        aim=(math.radians(theta_deg), 4.0))
+    pkg, msg, goal = got["package"], got["messenger"], got["destination"]
+    assert math.dist(pkg[:2], goal) == pytest.approx(4.0)
+    to_messenger = math.atan2(msg[1] - pkg[1], msg[0] - pkg[0])
+    to_goal = math.atan2(goal[1] - pkg[1], goal[0] - pkg[0])
+    assert math.degrees(math.remainder(to_goal - to_messenger, 2 * math.pi)) == pytest.approx(theta_deg)
+    assert got["station"] is None  # a target to decode: it may lie beyond the walls
+
+
 def test_a_map_without_room_says_which_rule_failed(testbed):
     tight = PlacementParams(messenger_distance_m=(20.0, 25.0), max_draws=50)  # farther than the hall is long
-    with pytest.raises(PlacementError, match="messenger: free and in a clear line"):
+    with pytest.raises(PlacementError, match="messenger: free, with a path to the package robot"):
         place_mission(np.random.default_rng(0), testbed.static, testbed.clearance, testbed.reachable,
                       testbed.code, testbed.arm_offsets, testbed.stations, tight)
 

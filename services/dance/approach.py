@@ -197,3 +197,26 @@ class Approach:
             self._ok_since = None
         return CmdVel(linear=v, angular=w, stamp=max(0.0, t))
 
+
+@dataclass(frozen=True)
+class FacePersonParams:
+    """An idle messenger turns to a person it detects, so that her arms are in view when she commands it."""
+
+    # [rad] she is read near the image's middle; the pose read is poor beyond ~20 deg of its 31 deg half-view
+    tolerance_rad: float = math.radians(8.0)
+    k_bearing: float = 1.2  # [1/s]
+    max_angular_rad_s: float = 0.4  # [rad/s] slow: she may be gesturing already
+    min_box_height_px: float = 60.0  # [px] a person this small in the image is too far to be read anyway
+
+
+def face_person_command(bearing_rad: float | None, params: FacePersonParams | None = None) -> float:
+    """Turn rate [rad/s] towards a detected person at ``bearing_rad`` (left positive); 0 within tolerance.
+
+    >>> face_person_command(math.radians(25)) > 0, face_person_command(math.radians(-3)), face_person_command(None)
+    (True, 0.0, 0.0)
+    """
+    p = params or FacePersonParams()
+    if bearing_rad is None or not math.isfinite(bearing_rad) or abs(bearing_rad) <= p.tolerance_rad:
+        return 0.0
+    return max(-p.max_angular_rad_s, min(p.max_angular_rad_s, p.k_bearing * bearing_rad))
+

@@ -11,8 +11,14 @@ Subscribes its own odometry (latest), camera detections and camera info
   approach, square; ``stop`` → abort at once (zero command, progress
   ``aborted``); anything else is ignored.
 * The approach uses the latest detection labelled ``--target-label``
-  (``package_robot``) no older than 0.5 s; without one it turns slowly to
-  search. ``--no-approach`` skips it (already facing the package robot).
+  (``package_robot``) no older than 0.5 s. With ``--map`` (compose passes
+  the robot's map) the messenger finds the package robot and drives to a
+  gesture spot in front of it on the map, around obstacles, searching when
+  it does not see it (:mod:`services.dance.rendezvous`); without a map it
+  drives the straight line on the box's bearing and turns slowly to search.
+  While it approaches, ``GestureProgress`` carries a readable status in
+  ``phase`` (``approach: ...``). ``--no-approach`` skips it (already facing
+  the package robot).
 * The messenger's map pose is its odometry composed with ``--odom-origin``
   (its start pose on the map, also settable as ``dance: odom_origin`` in the
   robot config).
@@ -32,19 +38,28 @@ import statistics
 import sys
 from dataclasses import dataclass
 
-from services.dance.approach import Approach, GestureApproachParams, range_package_robot
+from services.dance.approach import (
+    Approach,
+    FacePersonParams,
+    GestureApproachParams,
+    face_person_command,
+    range_package_robot,
+)
 from services.dance.controller import DanceController
-from services.dance.frames import compose_pose, target_in_package_frame
+from services.dance.frames import target_in_package_frame
+from services.dance.rendezvous import Rendezvous, RendezvousParams
 from services.dance.shapes import DanceParams, plan_shape
 from shared import keys
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code
-from shared.messages import CameraInfo, CmdVel, Detections, HumanCommand, Odometry
+from shared.localization import OdomOnMap
+from shared.messages import CameraInfo, CmdVel, Detections, GestureProgress, HumanCommand, Odometry, Pose2D
 from shared.service import Service, Transport, parse_pose, pose_arg, run_service, service_parser
 from shared.vocabulary import SHAPE_FOR_COMMAND
 
 NAME = "dance"
 MAX_DETECTION_AGE_S = 0.5  # [s]
 RANGE_MEDIAN_FRAMES = 10  # about the approach's 1 s settle at the messenger's 10 Hz camera, when it stands still
+APPROACH_STATUS_PERIOD_S = 1.0  # [s] the approach's status goes out this often (and whenever it changes kind)
 
 
 @dataclass(frozen=True)
@@ -61,7 +76,7 @@ class DanceService(Service):
 
     def __init__(self, transport: Transport, robot: str, code: GestureCode, settings: DanceServiceParams,
                  dance: DanceParams | None = None, approach: GestureApproachParams | None = None,
-                 worker: str | None = None) -> None:
+                 worker: str | None = None, occupancy=None) -> None:
         super().__init__(transport, robot, NAME, worker)
         self.code = code
         self.settings = settings
@@ -71,9 +86,18 @@ class DanceService(Service):
         self.detections = self.latest(keys.detections(robot), Detections)
         self.camera = self.latest(keys.camera_info(robot), CameraInfo)
         self.commands = self.queue(keys.human_command(robot), HumanCommand, maxlen=16)
+        # the odometry frame on the map: the odometry origin until the localize service corrects it
+        self.frame = OdomOnMap(settings.odom_origin, self.latest(keys.map_to_odom(robot), Pose2D))
         self.mode = "idle"  # idle | approaching | drawing
+        self.stopped = False  # a human stopped it: no motion at all until her next command
+        self.face_person = FacePersonParams()
+        self._facing_person = False
         self.pending: HumanCommand | None = None
-        self.approacher: Approach | None = None
+        self.approacher: Approach | Rendezvous | None = None
+        # with a map: one rendezvous planner (its costmap built once), restarted for every command
+        self._rendezvous = None if occupancy is None else Rendezvous.on_map(
+            occupancy, RendezvousParams(standoff_m=self.approach_params.standoff_m), self.approach_params)
+        self._status_sent: tuple[str, float] = ("", -math.inf)
         self.controller: DanceController | None = None
         self.last_odom: Odometry | None = None
         self.last_detections: Detections | None = None
@@ -90,6 +114,7 @@ class DanceService(Service):
             if self.mode != "idle":
                 self.log.info("stop: aborting %s", self.mode)
             self.mode, self.pending, self.approacher = "idle", None, None
+            self.stopped = True
             self._send(CmdVel())
             if self.controller is not None:
                 self.publish(keys.gesture_progress(self.robot), self.controller.progress(self.clock.now()))
@@ -104,13 +129,82 @@ class DanceService(Service):
         if shape == "triangle" and not (math.isfinite(cmd.target_x) and math.isfinite(cmd.target_y)):
             self.reject("go_to without target", "HumanCommand go_to needs target_x/target_y")
             return
-        self.pending = cmd
+        self.pending, self.stopped = cmd, False
         if self.settings.approach:
-            self.mode, self.approacher = "approaching", Approach(self.approach_params)
+            self.mode, self.approacher = "approaching", self._new_approach()
             self._recent_ranges.clear()
             self.log.info("%s: approaching the package robot", cmd.command)
         else:
             self._start_drawing(self.clock.now())
+
+    def _new_approach(self) -> Approach | Rendezvous:
+        if self._rendezvous is None:
+            return Approach(self.approach_params)
+        r = self._rendezvous
+        r.navigator.clear()
+        return Rendezvous(navigator=r.navigator, params=r.params, approach_params=r.approach_params)
+
+    def _approach_step(self, odom: Odometry, bearing: float | None, rng: float | None, now: float) -> bool:
+        """Step the approach and send its command; True once it stands ready to draw."""
+        if isinstance(self.approacher, Approach):
+            self._send(self.approacher.step(bearing, rng, now))
+            return self.approacher.done
+        x, y, yaw = self.frame.to_map(odom.x, odom.y, odom.yaw)
+        out = self.approacher.step((x, y, yaw, odom.linear, odom.angular), bearing, rng, now,
+                                   people=self._people_on_map((x, y, yaw), now))
+        self._send(out.cmd)
+        kind = self.approacher.mode
+        last_kind, last_at = self._status_sent
+        if kind != last_kind or now - last_at >= APPROACH_STATUS_PERIOD_S:
+            if kind != last_kind:
+                self.log.info("approach: %s", out.status)
+            self._status_sent = (kind, now)
+            shape = SHAPE_FOR_COMMAND[self.pending.command]
+            self.publish(keys.gesture_progress(self.robot),
+                         GestureProgress(shape=shape, phase=f"approach: {out.status}"[:200], stamp=max(0.0, now)))
+        return out.done
+
+    def _person_bearing(self, now: float) -> float | None:
+        """Bearing [rad] of the largest fresh person box, or None."""
+        det, cam = self.last_detections, self.camera_info
+        if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
+            return None
+        boxes = [b for b in det.boxes if b.label == "person" and b.y2 - b.y1 >= self.face_person.min_box_height_px]
+        if not boxes:
+            return None
+        from shared.camera import pixel_ray
+
+        b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
+        ray = pixel_ray(0.5 * (b.x1 + b.x2), 0.5 * (b.y1 + b.y2), cam)
+        return math.atan2(ray[1], ray[0])
+
+    def _people_on_map(self, pose: tuple[float, float, float], now: float) -> list[tuple[float, float]]:
+        """Where the people in its latest detections stand on the map (ranged by their box's height)."""
+        det, cam = self.last_detections, self.camera_info
+        if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
+            return []
+        from shared.bodies import BODIES
+        from shared.box_ranging import box_range_bearing
+
+        person = BODIES["person"]
+        out = []
+        for b in det.boxes:
+            if b.label != "person":
+                continue
+            where = box_range_bearing(b, cam, person.height_m, person.near_surface_m, person.box_width_m)
+            if math.isfinite(where.range_m) and 0.3 < where.range_m < 10.0:
+                a = pose[2] + where.bearing_rad
+                out.append((pose[0] + where.range_m * math.cos(a), pose[1] + where.range_m * math.sin(a)))
+        return out
+
+    def _idle_step(self, now: float) -> None:
+        """Idle: turn to a person off the middle of the view (never after a stop)."""
+        w = 0.0 if self.stopped else face_person_command(self._person_bearing(now), self.face_person)
+        if w != 0.0 or self._facing_person:
+            if w != 0.0 and not self._facing_person:
+                self.log.info("turning to the person in view")
+            self._send(CmdVel(angular=w))
+        self._facing_person = w != 0.0
 
     def _target_bearing_range(self, now: float) -> tuple[float | None, float | None]:
         det, cam = self.last_detections, self.camera_info
@@ -132,7 +226,7 @@ class DanceService(Service):
                 self.reject("no odometry", "cannot place the target without a pose")
                 self.mode = "idle"
                 return
-            pose = compose_pose(self.settings.odom_origin, (odom.x, odom.y, odom.yaw))
+            pose = self.frame.to_map(odom.x, odom.y, odom.yaw)
             rng = self.package_range_m if math.isfinite(self.package_range_m) else self.approach_params.standoff_m
             r, theta = target_in_package_frame(cmd.target_x, cmd.target_y, pose, rng, self.dance_params)
             r_told = self.code.clamp_distance(r)
@@ -159,6 +253,7 @@ class DanceService(Service):
 
     # -- loop --------------------------------------------------------------
     def step(self) -> None:
+        self.frame.poll()
         cam = self.camera.take()
         if cam is not None:
             self.camera_info = cam
@@ -176,13 +271,14 @@ class DanceService(Service):
         self.last_odom = odom
         self.processed += 1
         now = odom.stamp
+        if self.mode == "idle":
+            self._idle_step(now)
         if self.mode == "approaching":
             bearing, rng = self._target_bearing_range(now)
             if rng is not None:
                 self._recent_ranges.append(rng)
                 self.package_range_m = float(statistics.median(self._recent_ranges))
-            self._send(self.approacher.step(bearing, rng, now))
-            if self.approacher.done:
+            if self._approach_step(odom, bearing, rng, now):
                 self._start_drawing(now)
         if self.mode == "drawing":
             cmd, progress = self.controller.step(odom, now)
@@ -213,10 +309,13 @@ def _config_origin(path: str | None) -> tuple[float, float, float] | None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """``waggle dance --robot ID [--no-approach] [--odom-origin X,Y,YAW] [--target-label L] [--standoff M]``."""
+    """``waggle dance --robot ID [--map FILE|testbed] [--no-approach] [--odom-origin X,Y,YAW] [--standoff M]``."""
     parser = service_parser(NAME, "the messenger: approach the package robot and draw gesture shapes")
     parser.add_argument("--no-approach", action="store_true", help="skip the approach (already facing it)")
     parser.add_argument("--odom-origin", type=pose_arg, default=None, help="odometry frame's map pose X,Y,YAW")
+    parser.add_argument("--map", default=None,
+                        help="map_server YAML or 'testbed': navigate to the package robot around obstacles "
+                             "(without: the straight line on its bearing)")
     parser.add_argument("--target-label", default="package_robot", help="detection label of the package robot")
     parser.add_argument("--standoff", type=float, default=GestureApproachParams().standoff_m,
                         help="approach distance [m]")
@@ -229,8 +328,17 @@ def build(transport: Transport, args: argparse.Namespace) -> DanceService:
         raise ValueError("--standoff must be in [0.5, 10] m")
     origin = args.odom_origin or _config_origin(args.config) or (0.0, 0.0, 0.0)
     settings = DanceServiceParams(target_label=args.target_label, approach=not args.no_approach, odom_origin=origin)
+    occupancy = None
+    if args.map:
+        from shared.maps import MapError, load_any_map
+
+        try:
+            occupancy = load_any_map(args.map)
+        except (MapError, OSError) as exc:
+            raise ValueError(str(exc)) from None
     return DanceService(transport, args.robot, load_gesture_code(args.config), settings,
-                        approach=GestureApproachParams(standoff_m=args.standoff), worker=args.worker)
+                        approach=GestureApproachParams(standoff_m=args.standoff), worker=args.worker,
+                        occupancy=occupancy)
 
 
 def main(argv: list[str] | None = None) -> int:

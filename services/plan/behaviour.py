@@ -103,6 +103,7 @@ from .behaviour_params import (  # re-exported: what callers import from here
 from .costmap import Disc
 from .dwa import DWAState, safe_command
 from .follow import BoxRange, box_range_bearing, follow_command
+from .look_round import LookRound
 from .navigate import Navigator
 from .square_up import SquareUp
 
@@ -129,6 +130,8 @@ class Behaviour:
     def __init__(self, occupancy: OccupancyMap | None = None, params: BehaviourParams | None = None) -> None:
         self.params = params or BehaviourParams()
         self.navigator = Navigator(occupancy, self.params.nav) if occupancy is not None else None
+        # the odometry frame on the map: the start pose until the localize service corrects it (the service sets it)
+        self.origin: tuple[float, float, float] = tuple(self.params.start_pose)
         self.state = IDLE
         self.detail = "waiting for a messenger"
         self.entered_at = 0.0
@@ -142,9 +145,12 @@ class Behaviour:
         self._messenger_seen_at: tuple[float, float] | None = None  # [m] map frame, where it was last tracked
         self._facing = False  # turning towards the messenger's last position
         self._turning = False  # this tick turns in place to keep the messenger in view
+        self._messenger_last_seen = 0.0  # [s] when a messenger track last arrived
+        self._messenger_at_gesture: tuple[float, float] | None = None  # [m] where it was when its gesture was read
         # Once per gesture, face a messenger that came to rest in front of it head-on (services/plan/square_up.py).
         p = self.params
         self._square_up = SquareUp(p.head_on_tolerance_rad, p.head_on_range_m, p.head_on_moved_m, p.gesture_speed_m_s)
+        self._look = LookRound(p.search_after_s, p.search_rate_rad_s, p.search_pause_s)
         self.notes: collections.deque[str] = collections.deque(maxlen=16)  # things worth a log line (service drains)
 
     # ------------------------------------------------------------------ state
@@ -160,11 +166,11 @@ class Behaviour:
 
     # ------------------------------------------------------------------ pose
     def pose(self, now: float) -> DWAState | None:
-        """The robot's map pose and velocities from odometry and the start pose; None if stale or absent."""
+        """The robot's map pose and velocities from odometry and :attr:`origin`; None if stale or absent."""
         odom = self._odom
         if odom is None or now - self._odom_received > self.params.odom_timeout_s:
             return None
-        sx, sy, syaw = self.params.start_pose
+        sx, sy, syaw = self.origin
         c, s = math.cos(syaw), math.sin(syaw)
         return DWAState(x=sx + c * odom.x - s * odom.y, y=sy + s * odom.x + c * odom.y,
                         yaw=math.remainder(syaw + odom.yaw, 2 * math.pi), v=odom.linear, w=odom.angular)
@@ -203,6 +209,8 @@ class Behaviour:
         known.append(entry)
         self._tracks[label] = known[-p.max_tracks_per_label:]
         if label in self.params.messenger_labels and track.valid:
+            self._messenger_last_seen = now
+            self._look.seen()
             pose = self.pose(now)
             seen = None
             if pose is not None:  # in this robot's own map frame, whatever frame the tracker used
@@ -254,6 +262,7 @@ class Behaviour:
     def on_classification(self, result: Classification, now: float) -> bool:
         """A classified gesture. Returns True if it changed what the robot does."""
         self._square_up.reset()  # square up again for the next one
+        self._messenger_at_gesture = self._messenger_seen_at
         if self.state == STOPPED:
             self.detail = f"stopped: ignored a {result.shape} gesture (only a human command resumes)"
             return False
@@ -382,6 +391,11 @@ class Behaviour:
             if w is not None:
                 self._turning = True
                 return 0.0, w, False
+        if self.state == IDLE:
+            w = self._look_round(now)
+            if w is not None:
+                self._turning = True
+                return 0.0, w, False
         if self.state == WATCHING:
             last = max((t.received for t in self._all_tracks() if t.msg.label in p.messenger_labels and t.msg.valid),
                        default=self.entered_at)
@@ -426,6 +440,16 @@ class Behaviour:
         if out.brake:  # an obstacle appeared inside the braking distance: brake at the emergency rate
             return 0.0, 0.0, True
         return out.v, out.w, False
+
+    def _look_round(self, now: float) -> float | None:
+        """Idle without a messenger in sight: the turn rate of a look round (:mod:`services.plan.look_round`)."""
+        pose = self.pose(now)
+        if pose is None:
+            return None
+        w = self._look.step(now, pose.yaw, self._messenger_last_seen)
+        if w is not None or self._look.detail.startswith("looked round"):
+            self.detail = self._look.detail
+        return w
 
     def _face_messenger(self, now: float) -> float | None:
         """Turn rate [rad/s] that keeps the messenger in view, or None when no turn is needed.
@@ -475,12 +499,37 @@ class Behaviour:
             return None
         return max(-p.face_rate_rad_s, min(p.face_rate_rad_s, 1.5 * error))
 
+    def _messenger_came_to_gesture(self, now: float) -> bool:
+        """Following a person who stopped, a messenger came up to this robot and stopped: it is about to gesture.
+
+        It has to have moved ``head_on_moved_m`` from where its last gesture was read (a messenger that stayed
+        where it drew is not coming), to rest within ``head_on_range_m``, while this robot holds still.
+        """
+        p = self.params
+        pose = self.pose(now)
+        if pose is None or self._messenger_at_gesture is None or abs(pose.v) > p.gesture_speed_m_s:
+            return False
+        c, s_ = math.cos(pose.yaw), math.sin(pose.yaw)
+        for t in self._fresh_tracks(now):
+            if t.msg.label not in p.messenger_labels or not t.msg.valid:
+                continue
+            moving = math.hypot(t.msg.vx, t.msg.vy) >= p.gesture_speed_m_s
+            if moving or math.hypot(t.msg.x, t.msg.y) > p.head_on_range_m:
+                continue
+            at = (pose.x + c * t.msg.x - s_ * t.msg.y, pose.y + s_ * t.msg.x + c * t.msg.y)
+            if math.dist(at, self._messenger_at_gesture) >= p.head_on_moved_m:
+                return True
+        return False
+
     def _follow(self, now: float) -> tuple[float, float, bool]:
         p = self.params
         messenger = self.state == FOLLOW_MESSENGER
         labels = p.messenger_labels if messenger else p.human_labels
         fparams = p.follow_messenger if messenger else p.follow_human
         who = "messenger" if messenger else "human"
+        if not messenger and self._messenger_came_to_gesture(now):
+            self._enter(WATCHING, "the messenger came up to gesture: stopped following the human, watching it", now)
+            return 0.0, 0.0, False
         targets = [t for t in self._fresh_tracks(now) if t.msg.label in labels]
         boxes = [b for label, b in self._boxes.items() if label in labels and now - b.received <= p.track_timeout_s]
         if not targets and not boxes:

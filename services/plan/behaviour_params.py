@@ -57,6 +57,11 @@ class BehaviourParams:
     min_command_confidence: float = 0.5  # human commands below this are ignored...
     min_stop_confidence: float = 0.2  # ...except stop, which errs on the safe side
     watch_timeout_s: float = 5.0  # [s] watching without seeing the messenger: back to idle
+    # Idle and no messenger seen this long: look round for it (a full turn on the spot, then a pause). The
+    # messenger searches too, and comes to it; the package robot carries the package, so it only turns.
+    search_after_s: float = 6.0  # [s]
+    search_rate_rad_s: float = 0.5  # [rad/s] (a full turn in 12.6 s: the 10-15 Hz detector sees each bearing)
+    search_pause_s: float = 20.0  # [s] still between turns (a messenger on its way is easier to see)
     gesture_speed_m_s: float = 0.03  # [m/s] a tracked messenger this fast is drawing
     gesture_timeout_s: float = 90.0  # [s] receiving without a classification: back to watching
     goal_wait_s: float = 15.0  # [s] after a triangle, wait this long for its goal

@@ -14,6 +14,8 @@ from shared.vocabulary import SHAPE_FOR_COMMAND
 
 from .behaviour_params import IDLE, STOPPED, BehaviourParams, Decision
 
+APPROACH_PHASE = "approach:"  # GestureProgress phases the dance service sends before it draws
+
 
 class MessengerBehaviour:
     """The plan service's part on the messenger robot: emergency stop and state, never driving.
@@ -32,6 +34,10 @@ class MessengerBehaviour:
     >>> m.on_command(HumanCommand(command="follow_me", confidence=0.9), 0.0); m.state
     True
     'approaching'
+    >>> m.on_progress(GestureProgress(shape="square", phase="approach: searching for the package robot"), 0.5)
+    True
+    >>> m.state, m.detail
+    ('approaching', 'searching for the package robot')
     >>> m.on_progress(GestureProgress(shape="square", phase="side1"), 1.0); m.state
     True
     'drawing'
@@ -60,9 +66,13 @@ class MessengerBehaviour:
         return False
 
     def on_progress(self, progress, now: float) -> bool:
-        """GestureProgress from the dance service."""
+        """GestureProgress from the dance service (``approach: ...`` phases while it comes to the package robot)."""
         if self.state == STOPPED:
             return False
+        if progress.phase.startswith(APPROACH_PHASE) and not (progress.done or progress.aborted):
+            self.state = "approaching"
+            self.detail = progress.phase[len(APPROACH_PHASE):].strip() or "approaching the package robot"
+            return True
         if progress.done or progress.aborted:
             self.state = IDLE
             self.detail = f"{progress.shape} {'aborted' if progress.aborted else 'drawn'}"

@@ -34,6 +34,7 @@ import math
 import sys
 
 from shared import keys
+from shared.localization import OdomOnMap
 from shared.maps import MapError, OccupancyMap, load_any_map
 from shared.messages import (
     CameraInfo,
@@ -43,6 +44,7 @@ from shared.messages import (
     Goal,
     HumanCommand,
     Odometry,
+    Pose2D,
     TrackEstimate,
 )
 from shared.service import Service, Transport, run_service, service_parser
@@ -98,6 +100,8 @@ class PlanService(Service):
         self.commands = self.queue(keys.human_command(robot), HumanCommand, maxlen=16)
         self.odom = self.latest(keys.odom(robot), Odometry, drives_clock=True)
         if role == "package":
+            # the odometry frame on the map: the start pose until the localize service corrects it
+            self.frame = OdomOnMap(self.behaviour.origin, self.latest(keys.map_to_odom(robot), Pose2D))
             self.tracks = self.queue(keys.track_estimate(robot), TrackEstimate, maxlen=64, drives_clock=True)
             self.shapes = self.queue(keys.shape(robot), Classification, maxlen=8)
             self.goals = self.queue(keys.goal(robot), Goal, maxlen=8)
@@ -126,6 +130,8 @@ class PlanService(Service):
             for progress in self.progress.drain():
                 b.on_progress(progress, now)
             return stop
+        if self.frame.poll():
+            b.origin = self.frame.origin
         self._feed_package(b, now, odom)
         return stop
 

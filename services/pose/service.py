@@ -35,7 +35,8 @@ from services.pose.reader import CommandReader, ReaderParams
 from services.pose.vocabulary import Station
 from shared import keys
 from shared.camera import robot_to_map
-from shared.messages import CameraInfo, HumanCommand, Image, MessageError, Odometry, PoseLandmarks
+from shared.localization import OdomOnMap
+from shared.messages import CameraInfo, HumanCommand, Image, MessageError, Odometry, Pose2D, PoseLandmarks
 from shared.service import Service, Transport, parse_pose, run_service, service_parser
 
 NAME = "pose"
@@ -109,6 +110,8 @@ class PoseService(Service):
         self.commands = 0
         self._info_inbox = self.latest(keys.camera_info(robot), CameraInfo)
         self._odom_inbox = self.latest(keys.odom(robot), Odometry)
+        # the odometry frame on the map: the start pose until the robot's localize service corrects it
+        self.frame = OdomOnMap(self.start_pose, self.latest(keys.map_to_odom(robot), Pose2D))
         if backend == "sim":
             self.backend = SimBackend()
             # One key carries every human the camera sees: a short queue, then the newest per human.
@@ -155,6 +158,8 @@ class PoseService(Service):
         return [] if lm is None else [lm]
 
     def step(self) -> None:
+        if self.frame.poll():
+            self.start_pose = self.frame.origin
         if (info := self._info_inbox.take()) is not None:
             self.info = info
         if (odom := self._odom_inbox.take()) is not None:

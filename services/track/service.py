@@ -23,11 +23,13 @@ rejects, logged rate-limited, and yields no measurement.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 from services.track.depth import METHODS, DepthParams
 from services.track.pipeline import TrackParams, TrackPipeline
 from shared import keys
-from shared.messages import CameraInfo, Detections, Image, Odometry
+from shared.localization import OdomOnMap
+from shared.messages import CameraInfo, Detections, Image, Odometry, Pose2D
 from shared.service import Service, Transport, pose_arg, run_service, service_parser, unit_interval_arg
 
 
@@ -43,11 +45,15 @@ class TrackService(Service):
         self.depth_in = self.queue(keys.depth(self.robot), Image, maxlen=8, drives_clock=True)
         self.info_in = self.latest(keys.camera_info(self.robot), CameraInfo)
         self.odom_in = self.latest(keys.odom(self.robot), Odometry)
+        # the odometry frame on the map: the start pose until the robot's localize service corrects it
+        self.frame = OdomOnMap(params.odom_to_map, self.latest(keys.map_to_odom(self.robot), Pose2D))
         self.estimate_key = keys.track_estimate(self.robot)
         self.gesture_key = keys.gesture_trace(self.robot)
         self.gestures = 0
 
     def step(self) -> None:
+        if self.frame.poll():
+            self.pipeline.params = dataclasses.replace(self.pipeline.params, odom_to_map=self.frame.origin)
         if (info := self.info_in.take()) is not None:
             self.pipeline.on_camera_info(info)
         if (odom := self.odom_in.take()) is not None:

@@ -49,8 +49,43 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--records", metavar="PATH", help="also write every case's record (JSON lines)")
     p.add_argument("--table", metavar="PATH", help="also write the printed table(s) to this text file")
     p.add_argument("--model", default=None, help="builtin detector .onnx override")
+    p.add_argument("--approach", action="store_true",
+                   help="instead: direction cases where the messenger starts 3-6 m away at any heading, finds the "
+                        "package robot, approaches and aligns by itself, then draws (the real services in "
+                        "lock-step on the testbed map; sim_bridge.evaluation.approach)")
+    p.add_argument("--out", metavar="DIR", help="--approach: keep every case's files here (default: a temporary "
+                                               "folder)")
     p.add_argument("--no-progress", action="store_true")
     return p
+
+
+def _main_approach(args, seed: int, directions) -> int:
+    import tempfile
+    from pathlib import Path
+
+    from .approach import approach_cases, format_approach, run_approach, summarize_approach, write_json
+
+    cases = approach_cases(seed, directions)
+    out_dir = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="waggle-eval-approach-"))
+    machine = machine_info()
+    print(f"waggle eval --approach: {len(cases)} cases, split {args.split} (seed {seed}), {args.workers} workers on "
+          f"{describe(machine)}; files in {out_dir}", flush=True)
+    t0 = time.perf_counter()
+    records = run_approach(cases, out_dir, workers=min(args.workers, len(cases)), progress=not args.no_progress)
+    summary = summarize_approach(records)
+    wall = time.perf_counter() - t0
+    text = format_approach(summary) + f"\nwall time: {wall:.0f} s for {len(cases)} cases with {args.workers} workers\n"
+    print(text, flush=True)
+    if args.json:
+        write_json(args.json, summary, records, {
+            "settings": {"split": args.split, "seed": seed, "directions_deg": list(directions), "map": "testbed",
+                         "mode": "in-process lock-step, the real services"},
+            "wall_s": round(wall, 1), "machine": dict(machine, load_avg_end=load_avg())})
+        print(f"wrote {args.json}")
+    if args.table:
+        with open(args.table, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    return 0
 
 
 def _floats(text: str, name: str) -> tuple[float, ...]:
@@ -100,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     seed, split_directions = SPLITS[args.split]
     seed = seed if args.seed is None else args.seed
+    if args.approach:
+        return _main_approach(args, seed, directions or (split_directions[::4] if args.quick else split_directions))
     if directions is None and not args.quick:
         directions = split_directions
     cases = build_cases(seed, args.quick, trials, base.standoff_m, directions, speeds)

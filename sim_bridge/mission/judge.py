@@ -217,6 +217,13 @@ class Judge:
                            walk_speed_m_s=walk_speed_m_s, stamp=self.now())
         self.truth.publish(keys.sim_human_control(self.mission.human), encode(msg))
 
+    def command(self, robot: str, command: str, target: tuple[float, float]) -> None:
+        """Give ``robot`` a human command straight on its command key, as its pose service would publish it
+        (``waggle eval --approach``: it measures the approach and the gesture, not her pointing)."""
+        msg = HumanCommand(command=command, confidence=1.0, human=self.mission.human, target_x=float(target[0]),
+                           target_y=float(target[1]), stamp=self.now())
+        self.transports[robot].publish(keys.human_command(robot), encode(msg))
+
     # --- reading ----------------------------------------------------------------
     def now(self) -> float:
         with self.seen.lock:

@@ -79,6 +79,7 @@ class MissionRunner:
         self.arm_offset_rad = 0.0  # direction of the pointing arm relative to her heading [rad]
         self.decoded: tuple[float, float] | None = None
         self.reached = False
+        self.decode_measure: dict | None = None  # the first decoded triangle against ground truth
         self.stop_timings: dict[str, StopTiming] = {}  # robot -> how fast it obeyed the stop (the stop phase)
         self._clearance: walks.Clearance | None = None  # the static world's wall distances, built on first use
 
@@ -218,6 +219,8 @@ class MissionRunner:
                 self.run_phase("triangle", self.triangle)
                 self.run_phase("decode", self.decode_goal)
                 self.judge.watch_everything(False)
+                if self.m.stop_after == "decode":
+                    return
                 self.run_phase("go_to_goal", self.go_to_goal)
             elif command == "follow_messenger":
                 self.run_phase("circle", lambda: self.order("circle", "follow_messenger", "follow_messenger",
@@ -253,6 +256,12 @@ class MissionRunner:
                         or "no truth poses")
 
     def point(self, walk: bool = False) -> str:
+        if not self.m.point:  # the evaluation of the approach: the command without her pointing
+            since = self.judge.now()
+            self.judge.command(self.m.messenger, "go_to", self.intended)
+            self.wait("point", "the messenger to take go_to", lambda: self._commands(self.m.messenger, "go_to", since),
+                      5.0)
+            return f"go_to ({self.intended[0]:.2f}, {self.intended[1]:.2f}) given to the messenger directly"
         if walk:
             self.human_walks_in_front_of_messenger("point")
         # she turns so that her pointing arm aims at the destination, as a person would
@@ -292,7 +301,7 @@ class MissionRunner:
         """How head-on the two robots truly stood when the messenger started its gesture (diagnostics)."""
         with self.judge.seen.lock:
             start = next((p.stamp for p in self.judge.seen.progress if p.stamp >= since and p.phase != "lead_still"
-                          and p.shape), None)
+                          and p.shape and not p.phase.startswith("approach:")), None)
         package, messenger = ((self._truth_at(r, start) if start is not None else None)
                               for r in (self.m.package, self.m.messenger))
         if package is None or messenger is None:
@@ -316,6 +325,7 @@ class MissionRunner:
         g = self.wait("decode", "a decoded goal", goal, 20.0)
         self.decoded = (g.x, g.y)
         err = math.hypot(g.x - self.intended[0], g.y - self.intended[1])
+        self.decode_measure = self._decode_measure(shape, g)
         if err > self.m.goal_tolerance_m:
             raise DemoError("decode", f"a goal within {self.m.goal_tolerance_m} m of "
                             f"({self.intended[0]:.2f}, {self.intended[1]:.2f})",
@@ -325,35 +335,52 @@ class MissionRunner:
                 f"theta={math.degrees(g.theta_rad):.1f} deg, T={g.duration_s:.2f} s; {err:.2f} m from intended; "
                 f"{self._direction_budget(shape, g)}")
 
-    def _direction_budget(self, shape: Classification, goal: Goal) -> str:
-        """Where a direction error came from (diagnostics, from ground truth): the theta the intended goal
-        needed from where the package robot truly stood, the theta the messenger truly drew (its true path
-        over the gesture, in the package robot's true frame, fitted as the decoder fits) and the decoded one."""
+    def _decode_measure(self, shape: Classification, goal: Goal) -> dict:
+        """The decoded goal against ground truth: the theta and r the intended goal needed from where the
+        package robot truly stood at the gesture's end, the theta the messenger truly drew (its true path over
+        the gesture, in the package robot's true frame, fitted as the decoder fits), the decoded ones, and the
+        goal's distance from the intended one [deg, m]. Fields it cannot compute are left out."""
         from services.decode.decoder import DecodeError, decode_arrays
-
-        trace = shape.trace
-        with self.judge.seen.lock:
-            messenger = [e for e in self.judge.seen.trails.get(self.m.messenger, [])
-                         if trace.t_start <= e[0] <= trace.t_end]
-        package = self._truth_at(self.m.package, trace.t_end)
-        if len(messenger) < 20 or package is None:
-            return "direction budget unknown"
-        px, py, pyaw = package
-        c, s_ = math.cos(pyaw), math.sin(pyaw)
-        t = np.array([e[0] for e in messenger])
-        dx, dy = np.array([e[1] - px for e in messenger]), np.array([e[2] - py for e in messenger])
-        try:
-            drawn = decode_arrays(t, c * dx + s_ * dy, -s_ * dx + c * dy, trace.t_start, trace.t_end).theta_rad
-        except DecodeError:
-            return "direction budget unknown"
-        needed = math.atan2(self.intended[1] - py, self.intended[0] - px) - pyaw
 
         def deg(a: float) -> float:
             return math.degrees(math.remainder(a, 2 * math.pi))
 
-        return (f"theta needed {deg(needed):.1f}, drawn {deg(drawn):.1f}, decoded {deg(goal.theta_rad):.1f} deg "
-                f"(messenger {deg(drawn - needed):+.1f}, package robot {deg(goal.theta_rad - drawn):+.1f}); "
-                f"r needed {math.hypot(self.intended[0] - px, self.intended[1] - py):.2f} m")
+        measure = {"theta_decoded_deg": deg(goal.theta_rad), "r_decoded_m": goal.r_m,
+                   "goal_error_m": math.hypot(goal.x - self.intended[0], goal.y - self.intended[1])}
+        trace = shape.trace
+        package = self._truth_at(self.m.package, trace.t_end)
+        if package is None:
+            return measure
+        px, py, pyaw = package
+        measure["theta_needed_deg"] = deg(math.atan2(self.intended[1] - py, self.intended[0] - px) - pyaw)
+        measure["r_needed_m"] = math.hypot(self.intended[0] - px, self.intended[1] - py)
+        with self.judge.seen.lock:
+            messenger = [e for e in self.judge.seen.trails.get(self.m.messenger, [])
+                         if trace.t_start <= e[0] <= trace.t_end]
+        if len(messenger) >= 20:
+            c, s_ = math.cos(pyaw), math.sin(pyaw)
+            t = np.array([e[0] for e in messenger])
+            dx, dy = np.array([e[1] - px for e in messenger]), np.array([e[2] - py for e in messenger])
+            try:
+                drawn = decode_arrays(t, c * dx + s_ * dy, -s_ * dx + c * dy, trace.t_start, trace.t_end)
+                measure["theta_drawn_deg"] = deg(drawn.theta_rad)
+            except DecodeError:
+                pass
+        return measure
+
+    def _direction_budget(self, shape: Classification, goal: Goal) -> str:
+        """Where a direction error came from (diagnostics, from ground truth; see :meth:`_decode_measure`)."""
+        m = self.decode_measure or self._decode_measure(shape, goal)
+        if "theta_drawn_deg" not in m:
+            return "direction budget unknown"
+
+        def deg(a: float) -> float:
+            return math.remainder(a, 360.0)
+
+        needed, drawn, decoded = m["theta_needed_deg"], m["theta_drawn_deg"], m["theta_decoded_deg"]
+        return (f"theta needed {needed:.1f}, drawn {drawn:.1f}, decoded {decoded:.1f} deg "
+                f"(messenger {deg(drawn - needed):+.1f}, package robot {deg(decoded - drawn):+.1f}); "
+                f"r needed {m['r_needed_m']:.2f} m")
 
     def go_to_goal(self) -> str:
         self.wait("go_to_goal", "the package robot to set off for the goal",

@@ -45,6 +45,9 @@ def build_report(runner: MissionRunner | None, judge: Judge | None, mission: Mis
                         if runner and runner.decoded else None),
             "reached": bool(runner and runner.reached),
         },
+        # the first triangle's decoded theta and r against ground truth (MissionRunner._decode_measure)
+        "decode": {k: round(float(v), 4) for k, v in runner.decode_measure.items()}
+        if runner and runner.decode_measure else None,
         # per robot: stop command and zero-speed latencies [s] (sim_bridge.mission.stop_timing)
         "stop": {r: t.as_dict() for r, t in runner.stop_timings.items()} if runner else {},
         "wall_s": round(wall_s, 1),

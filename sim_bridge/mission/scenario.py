@@ -46,6 +46,11 @@ class Mission:
     package_human_commands: list = field(default_factory=list)
     # the human's commands to the messenger, in the order she gives them (each once); the stop comes last
     order: list = field(default_factory=lambda: list(MISSION_COMMANDS))
+    # "decode": end the mission once the first triangle is decoded (``waggle eval --approach`` measures that)
+    stop_after: str = ""
+    # False: she does not point; the go_to comes to the messenger's command key from the judge (the evaluation of
+    # the approach and the gesture, apart from reading her)
+    point: bool = True
 
 
 #: The commands a mission's human gives the messenger (the shapes' commands), in the demo's order.
@@ -79,6 +84,12 @@ def load_mission(data: dict, stations: dict[str, tuple[float, float, float]]) ->
                 raise ValueError(f"scenario field 'mission.order': must list {', '.join(MISSION_COMMANDS)} "
                                  "once each")
             value = [str(v) for v in value]
+        elif name == "point":
+            if not isinstance(value, bool):
+                raise ValueError("scenario field 'mission.point': must be true or false")
+        elif name == "stop_after":
+            if value not in ("", "decode"):
+                raise ValueError("scenario field 'mission.stop_after': must be '' or 'decode'")
         elif name in ("destination", "walk_to"):
             if isinstance(value, str):
                 if value not in stations:

@@ -11,8 +11,8 @@ from pathlib import Path
 from sim_bridge.mission.scenario import Mission, write_robot_config
 
 #: Each robot's services, in pipeline order (the lock-step runner steps them in this order).
-PACKAGE_SERVICES = ("pose", "detect", "track", "classify", "decode", "plan")
-MESSENGER_SERVICES = ("pose", "detect", "track", "dance", "plan")
+PACKAGE_SERVICES = ("localize", "pose", "detect", "track", "classify", "decode", "plan")
+MESSENGER_SERVICES = ("localize", "pose", "detect", "track", "dance", "plan")
 
 
 def stack_names(mission: Mission) -> dict[str, tuple[str, ...]]:

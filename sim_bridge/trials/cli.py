@@ -40,6 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--png", metavar="DIR", help="copy the top view of each failed mission here")
     p.add_argument("--out", metavar="DIR", help="keep every mission's files here (default: a temporary folder)")
     p.add_argument("--wall-timeout", type=float, default=900.0, help="wall seconds per mission (default 900)")
+    p.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING", "ERROR"),
+                   help="the in-process services' log level, in each mission's run/log.txt (default WARNING)")
     return p
 
 
@@ -53,9 +55,9 @@ def _init(map_ref: str) -> None:
 def _run(job: tuple) -> dict:
     from sim_bridge.trials.runner import run_one
 
-    seed, out_dir, processes, wall_timeout_s = job
+    seed, out_dir, processes, wall_timeout_s, log_level = job
     try:
-        return run_one(_CTX, seed, Path(out_dir), processes, wall_timeout_s=wall_timeout_s)
+        return run_one(_CTX, seed, Path(out_dir), processes, wall_timeout_s=wall_timeout_s, log_level=log_level)
     except Exception as exc:  # noqa: BLE001 - one broken mission is a failed mission, not a lost run
         return {"seed": seed, "success": False, "phase": "error", "reason": f"{type(exc).__name__}: {exc}",
                 "wall_s": 0.0}
@@ -86,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"waggle trials: {args.n} missions on {args.map} (seeds {args.seed}..{args.seed + args.n - 1}), {mode}, "
           f"{args.workers} worker(s); files in {out_dir}; {machine['cores']} cores, load {machine['load_avg'][0]}",
           flush=True)
-    jobs = [(args.seed + i, str(out_dir), args.processes, args.wall_timeout) for i in range(args.n)]
+    jobs = [(args.seed + i, str(out_dir), args.processes, args.wall_timeout, args.log_level) for i in range(args.n)]
     wall0 = time.monotonic()
     records = []
 

@@ -3,9 +3,9 @@
 The rules (not tuned to any seed; see :class:`PlacementParams` for the numbers):
 
 * the **package robot** stands anywhere with room to turn and follow (``package_clearance_m`` from walls),
-  with the messenger somewhere in its camera's view (``package_view_deg``; it does not search yet);
-* the **messenger** stands 3-6 m from it with a clear straight line between them (today's messenger reaches
-  the package robot along the line of sight and has no map), facing the human;
+  facing any way (``package_view_deg``: the robots look for each other);
+* the **messenger** stands 3-6 m from it, anywhere with a path to it (it navigates on the map and drives
+  round what stands between them), facing the human;
 * the **human** stands 2.7-4.5 m from the messenger (where its low camera reads her), facing it, in its view
   and off the line between the robots;
 * the **destination** is one of the map's named stations (on a map without any: a free spot) that the package
@@ -65,9 +65,9 @@ class PlacementParams:
     # messenger turning to a person, and reading her from any side, is issue work still open)
     max_turn_from_messenger_deg: float = 15.0
     facing_noise_deg: float = 10.0  # [deg] how exactly the messenger and the human face each other
-    # [deg] the messenger is at most this far off the package robot's camera axis at the start (its camera
-    # sees 35 deg either side; the package robot does not search for a messenger it cannot see, issue work)
-    package_view_deg: float = 25.0
+    # [deg] the package robot's heading at the start, this far either side of the messenger's bearing: 180 is
+    # any heading (both robots look for each other; the messenger drives round what stands between them)
+    package_view_deg: float = 180.0
     max_draws: int = 20000
 
 
@@ -94,7 +94,7 @@ def _around(rng, centre, distance_range, static, clearance, clearance_m: float) 
 
 def place_mission(rng: np.random.Generator, static, clearance: walks.Clearance, reachable, code,
                   arm_offsets: dict[str, float], stations: dict[str, tuple[float, float, float]] | None = None,
-                  params: PlacementParams | None = None) -> dict:
+                  params: PlacementParams | None = None, aim: tuple[float, float] | None = None) -> dict:
     """One random mission's places (see the module docstring).
 
     Parameters
@@ -114,6 +114,11 @@ def place_mission(rng: np.random.Generator, static, clearance: walks.Clearance, 
     stations : dict, optional
         The map's named stations (the destination must stand clear of them in her aim).
     params : PlacementParams, optional
+    aim : (float, float), optional
+        (theta [rad], r [m]): the destination at distance r from the package robot, theta from its bearing of the
+        messenger at the start (``waggle eval --approach``'s direction cases) instead of a station or a free spot:
+        a target to decode, not checked for room or a path; she does not point at it (the command goes to the
+        messenger directly) and the messenger faces any way.
 
     Returns
     -------
@@ -123,6 +128,7 @@ def place_mission(rng: np.random.Generator, static, clearance: walks.Clearance, 
         and ``draws`` (how many draws it took).
     """
     p = params or PlacementParams()
+    case_aim = aim  # (``aim`` below is where she points)
     stations = dict(stations or {})
     r_lo, r_hi = code.r_min_m + p.goal_margin_m, code.d_max_m - p.goal_margin_m
     failures: dict[str, int] = {}
@@ -130,47 +136,74 @@ def place_mission(rng: np.random.Generator, static, clearance: walks.Clearance, 
     def fail(rule: str) -> None:
         failures[rule] = failures.get(rule, 0) + 1
 
+    def human_rule(pkg, msg, hum) -> str | None:
+        """The human's rule she breaks at ``hum``, or None."""
+        if (hum is None or not walks.clear_walk(msg, hum, static, clearance)
+                or not walks.in_sight(msg, hum, pkg) or not walks.in_sight(pkg, msg, hum)):
+            return "human: free, in the messenger's sight and off the robots' line"
+        return None
+
+    def pointing_rule(msg, hum, goal, others) -> str | None:
+        """The destination's rule broken when she points at ``goal`` from ``hum``, or None."""
+        if hum is None:
+            return "human: free, in the messenger's sight and off the robots' line"
+        if min(math.dist(goal, hum), math.dist(goal, msg)) < p.goal_away_from_people_m:
+            return "destination: away from the people"
+        aim = math.atan2(goal[1] - hum[1], goal[0] - hum[0])
+        if any(_angle_deg(math.atan2(s[1] - hum[1], s[0] - hum[0]), aim) < p.station_clear_deg for s in others):
+            return "destination: another station near her aim"
+        to_messenger = math.atan2(msg[1] - hum[1], msg[0] - hum[0])
+        if min(_angle_deg(aim - arm_offsets[bd], to_messenger) for bd in POINT_BODIES) > p.max_turn_from_messenger_deg:
+            return "destination: she cannot point at it and face the messenger"
+        return None
+
     for draw in range(1, p.max_draws + 1):
         pkg = _uniform_free(rng, static, clearance, p.package_clearance_m)
         if pkg is None:
             fail("package robot: no free spot")
             continue
         msg = _around(rng, pkg, p.messenger_distance_m, static, clearance, p.messenger_clearance_m)
-        if msg is None or not walks.clear_walk(pkg, msg, static, clearance):
-            fail("messenger: free and in a clear line from the package robot")
+        if msg is None or not reachable(msg, pkg):
+            fail("messenger: free, with a path to the package robot")
             continue
-        hum = _around(rng, msg, p.human_distance_m, static, clearance, p.human_clearance_m)
-        if (hum is None or not walks.clear_walk(msg, hum, static, clearance)
-                or not walks.in_sight(msg, hum, pkg) or not walks.in_sight(pkg, msg, hum)):
-            fail("human: free, in the messenger's sight and off the robots' line")
-            continue
-        if stations:  # a map with named places: she sends the package to one of them
-            name = str(rng.choice(sorted(stations)))
-            goal = tuple(float(v) for v in stations[name][:2])
-            others = [s for n, s in stations.items() if n != name]
-            if not r_lo <= math.dist(goal, pkg) <= r_hi:
-                fail("destination: a station at a distance the code can tell")
+        if case_aim is not None:
+            # a direction case (``waggle eval --approach``): the destination at (theta, r) from the package robot,
+            # a target to decode, not a place to drive to; the command comes to the messenger without her pointing
+            phi = math.atan2(msg[1] - pkg[1], msg[0] - pkg[0]) + case_aim[0]
+            goal = (pkg[0] + case_aim[1] * math.cos(phi), pkg[1] + case_aim[1] * math.sin(phi))
+            hum = _around(rng, msg, p.human_distance_m, static, clearance, p.human_clearance_m)
+            broken = human_rule(pkg, msg, hum)
+            if broken is not None:
+                fail(broken)
                 continue
         else:
-            r = rng.uniform(r_lo, r_hi)
-            b = rng.uniform(-math.pi, math.pi)
-            goal, others = (pkg[0] + r * math.cos(b), pkg[1] + r * math.sin(b)), []
-            if not walks.is_free(goal[0], goal[1], static, clearance, clearance_m=p.goal_clearance_m):
-                fail("destination: free")
+            hum = _around(rng, msg, p.human_distance_m, static, clearance, p.human_clearance_m)
+            broken = human_rule(pkg, msg, hum)
+            if broken is not None:
+                fail(broken)
                 continue
-        if min(math.dist(goal, hum), math.dist(goal, msg)) < p.goal_away_from_people_m:
-            fail("destination: away from the people")
-            continue
+            if stations:  # a map with named places: she sends the package to one of them
+                name = str(rng.choice(sorted(stations)))
+                goal = tuple(float(v) for v in stations[name][:2])
+                others = [s for n, s in stations.items() if n != name]
+                if not r_lo <= math.dist(goal, pkg) <= r_hi:
+                    fail("destination: a station at a distance the code can tell")
+                    continue
+            else:
+                r = rng.uniform(r_lo, r_hi)
+                b = rng.uniform(-math.pi, math.pi)
+                goal, others = (pkg[0] + r * math.cos(b), pkg[1] + r * math.sin(b)), []
+                if not walks.is_free(goal[0], goal[1], static, clearance, clearance_m=p.goal_clearance_m):
+                    fail("destination: free")
+                    continue
+            broken = pointing_rule(msg, hum, goal, others)
+            if broken is not None:
+                fail(broken)
+                continue
         aim = math.atan2(goal[1] - hum[1], goal[0] - hum[0])
-        if any(_angle_deg(math.atan2(s[1] - hum[1], s[0] - hum[0]), aim) < p.station_clear_deg for s in others):
-            fail("destination: another station near her aim")
-            continue
         to_messenger = math.atan2(msg[1] - hum[1], msg[0] - hum[0])
         body = min(POINT_BODIES, key=lambda bd: _angle_deg(aim - arm_offsets[bd], to_messenger))
-        if _angle_deg(aim - arm_offsets[body], to_messenger) > p.max_turn_from_messenger_deg:
-            fail("destination: she cannot point at it and face the messenger")
-            continue
-        if not reachable(pkg, goal):
+        if case_aim is None and not reachable(pkg, goal):
             fail("destination: no path for the package robot")
             continue
         walk_to = None
@@ -186,10 +219,11 @@ def place_mission(rng: np.random.Generator, static, clearance: walks.Clearance, 
         return {
             "package": (*pkg, math.atan2(msg[1] - pkg[1], msg[0] - pkg[0])
                         + rng.uniform(-1.0, 1.0) * math.radians(p.package_view_deg)),
-            "messenger": (*msg, math.atan2(hum[1] - msg[1], hum[0] - msg[0]) + rng.uniform(-noise, noise)),
+            "messenger": (*msg, (math.atan2(hum[1] - msg[1], hum[0] - msg[0]) + rng.uniform(-noise, noise))
+                          if case_aim is None else rng.uniform(-math.pi, math.pi)),
             "human": (*hum, to_messenger + rng.uniform(-noise, noise)),
             "destination": goal,
-            "station": name if stations else None,
+            "station": name if stations and case_aim is None else None,
             "point_body": body,
             "walk_to": walk_to,
             # go_to first: her place and arm are checked for pointing here, at the start; later in the mission

@@ -9,6 +9,7 @@ lock-step with the simulator (:mod:`sim_bridge.mission.inprocess`); ``processes=
 from __future__ import annotations
 
 import json
+import logging
 import math
 import time
 from pathlib import Path
@@ -103,8 +104,11 @@ class MapContext:
 
 
 def run_one(ctx: MapContext, seed: int, out_dir: Path, processes: bool, params: PlacementParams | None = None,
-            wall_timeout_s: float = 900.0) -> dict:
-    """Place and run mission ``seed``; returns its record (the report's verdict, placement and timings)."""
+            wall_timeout_s: float = 900.0, log_level: str = "WARNING") -> dict:
+    """Place and run mission ``seed``; returns its record (the report's verdict, placement and timings).
+
+    ``log_level``: the in-process services' log level (their log is ``run/log.txt`` in the mission's folder).
+    """
     rng = np.random.default_rng(seed)
     wall0 = time.monotonic()
     try:
@@ -129,7 +133,8 @@ def run_one(ctx: MapContext, seed: int, out_dir: Path, processes: bool, params: 
     else:
         from sim_bridge.mission.inprocess import run_mission
 
-        report = run_mission(scenario_file, mission_dir / "run", wall_timeout_s=wall_timeout_s)
+        report = run_mission(scenario_file, mission_dir / "run", wall_timeout_s=wall_timeout_s,
+                             log_level=logging.getLevelName(log_level))
     failure = report.get("failure") or {}
     return {
         "seed": seed, "success": bool(report.get("success")),

@@ -1,0 +1,400 @@
+"""The messenger finds the package robot and drives, on the map, to a spot in front of it to gesture from.
+
+Before it draws, the messenger must stand ``standoff_m`` in front of the
+package robot, facing it. The box approach (:mod:`services.dance.approach`)
+only drives a straight line on the box's bearing; this module adds what a
+real hall needs, with the same costmap, A* and DWA as the package robot
+(:class:`services.plan.navigate.Navigator`):
+
+* **where it is**: each sighting (bearing and range from the box) composed
+  with the messenger's own map pose gives the package robot's place on the
+  map (:func:`package_on_map`); the messenger keeps the latest one;
+* **the gesture spot** (:func:`gesture_spots`): on the line from the
+  package robot towards the messenger (towards a person standing near the
+  package robot, when there is one: a package robot that follows her faces
+  her), ``standoff_m`` out, free of walls
+  with room to draw, away from the people it sees (the human who sent it
+  often stands right there) and with a line of sight to the package robot
+  that neither a wall nor a person blocks;
+  when that spot is blocked, the free one nearest it round the package
+  robot. The messenger cannot see which way the package robot faces; the
+  package robot keeps the messenger in view and squares up to it when it
+  comes to rest (:mod:`services.plan.square_up`), so the line of sight
+  becomes its camera axis;
+* **driving there** with the Navigator, then the box approach for the last
+  alignment (:class:`~services.dance.approach.Approach`);
+* **searching** when it has never seen the package robot, or lost it where
+  it expected it: a full turn on the spot, then a drive of ``search_move_m``
+  to the reachable place farthest from where it searched before, then
+  another turn; after ``search_timeout_s`` it says so and starts again.
+
+Every step returns a status line a person can read (the messenger's
+``plan/state`` shows it).
+
+Examples
+--------
+>>> import numpy as np
+>>> from shared.maps import OccupancyMap
+>>> from services.plan.costmap import build_costmap, CostmapParams
+>>> grid = np.zeros((100, 160), dtype=np.int8)            # an empty 8 x 5 m hall at 0.05 m
+>>> costmap = build_costmap(OccupancyMap(grid, resolution=0.05), CostmapParams(robot_radius_m=0.12))
+>>> package_on_map((1.0, 2.5, 0.0), bearing_rad=0.0, range_m=5.0)
+(6.0, 2.5)
+>>> spot = next(gesture_spots(costmap, (6.0, 2.5), (1.0, 2.5), RendezvousParams()))
+>>> [round(v, 2) for v in spot]                             # 2.5 m from it, on the line towards the messenger
+[3.5, 2.5]
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from services.plan.costmap import Costmap, Disc
+from services.plan.dwa import DWAState, RobotLimits
+from services.plan.navigate import Navigator, NavParams
+from shared.bodies import BODIES
+from shared.messages import CmdVel
+
+from .approach import Approach, GestureApproachParams
+
+#: The messenger's base: a TurtleBot 3 Burger's datasheet speeds, its footprint from :mod:`shared.bodies`.
+MESSENGER_LIMITS = RobotLimits(max_linear_m_s=0.22, max_angular_rad_s=2.0, linear_accel_m_s2=1.0,
+                               angular_accel_rad_s2=4.0, radius_m=BODIES["messenger"].obstacle_radius_m)
+
+
+@dataclass(frozen=True)
+class RendezvousParams:
+    """How the messenger comes to the package robot (units in the names)."""
+
+    standoff_m: float = 2.5  # [m] centre to centre, where it gestures from (GestureApproachParams.standoff_m)
+    # [m] seen this near, with a clear line to it: the box approach alone brings it in (no detour needed)
+    direct_m: float = 3.3
+    spot_step_deg: float = 10.0  # [deg] candidate spots round the package robot, this far apart
+    # [m] wall clearance at the spot: the shapes' 0.4 m sides drawn round it, and the messenger's own size
+    gesture_room_m: float = 0.45
+    sight_clear_m: float = 0.12  # [m] no wall nearer than this to the straight line from the spot to it
+    respot_m: float = 0.5  # [m] its estimated place moved this far: choose the spot again
+    lost_s: float = 3.0  # [s] unseen this long at the spot (turned towards it): it is not there, search
+    search_rate_rad_s: float = 0.5  # [rad/s] turning on the spot while searching
+    search_move_m: float = 2.5  # [m] after a full turn without a sighting, drive this far before the next
+    search_timeout_s: float = 180.0  # [s] searched this long: say so, forget where it searched, start again
+    face_tol_rad: float = math.radians(8.0)  # [rad] facing its last known place
+    package_radius_m: float = BODIES["package_robot"].obstacle_radius_m  # [m] kept clear of while driving
+    sighting_clear_m: float = 0.1  # [m] a sighting nearer a wall than this (or off the map) is not believed
+    # a place is believed once this many sightings within ``sightings_s`` agree within ``sightings_agree_m`` (one
+    # false detection of something else must not send the messenger across the hall)
+    sightings_needed: int = 3
+    sightings_s: float = 1.5  # [s]
+    sightings_agree_m: float = 0.6  # [m]
+    search_radius_m: float = 6.0  # [m] search moves stay this near where the search began, while they can
+    person_clear_m: float = 0.9  # [m] a spot this near a person is hers: she would stand in the way of the gesture
+    person_sight_m: float = 0.4  # [m] a person this near the line of sight blocks it
+    person_memory_s: float = 10.0  # [s] a person seen stands where she was seen for this long
+    person_radius_m: float = BODIES["person"].obstacle_radius_m  # [m]
+    # [m] a person this near the package robot may be the one it follows, so it faces her: the spot is sought
+    # beside her (its camera sees 35 deg either side)
+    person_near_package_m: float = 4.5
+    spot_near_m: float = 0.8  # [m] already this near the best spot (and seen): align from here, no detour
+
+
+def package_on_map(pose: tuple[float, float, float], bearing_rad: float, range_m: float) -> tuple[float, float]:
+    """The package robot's map place [m] from the messenger's map pose (x, y, yaw) and a sighting."""
+    x, y, yaw = pose
+    return (x + range_m * math.cos(yaw + bearing_rad), y + range_m * math.sin(yaw + bearing_rad))
+
+
+def line_is_clear(costmap: Costmap, a: tuple[float, float], b: tuple[float, float], clear_m: float,
+                  skip_end_m: float = 0.0) -> bool:
+    """True if no wall comes within ``clear_m`` of the segment a-b (its last ``skip_end_m`` not checked)."""
+    length = math.dist(a, b) - skip_end_m
+    if length <= 0:
+        return True
+    n = max(2, int(length / (0.5 * costmap.resolution)) + 1)
+    s = np.linspace(0.0, length / math.dist(a, b), n)
+    xs, ys = a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])
+    # clearance is measured from wall cells to the robot's centre; the cell itself counts half a cell
+    return bool(np.all(costmap.clearance_at(xs, ys) >= clear_m))
+
+
+def _segment_distance(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+    """Distance [m] from point p to the segment a-b."""
+    ax, ay = a
+    dx, dy = b[0] - ax, b[1] - ay
+    n2 = dx * dx + dy * dy
+    t = 0.0 if n2 == 0 else max(0.0, min(1.0, ((p[0] - ax) * dx + (p[1] - ay) * dy) / n2))
+    return math.hypot(p[0] - ax - t * dx, p[1] - ay - t * dy)
+
+
+def gesture_spots(costmap: Costmap, package_xy: tuple[float, float], from_xy: tuple[float, float],
+                  params: RendezvousParams, people=(), toward: tuple[float, float] | None = None
+                  ) -> Iterator[tuple[float, float]]:
+    """Spots to gesture from, best first: ``standoff_m`` from the package robot, nearest the line to ``from_xy``.
+
+    A spot qualifies when the messenger's centre may stand there, walls are at least ``gesture_room_m``
+    away, no person in ``people`` ((x, y) [m]) is within ``person_clear_m``, and the straight line to the
+    package robot keeps ``sight_clear_m`` from walls and ``person_sight_m`` from people. ``toward`` (a point
+    [m]), when given, replaces ``from_xy`` as the direction the spots are sought round.
+    """
+    px, py = package_xy
+    aim = from_xy if toward is None else toward
+    base = math.atan2(aim[1] - py, aim[0] - px)
+    steps = int(180.0 / params.spot_step_deg)
+    for k in range(steps + 1):
+        for sign in ((1,) if k == 0 or k == steps else (1, -1)):
+            a = base + sign * math.radians(k * params.spot_step_deg)
+            spot = (px + params.standoff_m * math.cos(a), py + params.standoff_m * math.sin(a))
+            if costmap.is_blocked_world(*spot) or float(costmap.clearance_at(*spot)) < params.gesture_room_m:
+                continue
+            if any(math.dist(spot, h) < params.person_clear_m
+                   or _segment_distance(h, spot, package_xy) < params.person_sight_m for h in people):
+                continue
+            if line_is_clear(costmap, spot, package_xy, params.sight_clear_m, skip_end_m=params.package_radius_m):
+                yield spot
+
+
+@dataclass
+class RendezvousStep:
+    """One step: the velocity command, whether the messenger stands ready to draw, and why (readable)."""
+
+    cmd: CmdVel
+    done: bool
+    status: str
+
+
+@dataclass
+class Rendezvous:
+    """Find the package robot, drive to a gesture spot in front of it, align (see the module docstring).
+
+    Call :meth:`step` at the odometry rate with the messenger's map pose and the latest sighting.
+    """
+
+    navigator: Navigator
+    params: RendezvousParams = field(default_factory=RendezvousParams)
+    approach_params: GestureApproachParams = field(default_factory=GestureApproachParams)
+    mode: str = "start"  # start | turning | moving | driving | facing | aligning | done
+    package_xy: tuple[float, float] | None = None  # [m] where it was last seen, on the map
+    spot: tuple[float, float] | None = None
+    _spot_for: tuple[float, float] | None = None  # the package place the spot was chosen for
+    _seen_at: float = -math.inf
+    _since: float | None = None  # when the search (or this search round) started
+    _turned_rad: float = 0.0
+    _last_yaw: float | None = None
+    _searched: list[tuple[float, float]] = field(default_factory=list)
+    _approach: Approach | None = None
+    _mode_since: float = 0.0
+    _people: dict = field(default_factory=dict)  # (x, y) rounded to 0.5 m -> (x, y, when seen)
+    _sightings: list = field(default_factory=list)  # (when, x, y) of the latest sightings
+    _search_from: tuple[float, float] | None = None
+
+    @classmethod
+    def on_map(cls, occupancy, params: RendezvousParams | None = None,
+               approach_params: GestureApproachParams | None = None) -> Rendezvous:
+        """A rendezvous planner for the messenger on ``occupancy`` (a :class:`shared.maps.OccupancyMap`)."""
+        nav = Navigator(occupancy, NavParams(limits=MESSENGER_LIMITS))
+        p = params or RendezvousParams()
+        ap = approach_params or GestureApproachParams(standoff_m=p.standoff_m)
+        return cls(navigator=nav, params=p, approach_params=ap)
+
+    # ------------------------------------------------------------------ helpers
+    def _enter(self, mode: str, now: float) -> None:
+        self.mode, self._mode_since = mode, now
+        if mode == "turning":
+            self._turned_rad, self._last_yaw = 0.0, None
+        if mode == "aligning":
+            self._approach = Approach(self.approach_params)
+
+    def people(self) -> list[tuple[float, float]]:
+        """Where it saw people lately [m]."""
+        return [(x, y) for x, y, _ in self._people.values()]
+
+    def _discs(self) -> list[Disc]:
+        discs = [Disc(x, y, self.params.person_radius_m) for x, y in self.people()]
+        return discs + ([] if self.package_xy is None else [Disc(*self.package_xy, self.params.package_radius_m)])
+
+    def _dynamic(self) -> np.ndarray | None:
+        discs = self._discs()
+        return np.array([[d.x, d.y, d.radius_m] for d in discs]) if discs else None
+
+    def _toward(self) -> tuple[float, float] | None:
+        """The person nearest the package robot, if one stands within ``person_near_package_m`` of it."""
+        near = [h for h in self.people() if math.dist(h, self.package_xy) <= self.params.person_near_package_m]
+        return min(near, key=lambda h: math.dist(h, self.package_xy)) if near else None
+
+    def _spots(self, pose: DWAState):
+        return gesture_spots(self.navigator.static, self.package_xy, (pose.x, pose.y), self.params, self.people(),
+                             self._toward())
+
+    def _choose_spot(self, pose: DWAState, now: float) -> str | None:
+        """Plan to the best reachable gesture spot; None on success, else why not."""
+        tried = 0
+        for spot in self._spots(pose):
+            tried += 1
+            if self.navigator.set_goal(spot, pose, now, self._discs()).ok:
+                self.spot, self._spot_for = spot, self.package_xy
+                return None
+            if tried >= 12:  # each try is an A* plan; the nearest dozen is plenty
+                break
+        self.spot = None
+        return (f"no reachable spot {self.params.standoff_m:.1f} m from the package robot at "
+                f"({self.package_xy[0]:.2f}, {self.package_xy[1]:.2f}) with room to draw and a clear view")
+
+    def _search_target(self, pose: DWAState, now: float) -> bool:
+        """Plan a search move to the reachable place farthest from where it searched; False if none."""
+        static = self.navigator.static
+        visited = self._searched + [(pose.x, pose.y)]
+        origin = self._search_from or (pose.x, pose.y)
+        candidates = []
+        for k in range(12):
+            a = pose.yaw + k * math.pi / 6
+            xy = (pose.x + self.params.search_move_m * math.cos(a), pose.y + self.params.search_move_m * math.sin(a))
+            if not static.is_blocked_world(*xy):
+                # new ground first, but within the search's radius while there is any
+                outside = math.dist(xy, origin) > self.params.search_radius_m
+                candidates.append((not outside, min(math.dist(xy, v) for v in visited), xy))
+        for *_, xy in sorted(candidates, reverse=True):
+            if self.navigator.set_goal(xy, pose, now).ok:
+                return True
+        return False
+
+    def _drive(self, pose: DWAState, now: float):
+        return self.navigator.step(pose, now, self._dynamic(), self._discs())
+
+    # ------------------------------------------------------------------ the step
+    def step(self, pose: tuple[float, float, float, float, float], bearing_rad: float | None,
+             range_m: float | None, now: float, people=()) -> RendezvousStep:
+        """One control step.
+
+        Parameters
+        ----------
+        pose : tuple
+            The messenger's map pose and speeds (x [m], y [m], yaw [rad], v [m/s], w [rad/s]).
+        bearing_rad, range_m : float or None
+            The package robot's latest sighting (None: not seen now; range None: too near to range).
+        now : float
+            Time [s].
+        people : sequence of (float, float)
+            Where it sees people now, on the map [m].
+        """
+        p = self.params
+        state = DWAState(*pose)
+        for x, y in people:
+            self._people[(round(2 * x), round(2 * y))] = (x, y, now)
+        self._people = {k: v for k, v in self._people.items() if now - v[2] <= p.person_memory_s}
+        seen = bearing_rad is not None and math.isfinite(bearing_rad)
+        if seen and range_m is not None and math.isfinite(range_m):
+            at = package_on_map(pose[:3], bearing_rad, range_m)
+            # a sighting that puts it inside a wall or off the map is a false detection or a bad range: not used
+            if float(self.navigator.static.clearance_at(*at)) >= p.sighting_clear_m:
+                self._sightings = [s for s in self._sightings if now - s[0] <= p.sightings_s] + [(now, *at)]
+                xs, ys = np.array([s[1] for s in self._sightings]), np.array([s[2] for s in self._sightings])
+                mx, my = float(np.median(xs)), float(np.median(ys))
+                agree = np.hypot(xs - mx, ys - my) <= p.sightings_agree_m
+                if agree.sum() >= p.sightings_needed:
+                    self.package_xy = (float(xs[agree].mean()), float(ys[agree].mean()))
+                    self._seen_at = now
+        if self._since is None:
+            self._since = now
+        if self.mode == "done":
+            return RendezvousStep(CmdVel(stamp=max(0.0, now)), True, "in front of the package robot")
+        if self.mode == "aligning":
+            cmd = self._approach.step(bearing_rad if seen else None, range_m, now)
+            if self._approach.done:
+                self._enter("done", now)
+                return RendezvousStep(cmd, True, "in front of the package robot, facing it")
+            if seen or now - self._seen_at < p.lost_s:
+                rng = "too near to range" if range_m is None else f"{range_m:.2f} m"
+                bearing = f"{math.degrees(bearing_rad):+.1f} deg" if seen else "not seen"
+                return RendezvousStep(cmd, False, f"aligning with the package robot: {rng}, {bearing}")
+            self._enter("facing" if self.package_xy is not None else "turning", now)
+        if self.package_xy is None or self.mode in ("turning", "moving") and not seen:
+            return self._search(state, now)
+        # it knows where the package robot is
+        near = seen and range_m is not None and range_m <= p.direct_m
+        if near:  # near enough to align from here if it stands by the spot it would drive to
+            best = self.spot if self.mode == "driving" and self.spot is not None else next(self._spots(state), None)
+            near = best is not None and math.dist(best, (state.x, state.y)) <= p.spot_near_m
+        if near and line_is_clear(self.navigator.static, (state.x, state.y), self.package_xy, p.sight_clear_m,
+                                  skip_end_m=p.package_radius_m):
+            self.navigator.clear()
+            self._enter("aligning", now)
+            return self.step(pose, bearing_rad, range_m, now)
+        if self.mode == "facing":
+            return self._face(state, seen, now)
+        moved = self._spot_for is None or math.dist(self._spot_for, self.package_xy) > p.respot_m
+        if self.mode != "driving" or moved or self.navigator.goal is None:
+            why = self._choose_spot(state, now)
+            if why is not None:
+                self._enter("facing", now)
+                return RendezvousStep(CmdVel(stamp=max(0.0, now)), False, why + "; waiting for it to move")
+            self._enter("driving", now)
+        out = self._drive(state, now)
+        if out.status == "arrived":
+            self._enter("facing", now)
+            return self._face(state, seen, now)
+        if out.status == "unreachable":
+            self.navigator.clear()
+            self._spot_for = None
+            return RendezvousStep(CmdVel(stamp=max(0.0, now)), False, f"gesture spot: {out.detail}; choosing again")
+        sx, sy = self.spot
+        return RendezvousStep(CmdVel(linear=out.v, angular=out.w, emergency=out.brake, stamp=max(0.0, now)), False,
+                              f"driving to the gesture spot ({sx:.2f}, {sy:.2f}) in front of the package robot at "
+                              f"({self.package_xy[0]:.2f}, {self.package_xy[1]:.2f}): {out.status}, {out.detail}")
+
+    def _face(self, state: DWAState, seen: bool, now: float) -> RendezvousStep:
+        """Turn towards where the package robot was last seen; not there after ``lost_s``: search."""
+        p = self.params
+        if seen:
+            self._enter("aligning", now)
+            return RendezvousStep(CmdVel(stamp=max(0.0, now)), False, "package robot in view: aligning")
+        error = math.remainder(math.atan2(self.package_xy[1] - state.y, self.package_xy[0] - state.x) - state.yaw,
+                               2 * math.pi)
+        if abs(error) > p.face_tol_rad:
+            self._mode_since = now
+            w = max(-self.approach_params.max_angular_rad_s, min(self.approach_params.max_angular_rad_s, 1.5 * error))
+            return RendezvousStep(CmdVel(angular=w, stamp=max(0.0, now)), False,
+                                  f"turning to where the package robot was seen ({math.degrees(error):+.0f} deg)")
+        if now - self._mode_since > p.lost_s:
+            where = self.package_xy
+            self.package_xy, self._spot_for = None, None
+            self._enter("turning", now)
+            return RendezvousStep(CmdVel(stamp=max(0.0, now)), False,
+                                  f"the package robot is not where it was seen ({where[0]:.2f}, {where[1]:.2f}): "
+                                  "searching")
+        return RendezvousStep(CmdVel(stamp=max(0.0, now)), False, "facing where the package robot was seen")
+
+    def _search(self, state: DWAState, now: float) -> RendezvousStep:
+        """Turn a full circle, then move somewhere new, and again; readable status, restarted after a timeout."""
+        p = self.params
+        if now - self._since > p.search_timeout_s:
+            self._since, self._searched, self._search_from = now, [], (state.x, state.y)
+            self._enter("turning", now)
+            return RendezvousStep(CmdVel(stamp=max(0.0, now)), False,
+                                  f"no package robot found in {p.search_timeout_s:.0f} s: searching again")
+        if self.mode not in ("turning", "moving"):
+            self._since, self._search_from = now, (state.x, state.y)
+            self._enter("turning", now)
+        if self.mode == "turning":
+            if self._last_yaw is not None:
+                self._turned_rad += abs(math.remainder(state.yaw - self._last_yaw, 2 * math.pi))
+            self._last_yaw = state.yaw
+            if self._turned_rad < 2 * math.pi:
+                return RendezvousStep(CmdVel(angular=p.search_rate_rad_s, stamp=max(0.0, now)), False,
+                                      f"searching for the package robot: turning "
+                                      f"({math.degrees(self._turned_rad):.0f} of 360 deg), {now - self._since:.0f} s")
+            self._searched.append((state.x, state.y))
+            if not self._search_target(state, now):
+                self._enter("turning", now)
+                return RendezvousStep(CmdVel(stamp=max(0.0, now)), False,
+                                      "searching for the package robot: nowhere reachable to move to; turning again")
+            self._enter("moving", now)
+        out = self._drive(state, now)
+        if out.status in ("arrived", "unreachable", "idle"):
+            self.navigator.clear()
+            self._enter("turning", now)
+        return RendezvousStep(CmdVel(linear=out.v, angular=out.w, emergency=out.brake, stamp=max(0.0, now)), False,
+                              f"searching for the package robot: moving to look elsewhere ({out.detail}), "
+                              f"{now - self._since:.0f} s")

@@ -1,0 +1,158 @@
+"""Scan-to-map matching: where a planar scan fits the map best, near where odometry says the robot is.
+
+A likelihood field (Thrun, Burgard and Fox, *Probabilistic Robotics*, section 6.4): every map cell holds
+its distance to the nearest occupied cell (:func:`distance_field`); a scan's end points, placed with a
+candidate pose, score the mean of ``exp(-d^2 / 2 sigma^2)`` over their distances d. :func:`match_scan`
+searches a window round the odometry prior on a coarse grid of poses, then a fine one round the best, and
+subtracts a small penalty for straying from the prior so that where the scan cannot tell (along a bare
+corridor) the prior wins. Beams that hit what the map does not hold (the other robot, people) only lower the
+score; a match is kept when enough beams fit well (:attr:`MatchParams.min_score`).
+
+Examples
+--------
+>>> import numpy as np
+>>> from shared.maps import OccupancyMap
+>>> grid = np.zeros((80, 120), dtype=np.int8); grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = 100
+>>> grid[30:50, 60:62] = 100                                   # a 6 x 4 m room with a pillar
+>>> field = distance_field(OccupancyMap(grid, resolution=0.05))
+>>> true = (2.0, 2.0, 0.3)
+>>> pts = simulated_points(field, true)                        # what a scanner at the true pose sees
+>>> m = match_scan(field, pts, prior=(2.1, 1.9, 0.3 + np.radians(2)))
+>>> [round(v, 2) for v in m.pose], m.ok
+([2.0, 2.0, 0.3], True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from shared.maps import OccupancyMap
+
+
+@dataclass(frozen=True)
+class DistanceField:
+    """Distance [m] from each cell's centre to the nearest occupied cell, on the map's cells."""
+
+    d: np.ndarray  # float32 (rows, cols) [m]
+    resolution: float  # [m/cell]
+    origin_x: float  # [m]
+    origin_y: float  # [m]
+
+    def at(self, x: np.ndarray, y: np.ndarray, off_map_m: float = 1.0) -> np.ndarray:
+        """Distances at world points (any shape); ``off_map_m`` off the grid."""
+        col = np.floor((x - self.origin_x) / self.resolution).astype(np.intp)
+        row = np.floor((y - self.origin_y) / self.resolution).astype(np.intp)
+        inside = (row >= 0) & (row < self.d.shape[0]) & (col >= 0) & (col < self.d.shape[1])
+        return np.where(inside, self.d[np.where(inside, row, 0), np.where(inside, col, 0)], off_map_m)
+
+
+def distance_field(occupancy: OccupancyMap) -> DistanceField:
+    """The map's likelihood field source: distance to the nearest wall surface (unknown cells are not walls)."""
+    occupied = occupancy.grid >= 50
+    # cell centre to cell centre, less half a cell: a wall's surface is the occupied cell's edge, not its centre
+    # (without it every fit leans up to half a cell towards the walls it sees)
+    d = np.maximum(ndimage.distance_transform_edt(~occupied) * occupancy.resolution - 0.5 * occupancy.resolution, 0.0)
+    return DistanceField(d.astype(np.float32), occupancy.resolution, occupancy.origin_x, occupancy.origin_y)
+
+
+@dataclass(frozen=True)
+class MatchParams:
+    """The search and what counts as a match (units in the names)."""
+
+    sigma_m: float = 0.05  # [m] likelihood field width: scan noise plus a cell
+    # [m] searched either side of the prior in x and y: odometry's drift between two matches (a second or two
+    # apart, or several where no wall is in view) is centimetres
+    window_m: float = 0.20
+    step_m: float = 0.05  # [m] coarse grid
+    window_rad: float = math.radians(4.0)  # [rad] either side of the prior's heading
+    step_rad: float = math.radians(1.0)  # [rad]
+    fine_step_m: float = 0.0125  # [m] fine grid round the coarse best (one coarse step either side)
+    fine_step_rad: float = math.radians(0.25)  # [rad]
+    max_points: int = 80  # beams used (evenly subsampled)
+    min_points: int = 25  # fewer returns: no match (nothing to fit)
+    min_score: float = 0.45  # mean likelihood needed: about half the beams on a wall within ~sigma
+    # score lost per window (squared) of straying from the prior: a tie-break only, far below what a real
+    # misfit costs (a 5 cm shift of a good fit loses about 0.03 of score at sigma 0.05 m)
+    prior_penalty: float = 0.02
+
+
+@dataclass(frozen=True)
+class Match:
+    """A match: the pose [m, m, rad], its score, how many points were used, and whether it counts."""
+
+    pose: tuple[float, float, float]
+    score: float
+    points: int
+    ok: bool
+    why: str = ""
+
+
+def scan_points(angle_min: float, increment: float, ranges, max_points: int = 10_000) -> np.ndarray:
+    """(N, 2) end points [m] of the beams that returned, in the robot's frame, evenly subsampled to max_points."""
+    r = np.asarray(ranges, dtype=float)
+    a = angle_min + increment * np.arange(r.size)
+    keep = np.nonzero(r > 0)[0]
+    if keep.size > max_points:
+        keep = keep[np.linspace(0, keep.size - 1, max_points).astype(int)]
+    return np.column_stack([r[keep] * np.cos(a[keep]), r[keep] * np.sin(a[keep])])
+
+
+def _scores(field: DistanceField, points: np.ndarray, xs, ys, yaws, sigma: float) -> np.ndarray:
+    """Mean likelihood of the points for every (x, y, yaw) combination: array (len(yaws), len(ys), len(xs))."""
+    c, s = np.cos(yaws)[:, None], np.sin(yaws)[:, None]
+    px = c * points[:, 0] - s * points[:, 1]  # (Y, N): rotated points
+    py = s * points[:, 0] + c * points[:, 1]
+    wx = px[:, None, None, :] + xs[None, None, :, None]  # (Y, 1, X, N)
+    wy = py[:, None, None, :] + ys[None, :, None, None]  # (Y, Ys, 1, N)
+    wx, wy = np.broadcast_arrays(wx, wy)
+    d = field.at(wx, wy)
+    return np.exp(-0.5 * (d / sigma) ** 2).mean(axis=-1)
+
+
+def match_scan(field: DistanceField, points: np.ndarray, prior: tuple[float, float, float],
+               params: MatchParams | None = None) -> Match:
+    """The pose near ``prior`` at which ``points`` (robot frame) fit the map best; see the module docstring."""
+    p = params or MatchParams()
+    if len(points) < p.min_points:
+        return Match(tuple(prior), 0.0, len(points), False, f"{len(points)} returns (< {p.min_points})")
+    x0, y0, yaw0 = prior
+    best = (x0, y0, yaw0)
+    on_edge = False
+    for stage, (step_m, step_rad, half_m, half_rad) in enumerate(((p.step_m, p.step_rad, p.window_m, p.window_rad),
+                                                                  (p.fine_step_m, p.fine_step_rad, p.step_m,
+                                                                   p.step_rad))):
+        bx, by, byaw = best
+        xs = bx + np.arange(-half_m, half_m + 1e-9, step_m)
+        ys = by + np.arange(-half_m, half_m + 1e-9, step_m)
+        yaws = byaw + np.arange(-half_rad, half_rad + 1e-9, step_rad)
+        score = _scores(field, points, xs, ys, yaws, p.sigma_m)
+        # tie-break towards the prior where the scan cannot tell
+        stray = (((xs[None, None, :] - x0) ** 2 + (ys[None, :, None] - y0) ** 2) / p.window_m ** 2
+                 + ((yaws[:, None, None] - yaw0) / p.window_rad) ** 2)
+        k = np.unravel_index(int(np.argmax(score - p.prior_penalty * stray)), score.shape)
+        if stage == 0:  # the coarse best on the window's border: the true pose may lie outside it
+            on_edge = any(i in (0, n - 1) for i, n in zip(k, score.shape, strict=True))
+        best, best_score = (float(xs[k[2]]), float(ys[k[1]]), float(yaws[k[0]])), float(score[k])
+    pose = (best[0], best[1], math.remainder(best[2], 2 * math.pi))
+    if best_score < p.min_score:
+        return Match(pose, best_score, len(points), False, f"score {best_score:.2f} < {p.min_score}")
+    if on_edge:  # do not trust it
+        return Match(pose, best_score, len(points), False, "best fit at the search window's edge")
+    return Match(pose, best_score, len(points), True)
+
+
+def simulated_points(field: DistanceField, pose: tuple[float, float, float], beams: int = 180,
+                     range_max_m: float = 6.0) -> np.ndarray:
+    """End points (robot frame) a noiseless scanner at ``pose`` sees on the field's map (tests, examples)."""
+    x, y, yaw = pose
+    pts = []
+    for a in np.linspace(-math.pi, math.pi, beams, endpoint=False):
+        for r in np.arange(0.05, range_max_m, field.resolution / 2):
+            if field.at(np.array(x + r * math.cos(yaw + a)), np.array(y + r * math.sin(yaw + a))) < 1e-6:
+                pts.append((r * math.cos(a), r * math.sin(a)))
+                break
+    return np.array(pts)

@@ -1,0 +1,136 @@
+"""``waggle localize --robot ID --map FILE|testbed --pose X,Y,YAW``: the robot's odometry frame on the map.
+
+Inputs: ``base/odom`` (a short history, newest drives the clock) and ``base/scan`` (LaserScan, latest).
+Output: ``localize/map_to_odom`` (Pose2D): where the odometry frame lies on the map, after each scan that
+fits the map (:func:`services.localize.matcher.match_scan`) and once a second regardless (late subscribers).
+Every service that puts the robot on the map composes its odometry with it (:mod:`shared.localization`).
+
+It matches at most ``--rate`` times a second (the scanners give 5), using the
+odometry sample nearest the scan's stamp as the prior. A scan with too few returns, or one that fits nowhere
+near the prior, changes nothing and is counted (``status`` shows the counts); a bad message is rejected.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import math
+import sys
+
+from services.localize.matcher import MatchParams, distance_field, match_scan, scan_points
+from shared import keys
+from shared.localization import OdomOnMap, odom_frame_from
+from shared.messages import LaserScan, Odometry, Pose2D
+from shared.service import Service, Transport, parse_pose, pose_arg, run_service, service_parser
+
+NAME = "localize"
+ODOM_HISTORY = 200  # samples kept to find the one nearest a scan's stamp (4 s at 50 Hz)
+REPUBLISH_S = 1.0  # [s] the frame goes out at least this often
+#: Each match moves the frame this fraction of the way: one scan's fit is good to a few centimetres and about
+#: half a degree, so a few are averaged, while the frame must keep up with a turning robot's odometry (0.6 and
+#: 5 matches a second: the lowest heading error of 0.35/0.6/1.0 at 2 and 5 Hz on the drives of
+#: ``python -m sim_bridge.checks.localize_drive`` seeds 100-101, development seeds)
+BLEND = 0.6
+
+
+class LocalizeService(Service):
+    """Thin wrapper: odometry and scans in, the matcher's correction out."""
+
+    def __init__(self, transport: Transport, robot: str, occupancy, start: tuple[float, float, float],
+                 rate_hz: float = 5.0, params: MatchParams | None = None, worker: str | None = None) -> None:
+        super().__init__(transport, robot, NAME, worker)
+        self.field = distance_field(occupancy)
+        self.params = params or MatchParams()
+        self.frame = OdomOnMap(start)
+        self.period_s = 1.0 / rate_hz
+        self.odom_in = self.queue(keys.odom(robot), Odometry, maxlen=64, drives_clock=True)
+        self.scan_in = self.latest(keys.scan(robot), LaserScan)
+        self.history: collections.deque[Odometry] = collections.deque(maxlen=ODOM_HISTORY)
+        self.counts = {"matched": 0, "no fit": 0, "no odometry": 0}
+        self.last_why = ""
+        self._matched_at = -math.inf
+        self._sent_at = -math.inf
+
+    def _odom_at(self, stamp: float) -> Odometry | None:
+        if not self.history:
+            return None
+        best = min(self.history, key=lambda o: abs(o.stamp - stamp))
+        return best if abs(best.stamp - stamp) <= 0.1 else None
+
+    def handle_scan(self, scan: LaserScan) -> bool:
+        """Match one scan; True if the frame was corrected."""
+        odom = self._odom_at(scan.stamp)
+        if odom is None:
+            self.counts["no odometry"] += 1
+            return False
+        points = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, self.params.max_points)
+        prior = self.frame.to_map(odom.x, odom.y, odom.yaw)
+        match = match_scan(self.field, points, prior, self.params)
+        if not match.ok:
+            self.counts["no fit"] += 1
+            self.last_why = match.why
+            return False
+        x, y, yaw = odom_frame_from(match.pose, (odom.x, odom.y, odom.yaw))
+        ox, oy, oyaw = self.frame.origin
+        a = BLEND if self.counts["matched"] else 1.0  # the first match: all the way (the start may be far off)
+        self.frame.update(Pose2D(x=ox + a * (x - ox), y=oy + a * (y - oy),
+                                 yaw=oyaw + a * math.remainder(yaw - oyaw, 2 * math.pi)))
+        self.counts["matched"] += 1
+        self.processed += 1
+        return True
+
+    def step(self) -> None:
+        for odom in self.odom_in.drain():
+            if not all(math.isfinite(v) for v in (odom.x, odom.y, odom.yaw)):
+                self.reject("bad Odometry", "non-finite pose")
+                continue
+            if self.history and odom.stamp < self.history[-1].stamp:
+                self.history.clear()  # time went back (a restarted simulator): start again
+            self.history.append(odom)
+        now = self.clock.now()
+        if now - self._matched_at >= self.period_s:
+            scan = self.scan_in.take()
+            if scan is not None:
+                self._matched_at = now
+                if self.handle_scan(scan):
+                    self._send(now)
+        if now - self._sent_at >= REPUBLISH_S:
+            self._send(now)
+
+    def _send(self, now: float) -> None:
+        x, y, yaw = self.frame.origin
+        self.publish(keys.map_to_odom(self.robot), Pose2D(x=x, y=y, yaw=yaw, name=self.robot, stamp=max(0.0, now)))
+        self._sent_at = now
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """``waggle localize --robot ID --map FILE|testbed [--pose X,Y,YAW] [--rate HZ]``."""
+    parser = service_parser(NAME, "the robot's odometry frame on the map, from its scans")
+    parser.add_argument("--map", default=None, help="map_server YAML or 'testbed' (required)")
+    parser.add_argument("--pose", type=pose_arg, default="0,0,0", help="start pose on the map X,Y,YAW [m, m, rad]")
+    parser.add_argument("--rate", type=float, default=5.0, help="matches per second at most (default 5)")
+    return parser
+
+
+def build(transport: Transport, args: argparse.Namespace) -> LocalizeService:
+    """The service for parsed flags (``waggle localize`` over zenoh, ``waggle trials`` in-process)."""
+    from shared.maps import MapError, load_any_map
+
+    if not args.map:
+        raise ValueError("--map: required (a map_server YAML or 'testbed')")
+    if not (math.isfinite(args.rate) and 0.1 <= args.rate <= 20.0):
+        raise ValueError(f"--rate {args.rate}: expected Hz in [0.1, 20]")
+    try:
+        occupancy = load_any_map(args.map)
+    except (MapError, OSError) as exc:
+        raise ValueError(str(exc)) from None
+    start = args.pose if isinstance(args.pose, tuple) else parse_pose(args.pose)
+    return LocalizeService(transport, args.robot, occupancy, start, rate_hz=args.rate, worker=args.worker)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_service(argv, build_parser(), build)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

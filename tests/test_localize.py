@@ -1,0 +1,97 @@
+"""waggle localize: scan-to-map matching (pure) and the service that corrects the odometry frame on the map.
+
+The scans here come from the simulator's own raycast (:mod:`sim_bridge.scan`) on the testbed, with odometry
+drawn off the truth by a known error, so the test measures how much of that error the match removes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from services.localize.matcher import MatchParams, distance_field, match_scan, scan_points, simulated_points
+from services.localize.service import LocalizeService
+from shared import keys
+from shared.localization import OdomOnMap, odom_frame_from
+from shared.maps import load_any_map
+from shared.messages import Odometry, Pose2D, encode
+from shared.service import InProcessBus, Service
+
+
+@pytest.fixture(scope="module")
+def field():
+    return distance_field(load_any_map("testbed"))
+
+
+@pytest.mark.parametrize("error", [(0.12, -0.08, 2.5), (-0.15, 0.1, -3.0), (0.0, 0.0, 0.0)])
+def test_a_scan_pulls_a_drifted_prior_back_to_the_truth(field, error):
+    true = (2.0, 1.5, 0.4)  # walls within reach in every direction
+    pts = simulated_points(field, true)
+    prior = (true[0] + error[0], true[1] + error[1], true[2] + math.radians(error[2]))
+    m = match_scan(field, pts, prior)
+    assert m.ok
+    assert math.dist(m.pose[:2], true[:2]) < 0.03
+    assert abs(math.degrees(math.remainder(m.pose[2] - true[2], 2 * math.pi))) < 0.6  # a few fine steps
+
+
+def test_along_a_bare_corridor_the_prior_wins_where_the_scan_cannot_tell():
+    from shared.maps import OccupancyMap
+
+    grid = np.zeros((40, 400), dtype=np.int8)  # 20 m long, 2 m wide: nothing marks where along it one is
+    grid[0, :] = grid[-1, :] = 100
+    corridor = distance_field(OccupancyMap(grid, resolution=0.05))
+    true = (10.0, 1.0, 0.0)
+    pts = simulated_points(corridor, true, range_max_m=4.0)
+    m = match_scan(corridor, pts, prior=(10.12, 1.08, 0.0))
+    assert m.ok and m.pose[0] == pytest.approx(10.12, abs=0.02)  # along: the prior
+    assert m.pose[1] == pytest.approx(1.0, abs=0.02)  # across: the walls
+
+
+def test_too_few_returns_or_a_scan_that_fits_nowhere_changes_nothing(field):
+    true = (5.0, 3.0, 0.4)
+    few = simulated_points(field, true)[:10]
+    assert not match_scan(field, few, true).ok
+    rng = np.random.default_rng(0)
+    junk = rng.uniform(-3, 3, size=(120, 2))  # returns that no wall explains
+    m = match_scan(field, junk, true, MatchParams())
+    assert not m.ok and ("score" in m.why or "edge" in m.why)
+
+
+def test_scan_points_skip_beams_without_a_return():
+    pts = scan_points(-math.pi / 2, math.pi / 2, [1.0, 0.0, 2.0])
+    assert pts.shape == (2, 2) and pts[0] == pytest.approx((0.0, -1.0)) and pts[1] == pytest.approx((0.0, 2.0))
+
+
+def test_the_service_corrects_the_odometry_frame_from_a_real_raycast_scan():
+    from sim_bridge.scan import SCANNERS, raycast_scan
+    from sim_bridge.world import World
+
+    world = World.from_scenario("sim_bridge/scenarios/mission.yaml", seed=3)
+    robot = "messenger"
+    true = world.true_pose(robot)
+    scan = raycast_scan(world, robot, SCANNERS["messenger"], 1)
+    # the service believes the start pose 0.1 m and 2 deg off (odometry that drifted before this scan)
+    believed = (true[0] + 0.1, true[1] - 0.06, true[2] + math.radians(2.0))
+    bus = InProcessBus()
+    svc = LocalizeService(bus.transport(), robot, load_any_map("testbed"), believed, rate_hz=2.0, worker="w0")
+    probe = Service(bus.transport(), robot, "probe", worker="p0")
+    out = probe.queue(keys.map_to_odom(robot), Pose2D, maxlen=100)
+    feed = bus.transport()
+    feed.publish(keys.odom(robot), b"not msgpack")  # rejected, never acted on
+    feed.publish(keys.odom(robot), encode(Odometry(stamp=world.time)))
+    feed.publish(keys.scan(robot), encode(scan))
+    svc.step()
+    sent = out.drain()
+    assert sent, "it publishes the corrected frame"
+    frame = OdomOnMap((sent[-1].x, sent[-1].y, sent[-1].yaw))
+    x, y, yaw = frame.to_map(0.0, 0.0, 0.0)  # odometry at the origin: the robot is at the frame's origin
+    assert math.dist((x, y), true[:2]) < 0.04
+    assert abs(math.degrees(math.remainder(yaw - true[2], 2 * math.pi))) < 1.0  # one scan; matches are averaged
+    assert svc.counts["matched"] == 1 and sum(svc.rejects.values()) >= 1
+
+
+def test_odom_frame_from_inverts_the_composition():
+    frame = odom_frame_from((3.0, -2.0, 1.0), (0.5, 0.25, 0.3))
+    assert OdomOnMap(frame).to_map(0.5, 0.25, 0.3) == pytest.approx((3.0, -2.0, 1.0))

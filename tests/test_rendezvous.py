@@ -1,0 +1,159 @@
+"""The messenger's rendezvous: gesture spots, line of sight, and driving round a wall to the package robot.
+
+The drive is simulated kinematically here (a unicycle following the commands, sightings computed from the
+true places with the messenger's 62 deg camera and a wall that blocks the view), so the test runs the very
+``Rendezvous.step`` the dance service calls.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from services.dance.rendezvous import (
+    MESSENGER_LIMITS,
+    Rendezvous,
+    RendezvousParams,
+    gesture_spots,
+    line_is_clear,
+    package_on_map,
+)
+from services.plan.costmap import CostmapParams, build_costmap
+from shared.maps import OccupancyMap
+
+RES = 0.05  # [m/cell]
+
+
+def hall(wall: bool) -> OccupancyMap:
+    """A 10 x 6 m hall; with ``wall``, a wall across x = 5 m from y = 0 to 4 m (a gap above it)."""
+    grid = np.zeros((120, 200), dtype=np.int8)
+    grid[0, :] = grid[-1, :] = 100
+    grid[:, 0] = grid[:, -1] = 100
+    if wall:
+        grid[:80, 99:101] = 100
+    return OccupancyMap(grid, resolution=RES)
+
+
+def costmap(occ: OccupancyMap):
+    return build_costmap(occ, CostmapParams(robot_radius_m=MESSENGER_LIMITS.radius_m))
+
+
+def test_package_on_map_composes_pose_and_sighting():
+    x, y = package_on_map((1.0, 1.0, math.pi / 2), bearing_rad=-math.pi / 2, range_m=2.0)
+    assert (round(x, 6), round(y, 6)) == (3.0, 1.0)
+
+
+def test_line_of_sight_is_cut_by_a_wall():
+    cm = costmap(hall(wall=True))
+    assert not line_is_clear(cm, (2.0, 2.0), (8.0, 2.0), 0.12)
+    assert line_is_clear(cm, (2.0, 5.0), (8.0, 5.0), 0.12)
+
+
+def test_first_spot_is_on_the_line_towards_the_messenger_when_free():
+    cm = costmap(hall(wall=False))
+    spot = next(gesture_spots(cm, (7.0, 3.0), (1.0, 3.0), RendezvousParams()))
+    assert spot == pytest.approx((4.5, 3.0), abs=1e-6)
+
+
+def test_blocked_line_gives_the_nearest_spot_with_a_view():
+    cm = costmap(hall(wall=True))
+    p = RendezvousParams()
+    spots = list(gesture_spots(cm, (7.0, 2.0), (2.0, 2.0), p))
+    assert spots, "some spot round the package robot has a view"
+    first = spots[0]
+    assert math.dist(first, (7.0, 2.0)) == pytest.approx(p.standoff_m, abs=1e-6)
+    assert line_is_clear(cm, first, (7.0, 2.0), p.sight_clear_m, skip_end_m=p.package_radius_m)
+    assert first[0] > 5.0, "the spot the wall hides (x < 5) is skipped"
+    # every spot it offers keeps the room to draw
+    assert min(float(cm.clearance_at(*s)) for s in spots) >= p.gesture_room_m
+
+
+def _sighting(m, package, occ_cm, hfov_deg=62.2):
+    """Bearing and range of the package robot from the messenger's true pose, if its camera can see it."""
+    dx, dy = package[0] - m[0], package[1] - m[1]
+    bearing = math.remainder(math.atan2(dy, dx) - m[2], 2 * math.pi)
+    if abs(bearing) > math.radians(hfov_deg / 2) or not line_is_clear(occ_cm, m[:2], package, 0.03, 0.2):
+        return None, None
+    return bearing, math.hypot(dx, dy)
+
+
+def drive(r: Rendezvous, start, package, occ, seconds=240.0, dt=0.1):
+    """Run the rendezvous on a unicycle; return the final pose and the statuses seen."""
+    sight = costmap(occ)
+    x, y, yaw = start
+    v = w = 0.0
+    statuses = []
+    for i in range(int(seconds / dt)):
+        now = i * dt
+        bearing, rng = _sighting((x, y, yaw), package, sight)
+        out = r.step((x, y, yaw, v, w), bearing, rng, now)
+        statuses.append(out.status)
+        if out.done:
+            return (x, y, yaw), statuses
+        v = max(-0.22, min(0.22, out.cmd.linear))
+        w = max(-2.0, min(2.0, out.cmd.angular))
+        x, y, yaw = x + v * math.cos(yaw) * dt, y + v * math.sin(yaw) * dt, yaw + w * dt
+        assert float(sight.clearance_at(x, y)) > 0.05, f"drove into a wall at ({x:.2f}, {y:.2f}): {out.status}"
+    raise AssertionError(f"no rendezvous in {seconds} s; last status {statuses[-1]!r}")
+
+
+def test_it_searches_then_drives_round_the_wall_and_faces_the_package_robot():
+    occ = hall(wall=True)
+    package = (7.0, 2.0)
+    r = Rendezvous.on_map(occ)
+    # it starts behind the wall, facing away: it must search (turn, then move) before it sees it
+    (x, y, yaw), statuses = drive(r, (2.5, 2.0, math.pi), package, occ)
+    assert any(s.startswith("searching for the package robot: turning") for s in statuses)
+    assert any(s.startswith("searching for the package robot: moving") for s in statuses)
+    d = math.dist((x, y), package)
+    assert d == pytest.approx(RendezvousParams().standoff_m, abs=0.15)
+    facing = math.remainder(math.atan2(package[1] - y, package[0] - x) - yaw, 2 * math.pi)
+    assert abs(facing) < math.radians(3.0)
+    assert x > 5.0, "it gestures from the side where the package robot can see it"
+
+
+def test_a_far_package_robot_is_driven_to_on_the_map_then_aligned_with():
+    occ = hall(wall=False)
+    r = Rendezvous.on_map(occ)
+    (x, y, _), statuses = drive(r, (1.0, 3.0, 0.3), (8.5, 3.5), occ)
+    # it believes a place after three agreeing sightings (0.2 s at this 10 Hz loop), then drives there
+    assert all(st.startswith("searching") for st in statuses[:2])
+    assert statuses[2].startswith("driving to the gesture spot")
+    assert statuses[-1].startswith("in front of the package robot")
+    assert math.dist((x, y), (8.5, 3.5)) == pytest.approx(2.5, abs=0.15)
+
+
+def test_a_package_robot_near_and_in_view_needs_no_detour():
+    occ = hall(wall=False)
+    r = Rendezvous.on_map(occ)
+    (x, y, _), statuses = drive(r, (4.0, 3.0, 0.0), (7.0, 3.0), occ, seconds=60.0)
+    assert not any(s.startswith(("searching for the package robot: moving", "driving")) for s in statuses)
+    assert sum(s.startswith("searching") for s in statuses) <= 2  # until three sightings agree
+    assert math.dist((x, y), (7.0, 3.0)) == pytest.approx(2.5, abs=0.15)
+
+
+def test_a_person_standing_in_front_of_the_package_robot_moves_the_spot_aside():
+    cm = costmap(hall(wall=False))
+    p = RendezvousParams()
+    package, messenger, her = (3.0, 3.0), (8.0, 3.0), (5.5, 3.0)  # she stands on the line, 2.5 m out
+    free = next(gesture_spots(cm, package, messenger, p))
+    assert free == pytest.approx((5.5, 3.0), abs=1e-6)  # without her: the spot she stands on
+    spot = next(gesture_spots(cm, package, messenger, p, people=[her]))
+    assert math.dist(spot, her) >= p.person_clear_m
+    bearing = math.degrees(math.atan2(spot[1] - package[1], spot[0] - package[0]))
+    assert 10.0 <= abs(bearing) <= 40.0  # just beside her: still in view of a package robot that faces her
+
+
+def test_one_false_sighting_does_not_move_where_it_believes_the_package_robot_is():
+    r = Rendezvous.on_map(hall(wall=False))
+    pose = (2.0, 3.0, 0.0, 0.0, 0.0)
+    for i in range(5):  # five sightings of the package robot 4 m ahead
+        r.step(pose, 0.0, 4.0, 0.1 * i)
+    assert r.package_xy == pytest.approx((6.0, 3.0), abs=1e-6)
+    r.step(pose, math.radians(-40.0), 3.0, 0.5)  # something else, boxed as a package robot, once
+    assert r.package_xy == pytest.approx((6.0, 3.0), abs=1e-6)
+    fresh = Rendezvous.on_map(hall(wall=False))
+    fresh.step(pose, math.radians(-40.0), 3.0, 0.0)
+    assert fresh.package_xy is None  # a single sighting is not believed
