@@ -10,9 +10,7 @@ real hall needs, with the same costmap, A* and DWA as the package robot
   with the messenger's own map pose gives the package robot's place on the
   map (:func:`package_on_map`); the messenger keeps the latest one;
 * **the gesture spot** (:func:`gesture_spots`): on the line from the
-  package robot towards the messenger (towards a person standing near the
-  package robot, when there is one: a package robot that follows her faces
-  her), ``standoff_m`` out, free of walls
+  package robot towards the messenger, ``standoff_m`` out, free of walls
   with room to draw, away from the people it sees (the human who sent it
   often stands right there) and with a line of sight to the package robot
   that neither a wall nor a person blocks;
@@ -95,9 +93,6 @@ class RendezvousParams:
     person_sight_m: float = 0.4  # [m] a person this near the line of sight blocks it
     person_memory_s: float = 10.0  # [s] a person seen stands where she was seen for this long
     person_radius_m: float = BODIES["person"].obstacle_radius_m  # [m]
-    # [m] a person this near the package robot may be the one it follows, so it faces her: the spot is sought
-    # beside her (its camera sees 35 deg either side)
-    person_near_package_m: float = 4.5
     spot_near_m: float = 0.8  # [m] already this near the best spot (and seen): align from here, no detour
 
 
@@ -219,14 +214,8 @@ class Rendezvous:
         discs = self._discs()
         return np.array([[d.x, d.y, d.radius_m] for d in discs]) if discs else None
 
-    def _toward(self) -> tuple[float, float] | None:
-        """The person nearest the package robot, if one stands within ``person_near_package_m`` of it."""
-        near = [h for h in self.people() if math.dist(h, self.package_xy) <= self.params.person_near_package_m]
-        return min(near, key=lambda h: math.dist(h, self.package_xy)) if near else None
-
     def _spots(self, pose: DWAState):
-        return gesture_spots(self.navigator.static, self.package_xy, (pose.x, pose.y), self.params, self.people(),
-                             self._toward())
+        return gesture_spots(self.navigator.static, self.package_xy, (pose.x, pose.y), self.params, self.people())
 
     def _choose_spot(self, pose: DWAState, now: float) -> str | None:
         """Plan to the best reachable gesture spot; None on success, else why not."""
