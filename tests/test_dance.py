@@ -280,3 +280,13 @@ def test_service_approaches_from_detections_then_draws():
     assert math.hypot(target[0] - sim.x, target[1] - sim.y) - 0.12 == pytest.approx(2.0, abs=0.15)
     svc.close()
     probe.close()
+
+
+def test_a_package_robot_box_that_mostly_covers_a_person_is_taken_for_her():
+    from services.dance.service import PERSON_OVERLAP, _overlap
+    from shared.messages import Box
+
+    her = Box(label="person", x1=100, y1=50, x2=160, y2=300)
+    inside = Box(label="package_robot", x1=105, y1=60, x2=155, y2=290)
+    beside = Box(label="package_robot", x1=300, y1=80, x2=360, y2=280)
+    assert _overlap(inside, her) > PERSON_OVERLAP and _overlap(beside, her) == 0.0

@@ -21,6 +21,7 @@ from services.dance.rendezvous import (
     package_on_map,
 )
 from services.plan.costmap import CostmapParams, build_costmap
+from services.plan.dwa import DWAState
 from shared.maps import OccupancyMap
 
 RES = 0.05  # [m/cell]
@@ -157,3 +158,16 @@ def test_one_false_sighting_does_not_move_where_it_believes_the_package_robot_is
     fresh = Rendezvous.on_map(hall(wall=False))
     fresh.step(pose, math.radians(-40.0), 3.0, 0.0)
     assert fresh.package_xy is None  # a single sighting is not believed
+
+
+def test_after_a_square_the_spot_is_beside_the_person_the_package_robot_follows():
+    occ = hall(wall=False)
+    package, messenger, her = (3.0, 3.0), (3.0, 5.5), (6.0, 3.0)  # it follows her: it faces +x, she is 3 m ahead
+    for follows, near_line in ((False, math.pi / 2), (True, 0.0)):
+        r = Rendezvous.on_map(occ)
+        r.follows_person = follows
+        for i in range(3):
+            r.step((*messenger, -math.pi / 2, 0.0, 0.0), 0.0, 2.5, 0.1 * i, people=[her])
+        spot = next(r._spots(DWAState(*messenger, -math.pi / 2)))
+        bearing = math.atan2(spot[1] - package[1], spot[0] - package[0])
+        assert abs(math.remainder(bearing - near_line, 2 * math.pi)) <= math.radians(35.0), (follows, spot)

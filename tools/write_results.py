@@ -28,9 +28,6 @@ EVAL_RUNS = (
     ("eval/report.json", "Report grid", "report",
      "waggle eval --split report --noise default --rate 15 --shape-rate 10 --workers 2 --json docs/eval/report.json "
      "--plots docs/eval --records docs/eval/report_cases.jsonl --table docs/eval/report.txt"),
-    ("eval/approach.json", "Report grid, messenger approaching by itself (`--approach`)", "report",
-     "waggle eval --approach --split report --noise default --rate 15 --workers 2 --json docs/eval/approach.json "
-     "--records docs/eval/approach_cases.jsonl"),
     ("eval/noise_off.json", "Report directions with noise off", "report",
      "waggle eval --split report --noise off --rate 15 --shape-trials 0 --workers 2 --json docs/eval/noise_off.json"),
 )
@@ -44,6 +41,12 @@ STOP_HOLD_FILES = (("pose/stop_hold_development.json", "python -m sim_bridge.che
                    ("pose/stop_hold_report.json", "python -m sim_bridge.checks.stop_hold --trials 40 --holds 0.2,0.5 "
                     "--split report --json docs/pose/stop_hold_report.json"))
 TRIALS_GLOB = "trials/*.json"
+APPROACH_FILES = (("eval/approach_development.json", "development",
+                   "waggle eval --approach --split development --workers 2 --json docs/eval/approach_development.json"),
+                  ("eval/approach.json", "report",
+                   "waggle eval --approach --split report --workers 2 --json docs/eval/approach.json"))
+LOCALIZE_FILE = ("localize/drive.json", "python -m sim_bridge.checks.localize_drive --seeds 4 --seed 200 --seconds 90 "
+                 "--json docs/localize/drive.json")
 
 
 def _load(path: Path) -> dict | None:
@@ -109,6 +112,58 @@ def eval_section(doc: dict, title: str, role: str, command: str, source: str) ->
                 f"{d['theta_drawn_vs_intended_rmse_deg']:.3f}° RMS off the intended direction (its odometry), and the "
                 f"package robot read it {d['theta_decoded_vs_drawn_rmse_deg']:.3f}° RMS off what was drawn "
                 f"(perception); T decoded vs true {d['T_decoded_vs_true_rmse_s']:.3f} s RMS."]
+    return out + [""]
+
+
+def approach_section(docs: Path) -> list[str]:
+    out = ["### The messenger approaching by itself (`waggle eval --approach`)", "",
+           "Direction cases as a user sets them up: the package robot anywhere on the testbed facing any way, the "
+           "messenger 3–6 m from it facing any way; it finds the package robot, drives to a gesture spot in front "
+           "of it, aligns and draws, on the real services in lock-step with the simulator, until the triangle is "
+           "decoded. Errors are true RMSE against where the package robot truly stood.", ""]
+    for source, role, command in APPROACH_FILES:
+        doc = _load(docs / source)
+        if doc is None:
+            out += [f"- missing: `docs/{source}` (`{command}`)", ""]
+            continue
+        s, t = doc.get("settings", {}), doc.get("targets", {})
+        out += [f"`{command}`: split **{role}** (seed {s.get('seed')}; "
+                + ("behaviour was developed on these cases" if role == "development"
+                   else "nothing was chosen on these cases")
+                + f"); {doc.get('wall_s', 0):.0f} s wall; {_machine(doc)}.", "",
+                "| cases | decoded | e_θ [deg] | of which the drawing [deg] | e_r [m] | e_d [m] | targets e_θ / e_d |",
+                "|---|---|---|---|---|---|---|",
+                f"| {doc['cases']} | {doc['decoded']} | **{_f(doc['e_theta_deg'])}** | "
+                f"{_f(doc.get('e_theta_drawn_deg'))} | {_f(doc['e_r_m'])} | **{_f(doc['e_d_m'])}** | "
+                f"{t.get('theta_deg')} deg / {t.get('d_m')} m ({'met' if doc.get('met') else 'not met'}) |", ""]
+        if doc.get("failures"):
+            out += ["Cases that did not decode: " + "; ".join(f"case {f['index']} ({f['phase']}): {f['reason']}"
+                                                            for f in doc["failures"]) + ".", ""]
+    return out
+
+
+def localize_section(docs: Path) -> list[str]:
+    doc = _load(docs / LOCALIZE_FILE[0])
+    out = ["## Localisation (`sim_bridge.checks.localize_drive`)", ""]
+    if doc is None:
+        return out + [f"- missing: `docs/{LOCALIZE_FILE[0]}` (`{LOCALIZE_FILE[1]}`)", ""]
+    out += [f"`{LOCALIZE_FILE[1]}`; {_machine(doc)}.", "",
+            f"Each robot drives random routes on the testbed for {doc['seconds']:.0f} s of sim time with the "
+            "simulator's odometry errors; its map pose from dead reckoning and with `waggle localize` against ground "
+            "truth.", "",
+            "| seed | robot | dead reckoning: position RMS (max) [m] | heading RMS (max) [deg] | "
+            "localised: position RMS (max) [m] | heading RMS (max) [deg] | scans matched |",
+            "|---|---|---|---|---|---|---|"]
+    for run in doc["runs"]:
+        for robot, r in run.items():
+            if robot == "seed":
+                continue
+            o, lo = r["odometry"], r["localize"]
+            out.append(f"| {run['seed']} | {robot} | {o['pos_rms_m']:.3f} ({o['pos_max_m']:.3f}) | "
+                       f"{o['yaw_rms_deg']:.2f} ({o['yaw_max_deg']:.2f}) | "
+                       f"{lo['pos_rms_m']:.3f} ({lo['pos_max_m']:.3f}) | "
+                       f"{lo['yaw_rms_deg']:.2f} ({lo['yaw_max_deg']:.2f}) | "
+                       f"{r['matched']['matched']} of {sum(r['matched'].values())} |")
     return out + [""]
 
 
@@ -183,6 +238,8 @@ def render(docs: Path) -> str:
         lines += eval_section(doc, title, role, command, source)
         if source == "eval/report.json":
             lines += [f"![{what}]({png})" for png, what in EVAL_PLOTS if (docs / png).is_file()] + [""]
+    lines += approach_section(docs)
+    lines += localize_section(docs)
     lines += stop_hold_section(docs)
     bench = _load(docs / BENCH_FILE[0])
     if bench is None:

@@ -220,3 +220,43 @@ def face_person_command(bearing_rad: float | None, params: FacePersonParams | No
         return 0.0
     return max(-p.max_angular_rad_s, min(p.max_angular_rad_s, p.k_bearing * bearing_rad))
 
+
+def range_from_scan(bearing_rad: float, box_range_m: float | None, angle_min_rad: float, increment_rad: float,
+                    ranges, near_surface_m: float = _PACKAGE_ROBOT.near_surface_m, half_width_rad: float = 0.035,
+                    gate_m: float = 0.8, min_beams: int = 2) -> float | None:
+    """Centre range [m] of the robot seen at ``bearing_rad``, from the lidar beams that hit it; None if none do.
+
+    The beams within ``half_width_rad`` of the box's bearing that returned, and (when the box gave a range)
+    within ``gate_m`` of it, are the robot's near face; their median plus ``near_surface_m`` is its centre.
+    A lidar ranges to about a centimetre where the box's height gives ten (``sim_bridge.checks``), so this
+    replaces the box's range whenever the robot stands within the lidar's reach.
+
+    >>> import math
+    >>> ranges = [0.0] * 360
+    >>> for i in range(176, 185): ranges[i] = 2.33     # its face, 2.33 m ahead, 4 deg either side
+    >>> r = range_from_scan(0.0, 2.6, -math.pi, 2 * math.pi / 360, ranges)
+    >>> round(r, 3)
+    2.507
+    >>> range_from_scan(0.5, 2.6, -math.pi, 2 * math.pi / 360, ranges) is None    # nothing at that bearing
+    True
+    """
+    import math as _math
+
+    n = len(ranges)
+    if n == 0 or not _math.isfinite(bearing_rad):
+        return None
+    lo = int(_math.ceil((bearing_rad - half_width_rad - angle_min_rad) / increment_rad))
+    hi = int(_math.floor((bearing_rad + half_width_rad - angle_min_rad) / increment_rad))
+    hits = []
+    for i in range(lo, hi + 1):
+        j = i % n if increment_rad * n >= 2 * _math.pi - 1e-6 else i
+        if 0 <= j < n and ranges[j] > 0:
+            r = ranges[j]
+            if box_range_m is None or abs(r + near_surface_m - box_range_m) <= gate_m:
+                hits.append(r)
+    if len(hits) < min_beams:
+        return None
+    hits.sort()
+    return float(hits[len(hits) // 2] if len(hits) % 2 else 0.5 * (hits[len(hits) // 2 - 1] + hits[len(hits) // 2])) \
+        + near_surface_m
+

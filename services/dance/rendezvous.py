@@ -10,7 +10,10 @@ real hall needs, with the same costmap, A* and DWA as the package robot
   with the messenger's own map pose gives the package robot's place on the
   map (:func:`package_on_map`); the messenger keeps the latest one;
 * **the gesture spot** (:func:`gesture_spots`): on the line from the
-  package robot towards the messenger, ``standoff_m`` out, free of walls
+  package robot towards the messenger, ``standoff_m`` out (when the last
+  shape the messenger drew told the package robot to follow the human, the
+  package robot faces her, so the spot is sought beside the person nearest
+  it instead: ``follows_person``), free of walls
   with room to draw, away from the people it sees (the human who sent it
   often stands right there) and with a line of sight to the package robot
   that neither a wall nor a person blocks;
@@ -52,7 +55,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from services.plan.costmap import Costmap, Disc
-from services.plan.dwa import DWAState, RobotLimits
+from services.plan.dwa import DWAState, RobotLimits, safe_command
 from services.plan.navigate import Navigator, NavParams
 from shared.bodies import BODIES
 from shared.messages import CmdVel
@@ -94,6 +97,9 @@ class RendezvousParams:
     person_memory_s: float = 10.0  # [s] a person seen stands where she was seen for this long
     person_radius_m: float = BODIES["person"].obstacle_radius_m  # [m]
     spot_near_m: float = 0.8  # [m] already this near the best spot (and seen): align from here, no detour
+    align_timeout_s: float = 40.0  # [s] aligning this long without settling (blocked, or not what it seems): respot
+    # [m] with ``follows_person``: the person it follows stands this near the package robot (it keeps 3 m)
+    person_near_package_m: float = 4.5
 
 
 def package_on_map(pose: tuple[float, float, float], bearing_rad: float, range_m: float) -> tuple[float, float]:
@@ -184,6 +190,8 @@ class Rendezvous:
     _people: dict = field(default_factory=dict)  # (x, y) rounded to 0.5 m -> (x, y, when seen)
     _sightings: list = field(default_factory=list)  # (when, x, y) of the latest sightings
     _search_from: tuple[float, float] | None = None
+    # the messenger last told the package robot to follow the human: it faces her, not the messenger
+    follows_person: bool = False
 
     @classmethod
     def on_map(cls, occupancy, params: RendezvousParams | None = None,
@@ -214,8 +222,16 @@ class Rendezvous:
         discs = self._discs()
         return np.array([[d.x, d.y, d.radius_m] for d in discs]) if discs else None
 
+    def _toward(self) -> tuple[float, float] | None:
+        """With ``follows_person``: the person nearest the package robot (within ``person_near_package_m``)."""
+        if not self.follows_person:
+            return None
+        near = [h for h in self.people() if math.dist(h, self.package_xy) <= self.params.person_near_package_m]
+        return min(near, key=lambda h: math.dist(h, self.package_xy)) if near else None
+
     def _spots(self, pose: DWAState):
-        return gesture_spots(self.navigator.static, self.package_xy, (pose.x, pose.y), self.params, self.people())
+        return gesture_spots(self.navigator.static, self.package_xy, (pose.x, pose.y), self.params, self.people(),
+                             self._toward())
 
     def _choose_spot(self, pose: DWAState, now: float) -> str | None:
         """Plan to the best reachable gesture spot; None on success, else why not."""
@@ -294,6 +310,15 @@ class Rendezvous:
             if self._approach.done:
                 self._enter("done", now)
                 return RendezvousStep(cmd, True, "in front of the package robot, facing it")
+            # the box approach drives a straight line (and backs off): checked like a DWA sample, never into a wall
+            nav = self.navigator.params
+            v, w, _ = safe_command(state, cmd.linear, cmd.angular, self.navigator.static, None, nav.limits, nav.dwa)
+            cmd = CmdVel(linear=v, angular=w, stamp=cmd.stamp)
+            if now - self._mode_since > p.align_timeout_s:
+                self._spot_for, self.spot = None, None
+                self._enter("driving", now)
+                return RendezvousStep(CmdVel(stamp=max(0.0, now)), False,
+                                      f"could not align in {p.align_timeout_s:.0f} s: choosing a spot again")
             if seen or now - self._seen_at < p.lost_s:
                 rng = "too near to range" if range_m is None else f"{range_m:.2f} m"
                 bearing = f"{math.degrees(bearing_rad):+.1f} deg" if seen else "not seen"

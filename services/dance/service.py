@@ -43,6 +43,7 @@ from services.dance.approach import (
     FacePersonParams,
     GestureApproachParams,
     face_person_command,
+    range_from_scan,
     range_package_robot,
 )
 from services.dance.controller import DanceController
@@ -52,13 +53,23 @@ from services.dance.shapes import DanceParams, plan_shape
 from shared import keys
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code
 from shared.localization import OdomOnMap
-from shared.messages import CameraInfo, CmdVel, Detections, GestureProgress, HumanCommand, Odometry, Pose2D
+from shared.messages import (
+    CameraInfo,
+    CmdVel,
+    Detections,
+    GestureProgress,
+    HumanCommand,
+    LaserScan,
+    Odometry,
+    Pose2D,
+)
 from shared.service import Service, Transport, parse_pose, pose_arg, run_service, service_parser
-from shared.vocabulary import SHAPE_FOR_COMMAND
+from shared.vocabulary import MEANING_OF_SHAPE, MEANS_FOLLOW_HUMAN, SHAPE_FOR_COMMAND
 
 NAME = "dance"
 MAX_DETECTION_AGE_S = 0.5  # [s]
 RANGE_MEDIAN_FRAMES = 10  # about the approach's 1 s settle at the messenger's 10 Hz camera, when it stands still
+PERSON_OVERLAP = 0.5  # share of a package-robot box inside a person box beyond which it is taken for her
 APPROACH_STATUS_PERIOD_S = 1.0  # [s] the approach's status goes out this often (and whenever it changes kind)
 
 
@@ -85,11 +96,14 @@ class DanceService(Service):
         self.odom = self.latest(keys.odom(robot), Odometry, drives_clock=True)
         self.detections = self.latest(keys.detections(robot), Detections)
         self.camera = self.latest(keys.camera_info(robot), CameraInfo)
+        self.scan_in = self.latest(keys.scan(robot), LaserScan)  # its lidar, when it has one: ranges the package robot
+        self.last_scan: LaserScan | None = None
         self.commands = self.queue(keys.human_command(robot), HumanCommand, maxlen=16)
         # the odometry frame on the map: the odometry origin until the localize service corrects it
         self.frame = OdomOnMap(settings.odom_origin, self.latest(keys.map_to_odom(robot), Pose2D))
         self.mode = "idle"  # idle | approaching | drawing
         self.stopped = False  # a human stopped it: no motion at all until her next command
+        self.last_drawn: str | None = None  # the last shape it finished drawing (what the package robot does now)
         self.face_person = FacePersonParams()
         self._facing_person = False
         self.pending: HumanCommand | None = None
@@ -142,7 +156,10 @@ class DanceService(Service):
             return Approach(self.approach_params)
         r = self._rendezvous
         r.navigator.clear()
-        return Rendezvous(navigator=r.navigator, params=r.params, approach_params=r.approach_params)
+        # a package robot told to follow the human faces her, not this robot
+        follows = MEANING_OF_SHAPE.get(self.last_drawn or "") == MEANS_FOLLOW_HUMAN
+        return Rendezvous(navigator=r.navigator, params=r.params, approach_params=r.approach_params,
+                          follows_person=follows)
 
     def _approach_step(self, odom: Odometry, bearing: float | None, rng: float | None, now: float) -> bool:
         """Step the approach and send its command; True once it stands ready to draw."""
@@ -210,11 +227,22 @@ class DanceService(Service):
         det, cam = self.last_detections, self.camera_info
         if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
             return None, None
-        boxes = [b for b in det.boxes if b.label == self.settings.target_label]
+        people = [b for b in det.boxes if b.label == "person"]
+        # a box that mostly covers a person's box is the person read as a robot, not the package robot
+        boxes = [b for b in det.boxes if b.label == self.settings.target_label
+                 and not any(_overlap(b, h) > PERSON_OVERLAP and h.score >= b.score for h in people)]
         if not boxes:
             return None, None
         b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
-        return range_package_robot(b.x1, b.y1, b.x2, b.y2, cam, self.approach_params)
+        bearing, rng = range_package_robot(b.x1, b.y1, b.x2, b.y2, cam, self.approach_params)
+        scan = self.last_scan
+        if scan is not None and abs(scan.stamp - det.frame_stamp) <= MAX_DETECTION_AGE_S:
+            # the camera sits mount_x ahead of the lidar at the centre: the same bearing within a degree at 2.5 m
+            lidar = range_from_scan(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad, scan.ranges,
+                                    self.approach_params.target_radius_m)
+            if lidar is not None:
+                return bearing, lidar
+        return bearing, rng
 
     # -- drawing -----------------------------------------------------------
     def _start_drawing(self, now: float) -> None:
@@ -260,6 +288,9 @@ class DanceService(Service):
         det = self.detections.take()
         if det is not None:
             self.last_detections = det
+        scan = self.scan_in.take()
+        if scan is not None:
+            self.last_scan = scan
         for cmd in self.commands.drain():
             self.on_command(cmd)
         odom = self.odom.take()
@@ -286,7 +317,16 @@ class DanceService(Service):
             self.publish(keys.gesture_progress(self.robot), progress)
             if self.controller.done:
                 self.log.info("%s done", self.controller.plan.shape)
+                self.last_drawn = self.controller.plan.shape
                 self.mode, self.controller = "idle", None
+
+
+def _overlap(a, b) -> float:
+    """The share of box ``a``'s area that lies inside box ``b``."""
+    w = max(0.0, min(a.x2, b.x2) - max(a.x1, b.x1))
+    h = max(0.0, min(a.y2, b.y2) - max(a.y1, b.y1))
+    area = max(1e-9, (a.x2 - a.x1) * (a.y2 - a.y1))
+    return w * h / area
 
 
 def _config_origin(path: str | None) -> tuple[float, float, float] | None:

@@ -96,6 +96,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--json", metavar="OUT")
     args = parser.parse_args(argv)
+    from shared.machine import load_avg, machine_info
+
+    machine = machine_info()
     runs = []
     for seed in range(args.seed, args.seed + args.seeds):
         res = drive(args.scenario, seed, args.seconds)
@@ -107,7 +110,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"seed {seed} {robot}: {line}; scans {r['matched']}", flush=True)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump({"scenario": args.scenario, "seconds": args.seconds, "runs": runs}, fh, indent=1)
+            json.dump({"scenario": args.scenario, "seconds": args.seconds, "runs": runs,
+                       "machine": dict(machine, load_avg_end=load_avg())}, fh, indent=1)
     return 0
 
 
