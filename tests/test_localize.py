@@ -95,3 +95,27 @@ def test_the_service_corrects_the_odometry_frame_from_a_real_raycast_scan():
 def test_odom_frame_from_inverts_the_composition():
     frame = odom_frame_from((3.0, -2.0, 1.0), (0.5, 0.25, 0.3))
     assert OdomOnMap(frame).to_map(0.5, 0.25, 0.3) == pytest.approx((3.0, -2.0, 1.0))
+
+
+def test_a_robot_pushed_half_a_metre_is_found_again_by_the_widening_search():
+    from sim_bridge.scan import SCANNERS, raycast_scan
+    from sim_bridge.world import World
+
+    world = World.from_scenario("sim_bridge/scenarios/mission.yaml", seed=4)
+    robot = "messenger"
+    true = world.true_pose(robot)
+    believed = (true[0] - 0.5, true[1] + 0.3, true[2] - math.radians(9.0))  # far outside the usual window
+    bus = InProcessBus()
+    svc = LocalizeService(bus.transport(), robot, load_any_map("testbed"), believed, worker="w0")
+    feed = bus.transport()
+    for k in range(20):  # 4 s of scans at 5 Hz, standing still
+        stamp = 0.2 * k
+        feed.publish(keys.odom(robot), encode(Odometry(stamp=stamp)))
+        scan = raycast_scan(world, robot, SCANNERS["messenger"], k + 1)
+        scan.stamp = stamp
+        feed.publish(keys.scan(robot), encode(scan))
+        svc.step()
+    x, y, yaw = svc.frame.origin
+    assert svc.counts["no fit"] >= 5  # lost at first...
+    assert math.dist((x, y), true[:2]) < 0.05  # ...then found
+    assert abs(math.degrees(math.remainder(yaw - true[2], 2 * math.pi))) < 1.0

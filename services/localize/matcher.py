@@ -74,7 +74,9 @@ class MatchParams:
     fine_step_rad: float = math.radians(0.25)  # [rad]
     max_points: int = 80  # beams used (evenly subsampled)
     min_points: int = 25  # fewer returns: no match (nothing to fit)
-    min_score: float = 0.45  # mean likelihood needed: about half the beams on a wall within ~sigma
+    # mean likelihood needed: most beams on a wall within ~sigma (a true fit with the other robot and a person in
+    # view scores 0.65-0.85 on the testbed; a wrong local fit half a metre and 9 deg off 0.52)
+    min_score: float = 0.6
     # score lost per window (squared) of straying from the prior: a tie-break only, far below what a real
     # misfit costs (a 5 cm shift of a good fit loses about 0.03 of score at sigma 0.05 m)
     prior_penalty: float = 0.02

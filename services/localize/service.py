@@ -7,13 +7,16 @@ Every service that puts the robot on the map composes its odometry with it (:mod
 
 It matches at most ``--rate`` times a second (the scanners give 5), using the
 odometry sample nearest the scan's stamp as the prior. A scan with too few returns, or one that fits nowhere
-near the prior, changes nothing and is counted (``status`` shows the counts); a bad message is rejected.
+near the prior, changes nothing and is counted; a bad message is rejected. After ``LOST_AFTER`` misses in a
+row (odometry that jumped: a robot pushed, or wheels spinning against an obstacle) it searches a window twice
+and then four times as wide, on a grid as much coarser, before the usual fine match.
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import math
 import sys
 
@@ -31,6 +34,8 @@ REPUBLISH_S = 1.0  # [s] the frame goes out at least this often
 #: 5 matches a second: the lowest heading error of 0.35/0.6/1.0 at 2 and 5 Hz on the drives of
 #: ``python -m sim_bridge.checks.localize_drive`` seeds 100-101, development seeds)
 BLEND = 0.6
+LOST_AFTER = 5  # misses in a row before the search window widens
+MAX_WIDEN = 4  # widest window: 4 x (0.2 m, 4 deg)
 
 
 class LocalizeService(Service):
@@ -47,6 +52,7 @@ class LocalizeService(Service):
         self.scan_in = self.latest(keys.scan(robot), LaserScan)
         self.history: collections.deque[Odometry] = collections.deque(maxlen=ODOM_HISTORY)
         self.counts = {"matched": 0, "no fit": 0, "no odometry": 0}
+        self.misses = 0  # in a row
         self.last_why = ""
         self._matched_at = -math.inf
         self._sent_at = -math.inf
@@ -65,14 +71,26 @@ class LocalizeService(Service):
             return False
         points = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, self.params.max_points)
         prior = self.frame.to_map(odom.x, odom.y, odom.yaw)
+        widen = min(MAX_WIDEN, 2 ** (self.misses // LOST_AFTER)) if self.misses >= LOST_AFTER else 1
+        if widen > 1:  # lost: a coarse search over a wider window first, then the usual one round its best
+            p = self.params
+            wide = dataclasses.replace(p, window_m=p.window_m * widen, step_m=p.step_m * widen,
+                                       window_rad=p.window_rad * widen, step_rad=p.step_rad * widen)
+            coarse = match_scan(self.field, points, prior, wide)
+            if coarse.ok:
+                prior = coarse.pose
         match = match_scan(self.field, points, prior, self.params)
         if not match.ok:
             self.counts["no fit"] += 1
+            self.misses += 1
             self.last_why = match.why
             return False
+        found_again = self.misses >= LOST_AFTER
+        self.misses = 0
         x, y, yaw = odom_frame_from(match.pose, (odom.x, odom.y, odom.yaw))
         ox, oy, oyaw = self.frame.origin
-        a = BLEND if self.counts["matched"] else 1.0  # the first match: all the way (the start may be far off)
+        # the first match, and the first after being lost: all the way
+        a = BLEND if self.counts["matched"] and not found_again else 1.0
         self.frame.update(Pose2D(x=ox + a * (x - ox), y=oy + a * (y - oy),
                                  yaw=oyaw + a * math.remainder(yaw - oyaw, 2 * math.pi)))
         self.counts["matched"] += 1

@@ -2,8 +2,10 @@
 
     python -m sim_bridge.checks.localize_drive [--scenario FILE] [--seeds 3] [--seconds 60] [--json OUT]
 
-Each robot of the scenario drives a random route on the map (A* to random free goals, DWA along it, as the
-package robot drives), in the simulator with its default odometry errors, for ``--seconds`` of sim time.
+Each robot of the scenario, alone in the scenario's world (its people and the other robot left out, so that
+nothing pushes it: a pushed robot is lost, which this local matcher does not recover from), drives a random
+route on the map (A* to random free goals, DWA along it, as the package robot drives), in the simulator with
+its default odometry errors, for ``--seconds`` of sim time.
 At every scan the localize service's core (:class:`services.localize.service.LocalizeService`, on an
 in-process bus) corrects the odometry frame; the script compares, against ground truth, the robot's map
 pose from odometry composed with its start pose (dead reckoning) and with the corrected frame. Prints
@@ -22,6 +24,19 @@ from shared.args import ArgumentParser
 
 
 def drive(scenario: str, seed: int, seconds: float) -> dict:
+    """Every robot of ``scenario``, each alone in its world: the errors of both methods (see the module)."""
+    import yaml
+
+    with open(scenario, encoding="utf-8") as fh:
+        data = yaml.safe_load(fh)
+    out = {}
+    for entry in data.get("robots", []):
+        alone = {k: v for k, v in data.items() if k not in ("robots", "humans", "mission")}
+        out.update(drive_world(dict(alone, robots=[entry]), seed, seconds))
+    return out
+
+
+def drive_world(scenario, seed: int, seconds: float) -> dict:
     from services.localize.service import LocalizeService
     from services.plan.dwa import DWAState, RobotLimits
     from services.plan.navigate import Navigator, NavParams
