@@ -160,8 +160,13 @@ def test_to_be_followed_she_walks_on_as_far_as_the_room_lets_her(origin):
     crate_ahead = room(origin, [(4.6, 2.5, 0.4, 2.0)])  # its face 2.9 m ahead of her: 3.0 and 2.5 m reach it
     x, y = walks.follow_human_target(human, crate_ahead, field_of(crate_ahead), [], fallback)
     assert (x, y) == pytest.approx(at(origin, 3.5, 2.5))
-    robot_ahead = [at(origin, 3.5, 2.5, 0.0)]  # a robot 2 m ahead: no walk ahead is clear
-    assert walks.follow_human_target(human, open_room, field_of(open_room), robot_ahead, fallback) == fallback
+    robot_ahead = [at(origin, 3.5, 2.5, 0.0)]  # a robot 2 m ahead: no walk straight ahead is clear...
+    x, y = walks.follow_human_target(human, open_room, field_of(open_room), robot_ahead, fallback)
+    turned = math.degrees(math.atan2(y - human[1], x - human[0]))
+    assert abs(turned) == pytest.approx(30.0, abs=1e-6)  # ...so she walks on 30 deg to one side
+    hemmed_in = [at(origin, 1.5 + 1.2 * math.cos(math.radians(a)), 2.5 + 1.2 * math.sin(math.radians(a)), 0.0)
+                 for a in range(-90, 91, 30)]  # robots all round her front: nowhere to walk on
+    assert walks.follow_human_target(human, open_room, field_of(open_room), hemmed_in, fallback) == fallback
 
 
 def test_the_pointing_arm_offset_is_measured_on_the_person():

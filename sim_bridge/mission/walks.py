@@ -231,8 +231,8 @@ def walk_in_front_of(robot: Pose, other: Pose, human: Sequence[float], static, c
 def follow_human_target(human: Pose, static, clearance: Clearance, robots: Iterable[Sequence[float]],
                         fallback: XY) -> XY:
     """Where the human walks on to be followed: straight ahead, away from the robot behind her, as far as
-    the room lets her (the longest clear walk of :data:`FOLLOW_WALK_STEPS_M`); ``fallback`` (the mission's
-    ``walk_to``) when none is clear.
+    the room lets her (the longest clear walk of :data:`FOLLOW_WALK_STEPS_M`), else turning 30, 60 or 90 deg
+    either way; ``fallback`` (the mission's ``walk_to``) when none is clear.
 
     Parameters
     ----------
@@ -247,10 +247,13 @@ def follow_human_target(human: Pose, static, clearance: Clearance, robots: Itera
     """
     hx, hy, heading = human[:3]
     robots = list(robots)
-    for step in FOLLOW_WALK_STEPS_M:
-        cx, cy = hx + step * math.cos(heading), hy + step * math.sin(heading)
-        if clear_walk((hx, hy), (cx, cy), static, clearance, robots):
-            return cx, cy
+    # straight ahead first, then turning a little more each time (a wall ahead: she walks along it)
+    for turn_deg in (0, 30, -30, 60, -60, 90, -90):
+        for step in FOLLOW_WALK_STEPS_M:
+            a = heading + math.radians(turn_deg)
+            cx, cy = hx + step * math.cos(a), hy + step * math.sin(a)
+            if clear_walk((hx, hy), (cx, cy), static, clearance, robots):
+                return cx, cy
     return fallback
 
 
