@@ -89,7 +89,7 @@ def test_durations_and_env_files(tmp_path):
 def test_package_stack_from_the_real_compose_file():
     stack = load_stack(COMPOSE, robot="package", environ={})
     names = [s.name for s in stack.services]
-    assert names == ["pose", "detect", "track", "classify", "decode", "plan"]
+    assert names == ["pose", "detect", "localize", "track", "classify", "decode", "plan"]
     for spec in stack.services:
         assert spec.environment["WAGGLE_ROBOT"] == "package"
         assert spec.environment["WAGGLE_CONNECT"] == "tcp/127.0.0.1:7450"
@@ -100,6 +100,8 @@ def test_package_stack_from_the_real_compose_file():
     # The start pose comes from deploy/package.env, interpolated into the commands.
     assert by_name["plan"].command == ("plan", "--robot", "package", "--map", "testbed", "--pose", "3.0,3.0,0.0")
     assert by_name["pose"].command == ("pose", "--robot", "package", "--pose", "3.0,3.0,0.0")
+    assert by_name["localize"].command == ("localize", "--robot", "package", "--map", "testbed", "--pose",
+                                           "3.0,3.0,0.0")
     # Optional settings are passed through only when set, never as "".
     assert not {"WAGGLE_CONFIG", "ZENOH_CONFIG", "WAGGLE_LISTEN"} & set(by_name["detect"].environment)
 
