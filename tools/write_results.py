@@ -131,7 +131,8 @@ def approach_section(docs: Path) -> list[str]:
                 + ("behaviour was developed on these cases" if role == "development"
                    else "nothing was chosen on these cases")
                 + f"); {doc.get('wall_s', 0):.0f} s wall; {_machine(doc)}.", "",
-                "| cases | decoded | e_θ [deg] | the drawing alone, e_θ [deg] | e_r [m] | e_d [m] | targets e_θ / e_d |",
+                "| cases | decoded | e_θ [deg] | the drawing alone, e_θ [deg] | e_r [m] | e_d [m] | "
+                "targets e_θ / e_d |",
                 "|---|---|---|---|---|---|---|",
                 f"| {doc['cases']} | {doc['decoded']} | **{_f(doc['e_theta_deg'])}** | "
                 f"{_f(doc.get('e_theta_drawn_deg'))} | {_f(doc['e_r_m'])} | **{_f(doc['e_d_m'])}** | "
