@@ -18,7 +18,7 @@ from services.dance.rendezvous import (
     RendezvousParams,
     gesture_spots,
     line_is_clear,
-    package_on_map,
+    sighting_on_map,
 )
 from services.plan.costmap import CostmapParams, build_costmap
 from services.plan.dwa import DWAState
@@ -41,8 +41,8 @@ def costmap(occ: OccupancyMap):
     return build_costmap(occ, CostmapParams(robot_radius_m=MESSENGER_LIMITS.radius_m))
 
 
-def test_package_on_map_composes_pose_and_sighting():
-    x, y = package_on_map((1.0, 1.0, math.pi / 2), bearing_rad=-math.pi / 2, range_m=2.0)
+def test_sighting_on_map_composes_pose_and_sighting():
+    x, y = sighting_on_map((1.0, 1.0, math.pi / 2), bearing_rad=-math.pi / 2, range_m=2.0)
     assert (round(x, 6), round(y, 6)) == (3.0, 1.0)
 
 

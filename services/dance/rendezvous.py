@@ -8,7 +8,7 @@ real hall needs, with the same costmap, A* and DWA as the package robot
 
 * **where it is**: each sighting (bearing and range from the box) composed
   with the messenger's own map pose gives the package robot's place on the
-  map (:func:`package_on_map`); the messenger keeps the latest one;
+  map (:func:`sighting_on_map`); the messenger keeps the latest one;
 * **the gesture spot** (:func:`gesture_spots`): on the line from the
   package robot towards the messenger, ``standoff_m`` out (when the last
   shape the messenger drew told the package robot to follow the human, the
@@ -39,7 +39,7 @@ Examples
 >>> from services.plan.costmap import build_costmap, CostmapParams
 >>> grid = np.zeros((100, 160), dtype=np.int8)            # an empty 8 x 5 m hall at 0.05 m
 >>> costmap = build_costmap(OccupancyMap(grid, resolution=0.05), CostmapParams(robot_radius_m=0.12))
->>> package_on_map((1.0, 2.5, 0.0), bearing_rad=0.0, range_m=5.0)
+>>> sighting_on_map((1.0, 2.5, 0.0), bearing_rad=0.0, range_m=5.0)
 (6.0, 2.5)
 >>> spot = next(gesture_spots(costmap, (6.0, 2.5), (1.0, 2.5), RendezvousParams()))
 >>> [round(v, 2) for v in spot]                             # 2.5 m from it, on the line towards the messenger
@@ -102,8 +102,9 @@ class RendezvousParams:
     person_near_package_m: float = 4.5
 
 
-def package_on_map(pose: tuple[float, float, float], bearing_rad: float, range_m: float) -> tuple[float, float]:
-    """The package robot's map place [m] from the messenger's map pose (x, y, yaw) and a sighting."""
+def sighting_on_map(pose: tuple[float, float, float], bearing_rad: float, range_m: float) -> tuple[float, float]:
+    """Where something seen lies on the map [m], from the messenger's map pose (x, y, yaw) and its bearing
+    [rad, left positive] and range [m] (the package robot; the people it sees)."""
     x, y, yaw = pose
     return (x + range_m * math.cos(yaw + bearing_rad), y + range_m * math.sin(yaw + bearing_rad))
 
@@ -291,7 +292,7 @@ class Rendezvous:
         self._people = {k: v for k, v in self._people.items() if now - v[2] <= p.person_memory_s}
         seen = bearing_rad is not None and math.isfinite(bearing_rad)
         if seen and range_m is not None and math.isfinite(range_m):
-            at = package_on_map(pose[:3], bearing_rad, range_m)
+            at = sighting_on_map(pose[:3], bearing_rad, range_m)
             # a sighting that puts it inside a wall or off the map is a false detection or a bad range: not used
             if float(self.navigator.static.clearance_at(*at)) >= p.sighting_clear_m:
                 self._sightings = [s for s in self._sightings if now - s[0] <= p.sightings_s] + [(now, *at)]

@@ -48,7 +48,7 @@ from services.dance.approach import (
 )
 from services.dance.controller import DanceController
 from services.dance.frames import target_in_package_frame
-from services.dance.rendezvous import Rendezvous, RendezvousParams
+from services.dance.rendezvous import Rendezvous, RendezvousParams, sighting_on_map
 from services.dance.shapes import DanceParams, plan_shape
 from shared import keys
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code
@@ -210,8 +210,7 @@ class DanceService(Service):
                 continue
             where = box_range_bearing(b, cam, person.height_m, person.near_surface_m, person.box_width_m)
             if math.isfinite(where.range_m) and 0.3 < where.range_m < 10.0:
-                a = pose[2] + where.bearing_rad
-                out.append((pose[0] + where.range_m * math.cos(a), pose[1] + where.range_m * math.sin(a)))
+                out.append(sighting_on_map(pose, where.bearing_rad, where.range_m))
         return out
 
     def _idle_step(self, now: float) -> None:

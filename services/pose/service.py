@@ -34,7 +34,6 @@ from services.pose.backends import INSTALL_HINT, MediaPipeBackend, SimBackend, m
 from services.pose.reader import CommandReader, ReaderParams
 from services.pose.vocabulary import Station
 from shared import keys
-from shared.camera import robot_to_map
 from shared.localization import OdomOnMap
 from shared.messages import CameraInfo, HumanCommand, Image, MessageError, Odometry, Pose2D, PoseLandmarks
 from shared.service import Service, Transport, parse_pose, run_service, service_parser
@@ -122,12 +121,10 @@ class PoseService(Service):
         self._seen_counts: dict[tuple[str, str], int] = {}
 
     def robot_pose(self) -> tuple[float, float, float]:
-        """The robot's map pose: the start pose composed with the newest odometry."""
-        sx, sy, syaw = self.start_pose
+        """The robot's map pose: the newest odometry on the map (the start pose before any odometry)."""
         if self.odom is None:
-            return sx, sy, syaw
-        mx, my = robot_to_map(self.odom.x, self.odom.y, sx, sy, syaw)
-        return float(mx), float(my), syaw + self.odom.yaw
+            return self.frame.origin
+        return self.frame.to_map(self.odom.x, self.odom.y, self.odom.yaw)
 
     def reader(self, human: str) -> CommandReader:
         """The reader of one human (created on first sight; the longest-unseen is dropped past ``max_humans``)."""
@@ -158,8 +155,7 @@ class PoseService(Service):
         return [] if lm is None else [lm]
 
     def step(self) -> None:
-        if self.frame.poll():
-            self.start_pose = self.frame.origin
+        self.frame.poll()
         if (info := self._info_inbox.take()) is not None:
             self.info = info
         if (odom := self._odom_inbox.take()) is not None:
