@@ -131,6 +131,37 @@ def test_from_behind_the_robot_she_walks_round_it(origin):
     assert math.hypot(wx - robot[0], wy - robot[1]) == pytest.approx(walks.DETOUR_RADIUS_M)
 
 
+def test_behind_a_partition_she_plans_her_walk_through_the_doorway(origin):
+    # a partition at x = 4 m from the south wall to y = 3 m: the doorway is 3.0-4.8 m
+    st = room(origin, [(4.0, 1.5, 0.2, 3.0)])
+    field = walks.clearance_field(st)
+    robot, other, human = at(origin, 1.5, 1.0, math.pi / 2), at(origin, 6.5, 4.0, 0.0), at(origin, 6.5, 1.0)
+    distances, offsets = (2.9,), (0, 10, -10)
+    walk = walks.walk_in_front_of(robot, other, human, st, field, distances, offsets)
+    _assert_a_good_walk(walk, st, field, robot, other, human, distances, offsets)
+    # no straight walk or detour gets there: the walk turns through the doorway, above the partition's end
+    assert len(walk.route) >= 2
+    corners = walk.route[:-1]
+    assert any(abs(x - (origin[0] + 4.0)) < 0.8 and y > origin[1] + 3.0 for x, y in corners)
+
+
+def test_a_planned_walk_is_short_and_none_where_she_is_walled_in(origin):
+    st = room(origin, [(4.0, 1.5, 0.2, 3.0)])
+    field = walks.clearance_field(st)
+    start, end = at(origin, 6.5, 1.0), at(origin, 1.5, 1.0)
+    route, length = walks.RouteField(start, st, field).route_to(end)
+    legs = [start] + route
+    assert route[-1] == end and all(walks.clear_walk(legs[i], legs[i + 1], st, field) for i in range(len(route)))
+    assert length == pytest.approx(sum(math.dist(legs[i], legs[i + 1]) for i in range(len(route))))
+    # round the partition's end (3 m up and back down, 0.5 m clear of it): no more than the shortest such walk
+    # and a few corners, not a staircase of cells
+    shortest = 2 * math.hypot(2.5, 2.0 + walks.ROUTE_WALL_CLEARANCE_M)
+    assert shortest - 0.05 < length < shortest + 0.5 and len(route) <= 4
+    # a box round her: no walk out
+    boxed = room(origin, [(6.5, 0.5, 2.0, 0.2), (6.5, 1.9, 2.0, 0.2), (5.6, 1.2, 0.2, 1.6), (7.4, 1.2, 0.2, 1.6)])
+    assert walks.RouteField(start, boxed, walks.clearance_field(boxed)).route_to(end) is None
+
+
 def test_the_other_robot_in_front_pushes_her_off_the_camera_axis(origin):
     st = room(origin)
     field = walks.clearance_field(st)

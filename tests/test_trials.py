@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sim_bridge.mission import walks
 from sim_bridge.trials.placement import PlacementError, PlacementParams, place_mission
 from sim_bridge.trials.runner import MapContext, tally
 
@@ -30,6 +31,7 @@ def test_a_placement_keeps_every_rule(testbed, seed):
     pkg, msg, hum, goal = got["package"], got["messenger"], got["human"], got["destination"]
     assert p.messenger_distance_m[0] <= math.dist(pkg[:2], msg[:2]) <= p.messenger_distance_m[1]
     assert p.human_distance_m[0] <= math.dist(msg[:2], hum[:2]) <= p.human_distance_m[1]
+    assert math.dist(pkg[:2], hum[:2]) >= walks.SPOT_ROBOT_CLEARANCE_M  # she does not stand against it
     to_human = math.atan2(hum[1] - msg[1], hum[0] - msg[0])
     assert abs(math.remainder(msg[2] - to_human, 2 * math.pi)) <= math.radians(p.facing_noise_deg) + 1e-9
     assert got["station"] in testbed.stations and tuple(testbed.stations[got["station"]][:2]) == goal

@@ -23,6 +23,10 @@ from sim_bridge.mission.scenario import Mission
 from sim_bridge.mission.stop_timing import COMMAND_TARGET_S, ZERO_TARGET_S, StopTiming, stop_timing
 from sim_bridge.world import BODY_BLEND_S
 
+VIEW_TRIES = 3  # walks into a robot's view, at most: she looks again when she gets there (it may have turned)
+VIEW_SLACK_DEG = 5.0  # [deg] beyond the widest spot she would choose: the robot has turned away from her
+FOLLOW_VIEW_DEG = 28.0  # [deg] she is this near the package robot's heading when it is to follow her
+
 
 class DemoError(RuntimeError):
     """A phase that did not do what was expected: which phase, expected, seen."""
@@ -196,17 +200,32 @@ class MissionRunner:
                                      offsets=(0, 8, -8, 15, -15, 22, -22, 26, -26))
 
     def human_walks_in_front_of(self, phase: str, robot: str, distances, offsets, face_away: bool = False) -> None:
-        """The human walks round the robots into ``robot``'s camera view, facing it (or facing away)."""
+        """The human walks round the robots into ``robot``'s camera view, facing it (or facing away).
+
+        A robot may still be turning while she walks (it squares up, or turns to a person it sees): like a
+        person, she looks again when she gets there and steps in front of it once more if it faces elsewhere
+        (at most :data:`VIEW_TRIES` walks)."""
         other = self.m.package if robot == self.m.messenger else self.m.messenger
-        walk = walks.walk_in_front_of(self.judge.pose(robot), self.judge.pose(other), self.judge.pose(self.m.human),
-                                      self.static, self.clearance(), distances, offsets, face_away=face_away)
-        if walk is None:
-            raise DemoError(phase, "a spot in front of the messenger the human can walk to", f"none; {self.where()}")
-        for wx, wy in walk.route[:-1]:
-            self._walk(phase, wx, wy)
-        x, y = walk.route[-1]
-        self._walk(phase, x, y, heading_rad=walk.heading_rad)
-        self.hold(1.0)
+        for _ in range(VIEW_TRIES):
+            walk = walks.walk_in_front_of(self.judge.pose(robot), self.judge.pose(other),
+                                          self.judge.pose(self.m.human), self.static, self.clearance(), distances,
+                                          offsets, face_away=face_away)
+            if walk is None:
+                raise DemoError(phase, "a spot in front of the messenger the human can walk to",
+                                f"none; {self.where()}")
+            for wx, wy in walk.route[:-1]:
+                self._walk(phase, wx, wy)
+            x, y = walk.route[-1]
+            self._walk(phase, x, y, heading_rad=walk.heading_rad)
+            self.hold(1.0)
+            if self._in_view_of(robot, max(abs(o) for o in offsets) + VIEW_SLACK_DEG):
+                return
+
+    def _in_view_of(self, robot: str, within_deg: float) -> bool:
+        """Whether the human stands within ``within_deg`` of ``robot``'s heading (truth; the judge plays her)."""
+        r, h = self.judge.pose(robot), self.judge.pose(self.m.human)
+        off = math.remainder(math.atan2(h[1] - r[1], h[0] - r[0]) - r[2], 2 * math.pi)
+        return abs(math.degrees(off)) <= within_deg
 
     def run_all(self, stacks: dict[str, tuple[str, ...]], startup_timeout_wall_s: float = 90.0) -> None:
         """Every phase in order (the module docstring); raises DemoError at the first that fails."""
@@ -401,8 +420,19 @@ class MissionRunner:
         self.human_walks_in_front_of_messenger(phase)
         since = self.judge.now()
         self.judge.human(body=body)
-        self.wait(phase, f"the messenger to read {command}",
-                  lambda: self._commands(self.m.messenger, command, since), 20.0)
+        try:
+            self.wait(phase, f"the messenger to read {command}",
+                      lambda: self._commands(self.m.messenger, command, since), 20.0)
+            tries = ""
+        except DemoError:
+            # not read: like a person, she steps in front of it again and repeats the gesture, once
+            self.judge.human(body="neutral")
+            self.human_walks_in_front_of_messenger(phase)
+            since = self.judge.now()
+            self.judge.human(body=body)
+            self.wait(phase, f"the messenger to read {command} (her second try)",
+                      lambda: self._commands(self.m.messenger, command, since), 20.0)
+            tries = "; read on her second try"
         self.hold(1.0)
         self.judge.human(body="neutral")
         if command == "follow_me":
@@ -413,7 +443,7 @@ class MissionRunner:
         c = self.wait(phase, f"the package robot to classify a {shape}", lambda: self._shape(shape, since), 30.0)
         self.wait(phase, f"the package robot to start {state}", lambda: self._state_is(self.m.package, state), 15.0)
         return f"messenger drew a {shape}; package robot read {shape} ({c.confidence:.2f}) -> {state}" + (
-            f" (all shapes read: {', '.join(self._shapes_since(since))})")
+            f" (all shapes read: {', '.join(self._shapes_since(since))}{tries})")
 
     def follow_messenger(self) -> str:
         self.hold(10.0)
@@ -432,6 +462,11 @@ class MissionRunner:
         return f"following the messenger at {d:.2f} m (set {self.m.follow_messenger_m} m)"
 
     def follow_human(self) -> str:
+        if not self._in_view_of(self.m.package, FOLLOW_VIEW_DEG):
+            # it turned after the messenger while it drew: she steps back in front of it, as a person who wants
+            # to be followed would
+            self.human_walks_in_front_of("follow_human", self.m.package, distances=(3.2, 3.6),
+                                         offsets=(0, 12, -12, 22, -22), face_away=True)
         start = self.judge.pose(self.m.package)
         # she walks on, away from the package robot, as far as the room lets her (at most 3 m)
         x, y = walks.follow_human_target(self.judge.pose(self.m.human), self.static, self.clearance(),

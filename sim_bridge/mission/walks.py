@@ -44,6 +44,11 @@ OFF_LINE_DEG = 40.0  # [deg] a spot this far off the line between the robots kee
 OFF_LINE_BONUS = 3.0  # ...which is worth this many metres of walk
 OFFSET_COST_PER_DEG = 0.2  # [m/deg] a spot off the robot's camera axis costs this much walk per degree
 FOLLOW_WALK_STEPS_M = (3.0, 2.5, 2.0, 1.5)  # [m] how far she walks on to be followed, longest first
+ROUTE_CELL_M = 0.1  # [m] cell of the grid her planned walks are searched on
+# [m] a planned walk keeps this far from walls, a little more than a free spot, so that the straight legs
+# between its corners (tested at WALK_SAMPLE_M) stay free though the grid only tests cell centres
+ROUTE_WALL_CLEARANCE_M = SPOT_CLEARANCE_M + 0.05
+ROUTE_START_SNAP_M = 1.0  # [m] she may first step this far straight to the nearest cell the grid lets her walk
 
 XY = tuple[float, float]
 Pose = tuple[float, float, float]  # x [m], y [m], yaw [rad]
@@ -156,6 +161,104 @@ def in_sight(viewer: Sequence[float], target: Sequence[float], blocker: Sequence
     return math.hypot(mx + s * dx - blocker[0], my + s * dy - blocker[1]) > SIGHT_CLEARANCE_M
 
 
+class RouteField:
+    """Every walk the human can plan from one spot: the shortest 8-connected walk on a :data:`ROUTE_CELL_M` grid
+    of the map that keeps :data:`ROUTE_WALL_CLEARANCE_M` from walls and ``robot_clearance_m`` from each robot
+    (scipy's Dijkstra, one search for every end), cut to the few corners a person would walk between.
+
+    A straight walk is what she takes when one is clear; this is for a walk round shelves, poles and robots.
+
+    Parameters
+    ----------
+    start : (x, y, ...)
+        Where she stands [m].
+    static, clearance
+        The static world and its :func:`clearance_field`.
+    robots : iterable of (x, y, ...)
+        The robots she walks round [m].
+    robot_clearance_m : float
+        [m]
+    """
+
+    def __init__(self, start: Sequence[float], static, clearance: Clearance, robots: Iterable[Sequence[float]] = (),
+                 robot_clearance_m: float = WALK_ROBOT_CLEARANCE_M) -> None:
+        from scipy.sparse.csgraph import dijkstra
+
+        from services.plan.astar import grid_graph
+
+        self.static, self.clearance, self.robots = static, clearance, list(robots)
+        self.robot_clearance_m = robot_clearance_m
+        cell = ROUTE_CELL_M
+        self.cols = max(1, int(math.ceil((static.x_max - static.x_min) / cell)))
+        self.rows = max(1, int(math.ceil((static.y_max - static.y_min) / cell)))
+        xs = static.x_min + (np.arange(self.cols) + 0.5) * cell
+        ys = static.y_min + (np.arange(self.rows) + 0.5) * cell
+        gx, gy = np.meshgrid(xs, ys)
+        crow = np.clip(np.floor((gy - clearance.y_min) / clearance.cell_m).astype(int), 0, clearance.grid.shape[0] - 1)
+        ccol = np.clip(np.floor((gx - clearance.x_min) / clearance.cell_m).astype(int), 0, clearance.grid.shape[1] - 1)
+        margin = ROUTE_WALL_CLEARANCE_M
+        blocked = ((clearance.grid[crow, ccol] <= margin) | (gx <= static.x_min + margin)
+                   | (gx >= static.x_max - margin) | (gy <= static.y_min + margin) | (gy >= static.y_max - margin))
+        for r in self.robots:
+            blocked |= np.hypot(gx - r[0], gy - r[1]) < robot_clearance_m + cell
+        self.blocked = blocked
+        self.start = (float(start[0]), float(start[1]))
+        first = self._nearest_free(self.start, ROUTE_START_SNAP_M)
+        self.first = first
+        if first is None:
+            self.dist = self.pred = None
+            return
+        self.dist, self.pred = dijkstra(grid_graph(blocked), directed=True, indices=first[0] * self.cols + first[1],
+                                        return_predecessors=True)
+
+    def _cell(self, x: float, y: float) -> tuple[int, int]:
+        return (math.floor((y - self.static.y_min) / ROUTE_CELL_M), math.floor((x - self.static.x_min) / ROUTE_CELL_M))
+
+    def _centre(self, row: int, col: int) -> XY:
+        return (self.static.x_min + (col + 0.5) * ROUTE_CELL_M, self.static.y_min + (row + 0.5) * ROUTE_CELL_M)
+
+    def _nearest_free(self, xy: XY, within_m: float) -> tuple[int, int] | None:
+        row, col = self._cell(*xy)
+        reach = int(math.ceil(within_m / ROUTE_CELL_M))
+        r0, r1 = max(row - reach, 0), min(row + reach + 1, self.rows)
+        c0, c1 = max(col - reach, 0), min(col + reach + 1, self.cols)
+        rr, cc = np.nonzero(~self.blocked[r0:r1, c0:c1])
+        if rr.size == 0:
+            return None
+        d2 = (rr + r0 - row) ** 2 + (cc + c0 - col) ** 2
+        k = int(np.argmin(d2))
+        return (int(rr[k] + r0), int(cc[k] + c0)) if d2[k] <= reach**2 else None
+
+    def route_to(self, end: Sequence[float]) -> tuple[list[XY], float] | None:
+        """Her walk to ``end`` (x, y [m]): the corners in order, ``end`` last, and its length [m]; None when the
+        grid has no walk there (``end`` must be a free spot: :func:`is_free`)."""
+        if self.dist is None:
+            return None
+        row, col = self._cell(end[0], end[1])
+        if not (0 <= row < self.rows and 0 <= col < self.cols):
+            return None
+        node = row * self.cols + col
+        if not math.isfinite(self.dist[node]):
+            return None
+        cells = []
+        while node >= 0:
+            cells.append(self._centre(*divmod(int(node), self.cols)))
+            node = int(self.pred[node])
+        cells.reverse()
+        points = [self.start] + cells[1:-1] + [(float(end[0]), float(end[1]))]
+        route: list[XY] = []
+        here = 0
+        while here < len(points) - 1:
+            # the furthest point a straight, clear walk reaches (at least the next one: the grid's own step)
+            nxt = next((j for j in range(len(points) - 1, here + 1, -1)
+                        if clear_walk(points[here], points[j], self.static, self.clearance, self.robots,
+                                      self.robot_clearance_m)), here + 1)
+            route.append(points[nxt])
+            here = nxt
+        legs = [self.start] + route
+        return route, sum(math.dist(legs[i], legs[i + 1]) for i in range(len(route)))
+
+
 @dataclass(frozen=True)
 class HumanWalk:
     """A walk for the human: the waypoints (x, y [m]) in order, the last one where she stops, and the heading
@@ -190,10 +293,11 @@ def walk_in_front_of(robot: Pose, other: Pose, human: Sequence[float], static, c
     Returns
     -------
     HumanWalk or None
-        The best spot's walk (a straight walk, or one via a point :data:`DETOUR_RADIUS_M` beside ``robot``),
-        scored by walk length plus :data:`OFFSET_COST_PER_DEG` per degree off the camera axis, less
-        :data:`OFF_LINE_BONUS` for a spot out of the line between the robots (the other robot must keep
-        seeing this one); None when no free spot in view can be walked to.
+        The best spot's walk (a straight walk, one via a point :data:`DETOUR_RADIUS_M` beside ``robot``, or
+        else one planned round everything in the way: :class:`RouteField`), scored by walk length plus
+        :data:`OFFSET_COST_PER_DEG` per degree off the camera axis, less :data:`OFF_LINE_BONUS` for a spot out
+        of the line between the robots (the other robot must keep seeing this one); None when no free spot in
+        view can be walked to.
     """
     mx, my, myaw = robot[:3]
     hx, hy = human[0], human[1]
@@ -201,6 +305,7 @@ def walk_in_front_of(robot: Pose, other: Pose, human: Sequence[float], static, c
     to_other = math.atan2(other[1] - my, other[0] - mx)
     offsets_deg = list(offsets_deg)
     best: tuple[float, list[XY]] | None = None
+    planned: RouteField | None = None  # built only when no straight walk or detour reaches a spot
     for dist in distances:
         for offset_deg in offsets_deg:
             a = myaw + math.radians(offset_deg)
@@ -209,17 +314,23 @@ def walk_in_front_of(robot: Pose, other: Pose, human: Sequence[float], static, c
                 continue
             routes = [[(x, y)]] + [[(mx + DETOUR_RADIUS_M * math.cos(b), my + DETOUR_RADIUS_M * math.sin(b)), (x, y)]
                                    for b in np.radians(DETOUR_BEARINGS_DEG)]
+            found = None
             for route in routes:
                 legs = [(hx, hy)] + route
                 if all(clear_walk(legs[i], legs[i + 1], static, clearance, robots) for i in range(len(route))):
-                    walk = sum(math.hypot(legs[i + 1][0] - legs[i][0], legs[i + 1][1] - legs[i][1])
-                               for i in range(len(route)))
-                    off_line = abs(math.remainder(a - to_other, 2 * math.pi))
-                    score = (walk + OFFSET_COST_PER_DEG * abs(offset_deg)
-                             - (OFF_LINE_BONUS if off_line > math.radians(OFF_LINE_DEG) else 0.0))
-                    if best is None or score < best[0]:
-                        best = (score, route)
+                    found = (route, sum(math.dist(legs[i], legs[i + 1]) for i in range(len(route))))
                     break
+            if found is None:
+                planned = planned or RouteField((hx, hy), static, clearance, robots)
+                found = planned.route_to((x, y))
+            if found is None:
+                continue
+            route, walk = found
+            off_line = abs(math.remainder(a - to_other, 2 * math.pi))
+            score = (walk + OFFSET_COST_PER_DEG * abs(offset_deg)
+                     - (OFF_LINE_BONUS if off_line > math.radians(OFF_LINE_DEG) else 0.0))
+            if best is None or score < best[0]:
+                best = (score, route)
     if best is None:
         return None
     route = best[1]

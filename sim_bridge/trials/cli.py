@@ -40,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--png", metavar="DIR", help="copy the top view of each failed mission here")
     p.add_argument("--out", metavar="DIR", help="keep every mission's files here (default: a temporary folder)")
     p.add_argument("--wall-timeout", type=float, default=900.0, help="wall seconds per mission (default 900)")
-    p.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING", "ERROR"),
+    p.add_argument("--log-level", default="WARNING", type=str.upper, choices=("DEBUG", "INFO", "WARNING", "ERROR"),
                    help="the in-process services' log level, in each mission's run/log.txt (default WARNING)")
     return p
 

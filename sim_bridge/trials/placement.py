@@ -7,7 +7,8 @@ The rules (not tuned to any seed; see :class:`PlacementParams` for the numbers):
 * the **messenger** stands 3-6 m from it, anywhere with a path to it (it navigates on the map and drives
   round what stands between them), facing the human;
 * the **human** stands 2.7-4.5 m from the messenger (where its low camera reads her), facing it, in its view
-  and off the line between the robots;
+  and off the line between the robots, and no nearer the package robot than the judge's own walks let her
+  stand by a robot (:data:`sim_bridge.mission.walks.SPOT_ROBOT_CLEARANCE_M`);
 * the **destination** is one of the map's named stations (on a map without any: a free spot) that the package
   robot can reach (A* on its own costmap), at a distance the gesture code can tell (``r_min`` to ``d_max`` of
   the code) from where the triangle is drawn (the package robot's place), with no other station within
@@ -141,6 +142,8 @@ def place_mission(rng: np.random.Generator, static, clearance: walks.Clearance, 
         if (hum is None or not walks.clear_walk(msg, hum, static, clearance)
                 or not walks.in_sight(msg, hum, pkg) or not walks.in_sight(pkg, msg, hum)):
             return "human: free, in the messenger's sight and off the robots' line"
+        if math.dist(hum[:2], pkg[:2]) < walks.SPOT_ROBOT_CLEARANCE_M:
+            return "human: not against the package robot"
         return None
 
     def pointing_rule(msg, hum, goal, others) -> str | None:
