@@ -290,3 +290,31 @@ def test_a_package_robot_box_that_mostly_covers_a_person_is_taken_for_her():
     inside = Box(label="package_robot", x1=105, y1=60, x2=155, y2=290)
     beside = Box(label="package_robot", x1=300, y1=80, x2=360, y2=280)
     assert _overlap(inside, her) > PERSON_OVERLAP and _overlap(beside, her) == 0.0
+
+
+def test_a_package_robot_box_the_lidar_sees_through_is_not_followed():
+    from shared.camera import intrinsics_from_fov
+    from shared.messages import Box, Detections, LaserScan
+
+    bus = InProcessBus()
+    svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(), dance_service.DanceServiceParams(),
+                                     worker="w0")
+    info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12), mount_x_m=0.05)
+    sim = Unicycle(UnicycleParams(), seed=0, yaw=0.0)
+    box = _box_of(sim, (sim.x + 2.5, sim.y), info)  # a package robot's box 2.5 m straight ahead
+    svc.camera_info = info
+    svc.last_detections = Detections(frame_seq=1, frame_stamp=1.0, width=640, height=480,
+                                     boxes=[Box(label="package_robot", score=0.9, x1=box[0], y1=box[1], x2=box[2],
+                                                y2=box[3])])
+
+    def scan(ahead_m: float) -> LaserScan:  # 360 beams, a return at ahead_m within 10 deg of straight ahead
+        ranges = [ahead_m if abs(i - 180) <= 10 else 0.0 for i in range(360)]
+        return LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
+                         range_max_m=3.5, ranges=ranges, stamp=1.0)
+
+    svc.last_scan = scan(2.33)  # its face: the lidar ranges it
+    bearing, rng = svc._target_bearing_range(1.0)
+    assert abs(bearing) < math.radians(2.0) and rng == pytest.approx(2.33 + 0.177, abs=0.01)
+    svc.last_scan = scan(3.4)  # the beams pass where the box puts it and hit a wall behind: nothing is there
+    assert svc._target_bearing_range(1.0) == (None, None) and svc.false_boxes == 1
+    svc.close()

@@ -22,6 +22,7 @@ from services.dance.rendezvous import (
 )
 from services.plan.costmap import CostmapParams, build_costmap
 from services.plan.dwa import DWAState
+from shared.bodies import BODIES
 from shared.maps import OccupancyMap
 
 RES = 0.05  # [m/cell]
@@ -171,3 +172,58 @@ def test_after_a_square_the_spot_is_beside_the_person_the_package_robot_follows(
         spot = next(r._spots(DWAState(*messenger, -math.pi / 2)))
         bearing = math.atan2(spot[1] - package[1], spot[0] - package[0])
         assert abs(math.remainder(bearing - near_line, 2 * math.pi)) <= math.radians(35.0), (follows, spot)
+
+
+def test_it_first_looks_where_it_sent_the_package_robot():
+    occ = hall(wall=True)
+    package = (7.0, 2.0)  # behind the wall from where it starts, facing away: it could only find it by searching
+    sent = Rendezvous.on_map(occ)
+    sent.expected_xy = (7.2, 2.3)  # the triangle's target: the package robot stopped near it
+    (x, y, _), statuses = drive(sent, (2.5, 2.0, math.pi), package, occ)
+    assert statuses[0].startswith("driving to the gesture spot") and "where it sent the package robot" in statuses[0]
+    assert not any(s.startswith("searching") for s in statuses)  # straight there, no turn and look round
+    assert math.dist((x, y), package) == pytest.approx(RendezvousParams().standoff_m, abs=0.15)
+    searching = Rendezvous.on_map(occ)
+    _, without = drive(searching, (2.5, 2.0, math.pi), package, occ)
+    assert len(statuses) < len(without)  # sooner than by searching
+
+
+def test_where_it_sent_it_is_not_believed_once_it_is_not_there():
+    occ = hall(wall=False)
+    r = Rendezvous.on_map(occ)
+    # it was sent there, but a person stopped it on the way: it stands behind the messenger, out of its view
+    r.expected_xy = (8.0, 3.0)
+    _, statuses = drive(r, (2.0, 4.0, 0.0), (1.2, 1.5), occ)
+    assert any("not where it was sent (8.00, 3.00)" in s for s in statuses)
+    assert statuses[-1].startswith("in front of the package robot")
+
+
+def test_while_aligning_a_box_far_from_the_package_robot_is_not_aligned_on():
+    r = Rendezvous.on_map(hall(wall=False))
+    pose = (2.0, 3.0, 0.0, 0.0, 0.0)
+    for i in range(5):  # the package robot 2.5 m ahead, in view: it aligns
+        r.step(pose, 0.0, 2.5, 0.1 * i)
+    assert r.mode == "aligning"
+    out = r.step(pose, math.radians(-25.0), 2.6, 0.6)  # a box 1.1 m off where it is: something else
+    assert "not seen" in out.status and out.cmd.angular == 0.0
+    out = r.step(pose, math.radians(-25.0), 2.6, 0.7)
+    assert "not seen" in out.status
+    out = r.step(pose, 0.02, 2.5, 0.8)
+    assert "+1.1 deg" in out.status  # the package robot itself is aligned on
+
+
+def test_a_box_on_a_thin_wall_is_the_wall_not_the_package_robot():
+    # a wall one cell (5 cm) thick across x = 5.0-5.05 m: a box drawn on it is ranged by the lidar at its face
+    grid = np.zeros((120, 200), dtype=np.int8)
+    grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = 100
+    grid[:100, 100] = 100
+    face = BODIES["package_robot"].near_surface_m
+    pose = (2.0, 2.0, 0.0, 0.0, 0.0)
+    on_wall = Rendezvous.on_map(OccupancyMap(grid, resolution=RES))
+    for i in range(5):  # the beams hit the wall's face 3.0 m ahead; its centre would be 0.18 m past it
+        on_wall.step(pose, 0.0, 3.0 + face, 0.1 * i)
+    assert on_wall.package_xy is None
+    in_front = Rendezvous.on_map(OccupancyMap(grid, resolution=RES))
+    for i in range(5):  # the package robot itself, its face 0.4 m before the wall
+        in_front.step(pose, 0.0, 2.6 + face, 0.1 * i)
+    assert in_front.package_xy == pytest.approx((4.6 + face, 2.0), abs=1e-6)

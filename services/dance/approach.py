@@ -260,3 +260,41 @@ def range_from_scan(bearing_rad: float, box_range_m: float | None, angle_min_rad
     return float(hits[len(hits) // 2] if len(hits) % 2 else 0.5 * (hits[len(hits) // 2 - 1] + hits[len(hits) // 2])) \
         + near_surface_m
 
+
+
+def scan_sees_through(bearing_rad: float, box_range_m: float, angle_min_rad: float, increment_rad: float, ranges,
+                      range_max_m: float, near_surface_m: float = _PACKAGE_ROBOT.near_surface_m,
+                      half_width_rad: float = 0.035, gate_m: float = 0.8, margin_m: float = 0.15,
+                      min_beams: int = 3) -> bool:
+    """Whether the lidar shows nothing where a box says a robot stands: a false detection.
+
+    The robot's near face would be ``box_range_m - near_surface_m`` away, within the lidar's reach (less
+    ``margin_m``); the beams within ``half_width_rad`` of its bearing all return from ``gate_m`` beyond that face
+    or not at all (nothing within ``range_max_m``), and there are at least ``min_beams`` of them. A real robot
+    there would stop them. Too far to tell, or too few beams: False (the box is not contradicted).
+
+    >>> import math
+    >>> ranges = [0.0] * 360
+    >>> for i in range(176, 185): ranges[i] = 3.4     # a wall 3.4 m ahead
+    >>> scan_sees_through(0.0, 2.5, -math.pi, 2 * math.pi / 360, ranges, 3.5)   # a box says 2.5 m: nothing there
+    True
+    >>> for i in range(176, 185): ranges[i] = 2.33    # its face, 2.33 m ahead
+    >>> scan_sees_through(0.0, 2.5, -math.pi, 2 * math.pi / 360, ranges, 3.5)
+    False
+    >>> scan_sees_through(0.0, 6.0, -math.pi, 2 * math.pi / 360, [0.0] * 360, 3.5)  # beyond the lidar: no say
+    False
+    """
+    import math as _math
+
+    face_m = box_range_m - near_surface_m
+    n = len(ranges)
+    if n == 0 or not (_math.isfinite(bearing_rad) and _math.isfinite(face_m)) or face_m > range_max_m - margin_m:
+        return False
+    lo = int(_math.ceil((bearing_rad - half_width_rad - angle_min_rad) / increment_rad))
+    hi = int(_math.floor((bearing_rad + half_width_rad - angle_min_rad) / increment_rad))
+    beams = []
+    for i in range(lo, hi + 1):
+        j = i % n if increment_rad * n >= 2 * _math.pi - 1e-6 else i
+        if 0 <= j < n:
+            beams.append(ranges[j])
+    return len(beams) >= min_beams and all(r <= 0 or r > face_m + gate_m for r in beams)

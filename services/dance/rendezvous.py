@@ -24,6 +24,11 @@ real hall needs, with the same costmap, A* and DWA as the package robot
   becomes its camera axis;
 * **driving there** with the Navigator, then the box approach for the last
   alignment (:class:`~services.dance.approach.Approach`);
+* **where it sent it**: after a triangle the messenger knows where it told
+  the package robot to go (``expected_xy``), so it first drives to a spot
+  in front of that place and looks; not there, it searches as below. This
+  is the messenger's own command, not a sighting: it is never believed
+  over what the camera sees;
 * **searching** when it has never seen the package robot, or lost it where
   it expected it: a full turn on the spot, then a drive of ``search_move_m``
   to the reachable place farthest from where it searched before, then
@@ -85,7 +90,9 @@ class RendezvousParams:
     search_timeout_s: float = 180.0  # [s] searched this long: say so, forget where it searched, start again
     face_tol_rad: float = math.radians(8.0)  # [rad] facing its last known place
     package_radius_m: float = BODIES["package_robot"].obstacle_radius_m  # [m] kept clear of while driving
-    sighting_clear_m: float = 0.1  # [m] a sighting nearer a wall than this (or off the map) is not believed
+    package_face_m: float = BODIES["package_robot"].near_surface_m  # [m] its centre behind the face ranged
+    # [m] a sighting whose centre or near face is nearer a wall than this (or off the map) is not believed
+    sighting_clear_m: float = 0.1
     # a place is believed once this many sightings within ``sightings_s`` agree within ``sightings_agree_m`` (one
     # false detection of something else must not send the messenger across the hall)
     sightings_needed: int = 3
@@ -100,6 +107,9 @@ class RendezvousParams:
     align_timeout_s: float = 40.0  # [s] aligning this long without settling (blocked, or not what it seems): respot
     # [m] with ``follows_person``: the person it follows stands this near the package robot (it keeps 3 m)
     person_near_package_m: float = 4.5
+    # [m] while aligning, a box whose sighting lies farther than this from where the agreeing sightings put the
+    # package robot is something else (a shelf, a person read as a robot): not aligned on
+    align_agree_m: float = 1.0
 
 
 def sighting_on_map(pose: tuple[float, float, float], bearing_rad: float, range_m: float) -> tuple[float, float]:
@@ -193,6 +203,9 @@ class Rendezvous:
     _search_from: tuple[float, float] | None = None
     # the messenger last told the package robot to follow the human: it faces her, not the messenger
     follows_person: bool = False
+    # [m] where the messenger last sent the package robot (a triangle's target): looked at first, unseen
+    expected_xy: tuple[float, float] | None = None
+    _expecting: bool = False  # package_xy is expected_xy, not a sighting yet
 
     @classmethod
     def on_map(cls, occupancy, params: RendezvousParams | None = None,
@@ -291,23 +304,38 @@ class Rendezvous:
             self._people[(round(2 * x), round(2 * y))] = (x, y, now)
         self._people = {k: v for k, v in self._people.items() if now - v[2] <= p.person_memory_s}
         seen = bearing_rad is not None and math.isfinite(bearing_rad)
+        ignored = False  # while aligning: the box seen is not the package robot
         if seen and range_m is not None and math.isfinite(range_m):
             at = sighting_on_map(pose[:3], bearing_rad, range_m)
-            # a sighting that puts it inside a wall or off the map is a false detection or a bad range: not used
-            if float(self.navigator.static.clearance_at(*at)) >= p.sighting_clear_m:
+            # its near face, where the lidar's beams (or the box) ranged it: on a wall, they ranged the wall, and a
+            # box there is a false detection of the wall; with the centre inside a wall or off the map, a bad range
+            face = sighting_on_map(pose[:3], bearing_rad, max(0.0, range_m - p.package_face_m))
+            static = self.navigator.static
+            if min(float(static.clearance_at(*at)), float(static.clearance_at(*face))) >= p.sighting_clear_m:
                 self._sightings = [s for s in self._sightings if now - s[0] <= p.sightings_s] + [(now, *at)]
                 xs, ys = np.array([s[1] for s in self._sightings]), np.array([s[2] for s in self._sightings])
                 mx, my = float(np.median(xs)), float(np.median(ys))
                 agree = np.hypot(xs - mx, ys - my) <= p.sightings_agree_m
                 if agree.sum() >= p.sightings_needed:
                     self.package_xy = (float(xs[agree].mean()), float(ys[agree].mean()))
-                    self._seen_at = now
+                    self._seen_at, self._expecting = now, False
+            elif self.mode == "aligning":
+                ignored = True  # aligning on a box in a wall would drive at the wall: it is not the package robot
+            if (self.mode == "aligning" and self.package_xy is not None and not self._expecting
+                    and math.dist(at, self.package_xy) > p.align_agree_m):
+                ignored = True  # a box far from where the agreeing sightings put it: something else
+            seen = seen and not ignored
         if self._since is None:
             self._since = now
+        if self.package_xy is None and self.expected_xy is not None and self.mode == "start":
+            # first look where it was sent (the messenger's own command); the search follows if it is not there
+            self.package_xy, self._expecting = self.expected_xy, True
         if self.mode == "done":
             return RendezvousStep(CmdVel(stamp=max(0.0, now)), True, "in front of the package robot")
         if self.mode == "aligning":
-            cmd = self._approach.step(bearing_rad if seen else None, range_m, now)
+            # a box that is not the package robot: hold still (the approach would turn to look for it)
+            cmd = CmdVel(stamp=max(0.0, now)) if ignored else self._approach.step(bearing_rad if seen else None,
+                                                                                 range_m, now)
             if self._approach.done:
                 self._enter("done", now)
                 return RendezvousStep(cmd, True, "in front of the package robot, facing it")
@@ -322,7 +350,8 @@ class Rendezvous:
                                       f"could not align in {p.align_timeout_s:.0f} s: choosing a spot again")
             if seen or now - self._seen_at < p.lost_s:
                 rng = "too near to range" if range_m is None else f"{range_m:.2f} m"
-                bearing = f"{math.degrees(bearing_rad):+.1f} deg" if seen else "not seen"
+                bearing = (f"{math.degrees(bearing_rad):+.1f} deg" if seen else
+                           "not seen (a box that is not it ignored)" if ignored else "not seen")
                 return RendezvousStep(cmd, False, f"aligning with the package robot: {rng}, {bearing}")
             self._enter("facing" if self.package_xy is not None else "turning", now)
         if self.package_xy is None or self.mode in ("turning", "moving") and not seen:
@@ -355,8 +384,9 @@ class Rendezvous:
             self._spot_for = None
             return RendezvousStep(CmdVel(stamp=max(0.0, now)), False, f"gesture spot: {out.detail}; choosing again")
         sx, sy = self.spot
+        where = "where it sent the package robot" if self._expecting else "the package robot"
         return RendezvousStep(CmdVel(linear=out.v, angular=out.w, emergency=out.brake, stamp=max(0.0, now)), False,
-                              f"driving to the gesture spot ({sx:.2f}, {sy:.2f}) in front of the package robot at "
+                              f"driving to the gesture spot ({sx:.2f}, {sy:.2f}) in front of {where} at "
                               f"({self.package_xy[0]:.2f}, {self.package_xy[1]:.2f}): {out.status}, {out.detail}")
 
     def _face(self, state: DWAState, seen: bool, now: float) -> RendezvousStep:
@@ -373,11 +403,11 @@ class Rendezvous:
             return RendezvousStep(CmdVel(angular=w, stamp=max(0.0, now)), False,
                                   f"turning to where the package robot was seen ({math.degrees(error):+.0f} deg)")
         if now - self._mode_since > p.lost_s:
-            where = self.package_xy
-            self.package_xy, self._spot_for = None, None
+            where, how = self.package_xy, "sent" if self._expecting else "seen"
+            self.package_xy, self._spot_for, self._expecting = None, None, False
             self._enter("turning", now)
             return RendezvousStep(CmdVel(stamp=max(0.0, now)), False,
-                                  f"the package robot is not where it was seen ({where[0]:.2f}, {where[1]:.2f}): "
+                                  f"the package robot is not where it was {how} ({where[0]:.2f}, {where[1]:.2f}): "
                                   "searching")
         return RendezvousStep(CmdVel(stamp=max(0.0, now)), False, "facing where the package robot was seen")
 

@@ -45,6 +45,7 @@ from services.dance.approach import (
     face_person_command,
     range_from_scan,
     range_package_robot,
+    scan_sees_through,
 )
 from services.dance.controller import DanceController
 from services.dance.frames import target_in_package_frame
@@ -104,6 +105,9 @@ class DanceService(Service):
         self.mode = "idle"  # idle | approaching | drawing
         self.stopped = False  # a human stopped it: no motion at all until her next command
         self.last_drawn: str | None = None  # the last shape it finished drawing (what the package robot does now)
+        # [m] the map target of the last triangle it finished: where the package robot went (None after any other)
+        self.sent_to: tuple[float, float] | None = None
+        self._drawing_target: tuple[float, float] | None = None
         self.face_person = FacePersonParams()
         self._facing_person = False
         self.pending: HumanCommand | None = None
@@ -117,6 +121,7 @@ class DanceService(Service):
         self.last_detections: Detections | None = None
         self.camera_info: CameraInfo | None = None
         self.package_range_m = math.nan
+        self.false_boxes = 0  # package-robot boxes the lidar showed nothing behind (false detections)
         # [m] the last ranges while approaching; the gesture is placed with their median (box noise)
         self._recent_ranges: collections.deque[float] = collections.deque(maxlen=RANGE_MEDIAN_FRAMES)
 
@@ -159,7 +164,7 @@ class DanceService(Service):
         # a package robot told to follow the human faces her, not this robot
         follows = MEANING_OF_SHAPE.get(self.last_drawn or "") == MEANS_FOLLOW_HUMAN
         return Rendezvous(navigator=r.navigator, params=r.params, approach_params=r.approach_params,
-                          follows_person=follows)
+                          follows_person=follows, expected_xy=self.sent_to)
 
     def _approach_step(self, odom: Odometry, bearing: float | None, rng: float | None, now: float) -> bool:
         """Step the approach and send its command; True once it stands ready to draw."""
@@ -241,6 +246,11 @@ class DanceService(Service):
                                     self.approach_params.target_radius_m)
             if lidar is not None:
                 return bearing, lidar
+            if rng is not None and scan_sees_through(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad,
+                                                     scan.ranges, scan.range_max_m,
+                                                     self.approach_params.target_radius_m):
+                self.false_boxes += 1  # the lidar's beams pass where the box puts a robot: nothing stands there
+                return None, None
         return bearing, rng
 
     # -- drawing -----------------------------------------------------------
@@ -272,6 +282,7 @@ class DanceService(Service):
             plan = plan_shape(shape, 0.0, 0.0, self.dance_params)
             self.log.info("%s for %s", shape, cmd.command)
         self.controller = DanceController(plan, self.dance_params)
+        self._drawing_target = (cmd.target_x, cmd.target_y) if shape == "triangle" else None
         self.mode, self.approacher, self.pending = "drawing", None, None
 
     def _send(self, cmd: CmdVel) -> None:
@@ -317,6 +328,7 @@ class DanceService(Service):
             if self.controller.done:
                 self.log.info("%s done", self.controller.plan.shape)
                 self.last_drawn = self.controller.plan.shape
+                self.sent_to = self._drawing_target
                 self.mode, self.controller = "idle", None
 
 

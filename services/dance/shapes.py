@@ -86,7 +86,10 @@ class DanceParams:
     square_speed_m_s: float = 0.1  # [m/s]
     corner_rate_rad_s: float = equations.CORNER_RATE_RAD_S  # [rad/s]
     align_rate_rad_s: float = equations.ALIGN_RATE_RAD_S  # [rad/s]
-    lead_still_s: float = 6.5  # [s]
+    # [s] still before the alignment turn. The track sees an approach stop up to 2.3 s late (its speed window),
+    # and must see this robot still min_lead_still_s (4.5 s) before a side for it to start a gesture: 8 s
+    # leaves 1.2 s to spare even with no alignment turn (6.5 s left 0.1 s)
+    lead_still_s: float = 8.0
     tail_still_s: float = 2.5  # [s]
     accel_linear_m_s2: float = 0.8  # [m/s^2]
     accel_angular_rad_s2: float = 3.0  # [rad/s^2]
