@@ -166,11 +166,45 @@ def test_acceleration_ramps_are_corrected_when_known():
 
 
 def test_driving_somewhere_and_stopping_is_not_a_gesture():
-    """An approach (or a departure): still, 1.5 m straight, still. It is not closed, so not a gesture."""
+    """An approach (or a departure): still, 1.5 m straight, still. It is not closed, so not a gesture (said once
+    it has been still end_still_s + open_grace_s: 8.5 s, and the stop is seen about 2 s late)."""
     rng = np.random.default_rng(9)
-    phases = [Phase(7.0, 0.0, 0.0), Phase(10.0, 0.15, 0.0), Phase(8.0, 0.0, 0.0)]
+    phases = [Phase(7.0, 0.0, 0.0), Phase(10.0, 0.15, 0.0), Phase(12.0, 0.0, 0.0)]
     t, truth, meas, est = _track(phases, 3.0, rng)
     seg = GestureSegmenter()
     out = _feed_all(seg, t, est, meas)
     assert not any(out)
     assert seg.dropped["not a closed shape"] == 1
+
+
+def _slow_corner_triangle(v_m_s: float, corner_2_s: float) -> list[Phase]:
+    """A triangle whose second corner pause lasts ``corner_2_s`` (how a slow side seen late makes it look)."""
+    side = Phase(0.4 / v_m_s, v_m_s, 0.0)
+    corner = Phase(4.0, 0.0, (2 * math.pi / 3) / 4.0)
+    slow = Phase(corner_2_s, 0.0, (2 * math.pi / 3) / corner_2_s)
+    return [Phase(7.0, 0.0, 0.0), side, corner, side, slow, side, corner, Phase(9.0, 0.0, 0.0)]
+
+
+def test_a_corner_that_looks_longer_than_end_still_keeps_the_triangle_whole():
+    # a 7 s pause (end_still_s is 5 s): the run is not back where it began, so it waits open_grace_s more
+    rng = np.random.default_rng(21)
+    t, truth, meas, est = _track(_slow_corner_triangle(0.06, 7.0), 2.5, rng)
+    got = [g for g in _feed_all(GestureSegmenter(IDEAL), t, est, meas) if g is not None]
+    assert len(got) == 1 and len(got[0].motions) == 3
+    without = GestureSegmenter(SegmentParams(accel_m_s2=math.inf, decel_m_s2=math.inf, open_grace_s=0.0))
+    assert not any(_feed_all(without, t, est, meas))  # cut after two sides: neither part is a closed shape
+    assert without.dropped["not a closed shape"] >= 1
+
+
+def test_an_approach_taken_in_with_the_shape_is_split_off():
+    # it drives up (1.5 m), holds still 6.5 s (the messenger's lead-in, no alignment turn), then draws
+    rng = np.random.default_rng(22)
+    approach = [Phase(3.0, 0.0, 0.0), Phase(7.5, 0.2, 0.0), Phase(6.5, 0.0, 0.0)]
+    triangle = _slow_corner_triangle(0.2, 4.0)[1:]
+    t, truth, meas, est = _track(approach + triangle, 2.5, rng)
+    # a long grace: the approach's run is still open when the first side starts, so the two are one run
+    seg = GestureSegmenter(SegmentParams(accel_m_s2=math.inf, decel_m_s2=math.inf, open_grace_s=6.0))
+    got = [g for g in _feed_all(seg, t, est, meas) if g is not None]
+    assert len(got) == 1 and len(got[0].motions) == 3
+    first_side = sum(p.duration_s for p in approach)
+    assert got[0].t_start == pytest.approx(first_side, abs=0.1)

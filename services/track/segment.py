@@ -24,7 +24,13 @@ Convention (coordinated with the messenger, ``services/dance``)
 * A gesture is a run of motion whose pauses are all shorter than
   ``end_still_s`` (5 s, longer than any corner turn: 4 s for the triangle's
   120°, 3 s for a square's 90°). It ends when the robot has been still for
-  ``end_still_s``.
+  ``end_still_s``, and is back where it began. A run not back where it began
+  waits ``open_grace_s`` longer for more motion: the speed hysteresis (and
+  the filter) see a slow side start late (at the code's slowest speeds, up
+  to 2.7 s after it began) and, on a side along the line of sight, stop
+  early, so a 4 s corner can look 7 s long. A run that is not closed when it ends is tried again from
+  each pause of ``end_still_s`` or more in it (an approach, then the
+  messenger's lead-in stillness, then its shape, taken for one run).
 * The messenger therefore holds still for at least ``end_still_s`` + 1 s
   before its first side (the alignment turn counts, since it is in place)
   and after its last side (the final corner turn counts).
@@ -68,8 +74,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from services.track.hinge_fit import fit_onset, fit_ramp, fit_stop, path_length_m, whiten
 from shared.equations import CORNER_RATE_RAD_S
 from shared.messages import GestureTrace
+
+# the hinge fits live in services.track.hinge_fit; imported from here as well, as they always were
+__all__ = ["Gesture", "GestureSegmenter", "SegmentParams", "fit_onset", "fit_ramp", "fit_stop", "path_length_m",
+           "segment_track", "whiten"]
 
 
 @dataclass(frozen=True)
@@ -87,6 +98,10 @@ class SegmentParams:
     min_lead_still_s: float = 4.5  # a gesture must start after this long seen still (a corner pause is shorter) [s]
     min_path_m: float = 0.3  # shorter paths are not gestures [m]
     max_closure_m: float = 0.25  # gestures (triangle, square, circle) end where they began; farther apart: not one [m]
+    # [s] a run not back where it began waits this much longer than end_still_s for more motion: a corner seen
+    # up to 8.5 s long (at the code's slowest speeds a side's onset is seen up to 2.7 s late, measured in the
+    # simulator). An approach's run may then take in the first side; _finish splits it off again
+    open_grace_s: float = 3.5
     path_sample_s: float = 0.5  # path length is measured on points this far apart, so jitter does not add up [s]
     min_motion_s: float = 1.5  # gestures with less motion than this are dropped [s]
     max_gesture_s: float = 180.0  # longer runs are not gestures (the robot is just driving) [s]
@@ -131,142 +146,6 @@ class Gesture:
                             stamp=float(self.t_end if stamp is None else stamp))
 
 
-def path_length_m(t, x, y, sample_s: float = 0.5) -> float:
-    """Length [m] of the polyline through the points taken every ``sample_s`` [s] (and the last one).
-
-    Summing every 30 Hz step would add up the measurement jitter of a
-    still target; sampling coarsely keeps the length of the actual motion.
-
-    >>> t = np.arange(0, 10.01, 0.1)
-    >>> round(path_length_m(t, 0.1 * t, np.zeros_like(t)), 6)
-    1.0
-    """
-    t = np.asarray(t, dtype=float)
-    if t.size < 2:
-        return 0.0
-    idx = [0]
-    for i in range(1, t.size):
-        if t[i] - t[idx[-1]] >= sample_s - 1e-9:
-            idx.append(i)
-    if idx[-1] != t.size - 1:
-        idx.append(t.size - 1)
-    px, py = np.asarray(x, float)[idx], np.asarray(y, float)[idx]
-    return float(np.hypot(np.diff(px), np.diff(py)).sum())
-
-
-def fit_onset(t, x, y, t_lo: float, t_hi: float, step_s: float = 0.002, min_side: int = 3) -> float:
-    """Hinge time [s] of a track that is still before it and moves at constant velocity after it.
-
-    Least squares over the samples with ``t_lo <= t <= t_hi``: for each
-    candidate hinge τ the model p(t) = p₀ + w·max(0, t − τ) is linear in
-    (p₀, w) for x and y; the τ with the smallest summed squared residual
-    wins. Returns NaN with too few samples.
-    """
-    t = np.asarray(t, dtype=float)
-    sel = (t >= t_lo) & (t <= t_hi)
-    ts, xs, ys = t[sel], np.asarray(x, float)[sel], np.asarray(y, float)[sel]
-    if ts.size < 2 * min_side:
-        return math.nan
-    lo, hi = ts[min_side - 1], ts[-min_side]
-    if hi <= lo:
-        return math.nan
-    taus = np.arange(lo, hi + step_s, step_s)
-    r = np.maximum(0.0, ts[None, :] - taus[:, None])  # (M, N)
-    r_mean = r.mean(axis=1, keepdims=True)
-    rc = r - r_mean
-    var_r = (rc * rc).sum(axis=1)
-    sse = np.zeros(taus.size)
-    for p in (xs, ys):
-        pc = p - p.mean()
-        cov = rc @ pc
-        with np.errstate(divide="ignore", invalid="ignore"):
-            explained = np.where(var_r > 1e-15, cov * cov / var_r, 0.0)
-        sse += (pc * pc).sum() - explained
-    return float(taus[int(np.argmin(sse))])
-
-
-def fit_stop(t, x, y, t_lo: float, t_hi: float, step_s: float = 0.002, min_side: int = 3) -> float:
-    """Hinge time [s] of a track that moves at constant velocity before it and is still after it."""
-    t = np.asarray(t, dtype=float)
-    rev = slice(None, None, -1)
-    tau = fit_onset(-t[rev], np.asarray(x, float)[rev], np.asarray(y, float)[rev], -t_hi, -t_lo, step_s, min_side)
-    return -tau
-
-
-def fit_ramp(t, x, y, tau1_range: tuple[float, float], tau2_range: tuple[float, float],
-             step_s: float = 0.002, coarse_step_s: float = 0.05, drift: bool = False) -> tuple[float, float]:
-    """Start and stop [s] of one straight run between two still periods.
-
-    Model: p(t) = p₀ + w·clip(t − τ₁, 0, τ₂ − τ₁) for x and y: still, a constant
-    velocity ramp, still again. Both still levels pin the ramp, so its ends
-    are found more precisely than by a one-sided hinge. With ``drift`` the
-    still parts may creep linearly (+ d₁·min(t − τ₁, 0) + d₂·max(t − τ₂, 0)):
-    a box-shaped robot turning in place seems to move by a centimetre or two
-    as its near face changes, which at 0.05 m/s would shift a constant-level
-    hinge by tenths of a second. Exhaustive search over (τ₁, τ₂) on a coarse
-    grid, then on finer grids around the best pair down to ``step_s``. Pass all samples of the
-    window (still, ramp, still); returns (NaN, NaN) when there are too few.
-    """
-    t = np.asarray(t, dtype=float)
-    pts = np.vstack([np.asarray(x, float), np.asarray(y, float)])  # (2, N)
-    if t.size < 10:
-        return math.nan, math.nan
-    scale = max(1.0, float(np.ptp(t)))
-    ridge = 1e-9 * t.size
-
-    def best(taus1: np.ndarray, taus2: np.ndarray) -> tuple[float, float, float]:
-        top = (math.inf, math.nan, math.nan)
-        total = float((pts * pts).sum())
-        for tau1 in taus1:
-            t2 = taus2[taus2 > tau1 + 1e-6]
-            if t2.size == 0:
-                continue
-            ramp = np.clip(t[None, :] - tau1, 0.0, (t2 - tau1)[:, None])  # (M, N)
-            cols = [np.ones_like(ramp), ramp]
-            if drift:
-                cols.append(np.broadcast_to(np.minimum(t - tau1, 0.0)[None, :], ramp.shape) / scale)
-                cols.append(np.maximum(t[None, :] - t2[:, None], 0.0) / scale)
-            design = np.stack(cols, axis=-1)  # (M, N, K)
-            gram = np.einsum("mnk,mnl->mkl", design, design) + ridge * np.eye(design.shape[-1])
-            rhs = np.einsum("mnk,cn->mkc", design, pts)  # (M, K, 2)
-            coef = np.linalg.solve(gram, rhs)
-            sse = total - np.einsum("mkc,mkc->m", rhs, coef)
-            k = int(np.argmin(sse))
-            if sse[k] < top[0]:
-                top = (float(sse[k]), float(tau1), float(t2[k]))
-        return top
-
-    g1 = np.arange(tau1_range[0], tau1_range[1] + coarse_step_s, coarse_step_s)
-    g2 = np.arange(tau2_range[0], tau2_range[1] + coarse_step_s, coarse_step_s)
-    _, a, b = best(g1, g2)
-    if not math.isfinite(a):
-        return math.nan, math.nan
-    # refine around the best pair, a decade of resolution at a time, down to step_s
-    span = coarse_step_s
-    while span > step_s * 1.001:
-        fine = max(step_s, span / 5.0)
-        f1 = np.arange(a - span, a + span + fine / 2, fine)
-        f2 = np.arange(b - span, b + span + fine / 2, fine)
-        _, a, b = best(f1, f2)
-        span = fine
-    return a, b
-
-
-def whiten(x: np.ndarray, y: np.ndarray, covs: list[tuple[float, float, float]]) -> tuple[np.ndarray, np.ndarray]:
-    """Map points by L⁻¹ (mean covariance = L Lᵀ) so their noise is isotropic; identity without covariances.
-
-    The still–ramp–still model is preserved by any linear map, and after
-    whitening an unweighted least-squares fit is the maximum-likelihood one.
-    """
-    if not covs:
-        return x, y
-    xx, xy, yy = np.mean(np.array(covs), axis=0)
-    try:
-        chol = np.linalg.cholesky(np.array([[xx, xy], [xy, yy]]))
-    except np.linalg.LinAlgError:
-        return x, y
-    w = np.linalg.solve(chol, np.vstack([x, y]))
-    return w[0], w[1]
 
 
 @dataclass
@@ -415,8 +294,26 @@ class GestureSegmenter:
             return None
         last_end = self.active.motions[-1][1]
         if not self.hyst.moving and math.isfinite(last_end) and t - last_end >= p.end_still_s:
+            if t - last_end < p.end_still_s + p.open_grace_s and not self._back_where_it_began():
+                return None  # not closed yet: a slow side may still be coming (see open_grace_s)
             return self._finish()
         return None
+
+    def _back_where_it_began(self) -> bool:
+        """Whether the active run's latest second of raw positions lies within ``max_closure_m`` of its
+        start's (medians, as :meth:`_finish` tests the closure)."""
+        act, p = self.active, self.params
+        on0 = act.motions[0][0]
+        valid = [s for s in act.samples if s.valid]
+        if not valid:
+            return False
+        t_last = valid[-1].t
+        before = [(s.mx, s.my) for s in valid if on0 - 1.0 <= s.t <= on0]
+        after = [(s.mx, s.my) for s in valid if s.t >= t_last - 1.0]
+        if not before or not after:
+            return False
+        b, a = np.median(np.array(before), axis=0), np.median(np.array(after), axis=0)
+        return math.hypot(float(a[0] - b[0]), float(a[1] - b[1])) <= p.max_closure_m
 
     def _still_lead_in(self, began: float) -> bool:
         """True if the target was seen still for ``min_lead_still_s`` before motion that began at ``began``."""
@@ -452,15 +349,30 @@ class GestureSegmenter:
         return fit_ramp(t[sel], mx[sel], my[sel], tau1, tau2, self.params.fit_step_s, drift=self.params.still_drift)
 
     def _finish(self) -> Gesture | None:
-        p = self.params
         act = self.active
         self.active = None
-        samples = [s for s in act.samples if s.valid]
         # keep the tail as history: the next gesture's leading stillness
         self.history = collections.deque(s for s in act.samples if s.t > act.motions[-1][1])
+        gesture, why = self._judge(act)
+        if why == "not a closed shape":
+            # an approach and a shape taken for one run: the shape alone, from each long pause in it, in turn
+            for k in range(1, len(act.motions)):
+                if act.motions[k][0] - act.motions[k - 1][1] >= self.params.min_lead_still_s:
+                    rest = _Active(samples=[s for s in act.samples if s.t >= act.motions[k - 1][1]],
+                                   motions=act.motions[k:])
+                    gesture, again = self._judge(rest)
+                    if gesture is not None:
+                        return gesture
+        if why is not None:
+            self.dropped[why] += 1
+        return gesture
+
+    def _judge(self, act: _Active) -> tuple[Gesture | None, str | None]:
+        """The gesture a finished run makes, or None and why it is not one."""
+        p = self.params
+        samples = [s for s in act.samples if s.valid]
         if len(samples) < 10:
-            self.dropped["too few points"] += 1
-            return None
+            return None, "too few points"
         t = np.array([s.t for s in samples])
         mx, my = whiten(np.array([s.mx for s in samples]), np.array([s.my for s in samples]),
                         [s.cov for s in samples if s.cov is not None])
@@ -494,11 +406,9 @@ class GestureSegmenter:
         inside = (t >= t_start) & (t <= t_stop)
         path = path_length_m(t[inside], all_x[inside], all_y[inside], p.path_sample_s)
         if path < p.min_path_m:
-            self.dropped["path too short"] += 1
-            return None
+            return None, "path too short"
         if moving < p.min_motion_s:
-            self.dropped["too little motion"] += 1
-            return None
+            return None, "too little motion"
         raw_x = np.array([s.mx for s in samples])
         raw_y = np.array([s.my for s in samples])
         before = (t >= t_start - 1.0) & (t <= t_start)
@@ -507,11 +417,10 @@ class GestureSegmenter:
             gap = math.hypot(float(np.median(raw_x[after]) - np.median(raw_x[before])),
                              float(np.median(raw_y[after]) - np.median(raw_y[before])))
             if gap > p.max_closure_m:
-                self.dropped["not a closed shape"] += 1
-                return None
+                return None, "not a closed shape"
         return Gesture(t=t[keep], x=all_x[keep], y=all_y[keep], t_start=t_start, t_motion_end=t_stop,
                        t_end=t_stop + p.final_turn_s, path_m=path,
-                       motions=tuple((float(b), float(e)) for b, e in act.motions))
+                       motions=tuple((float(b), float(e)) for b, e in act.motions)), None
 
 
 def segment_track(t, x, y, valid=None, measured_x=None, measured_y=None, measured_cov=None,
