@@ -285,6 +285,29 @@ def test_following_holds_still_when_the_target_is_lost():
     assert out.state.state == "watching"
 
 
+def test_a_lost_follow_target_is_looked_for_where_it_was_last_seen():
+    from shared.camera import intrinsics_from_fov
+
+    info = intrinsics_from_fov(640, 480, 69.4, mount_height_m=0.9, tilt_down_rad=math.radians(15), mount_x_m=0.1)
+    start = DWAState(1.5, 3.0, 0.0)
+    loop = Loop(behaviour_at(start), start)
+    loop.step()
+    loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
+    her = (4.5, 4.3)  # 23 deg to its left, 3.3 m away
+    loop.b.on_detections(boxes_of(loop, info, "person", *her, 1.75, 0.12), info, loop.t)
+    loop.step()
+    # it turned away meanwhile (after the messenger, say): she is out of its view, 57 deg to its left
+    loop.robot = DWAState(loop.robot.x, loop.robot.y, -0.6)
+    for _ in range(15):  # its box is stale after track_timeout_s (0.5 s)
+        out = loop.step()
+    assert "turning to where it was seen" in out.state.detail and out.cmd.angular > 0.0 and out.cmd.linear == 0.0
+    for _ in range(80):
+        out = loop.step()
+    assert "holding still" in out.state.detail  # facing where it saw her, it waits for her there
+    seen_at = math.atan2(her[1] - loop.robot.y, her[0] - loop.robot.x)
+    assert abs(math.remainder(loop.robot.yaw - seen_at, 2 * math.pi)) <= math.radians(12.0)
+
+
 def test_following_does_not_drive_into_a_wall():
     # The person stands behind a wall segment; the robot must stop short of it.
     occupancy = open_hall()

@@ -139,6 +139,7 @@ class Behaviour:
         self._odom_received = -math.inf
         self._tracks: dict[str, list[_Track]] = {}  # per label: several people or robots may be tracked
         self._boxes: dict[str, _BoxTarget] = {}  # per label: the best box of the latest frame (no-depth fallback)
+        self._seen_heading: dict[str, float] = {}  # per label: [rad] map heading it was last seen at, from here
         self._expect_goal_until = -math.inf
         self._last_target_seen = -math.inf
         self._was_controlling = False
@@ -191,6 +192,9 @@ class Behaviour:
             return False
         label = track.label
         p = self.params
+        pose = self.pose(now)
+        if pose is not None:
+            self._seen_heading[label] = pose.yaw + math.atan2(track.y, track.x)
         known = [t for t in self._tracks.get(label, []) if now - t.received <= p.track_timeout_s * 4]
         old = self._associate(known, track)
         entry = _Track(msg=track, received=now)
@@ -257,6 +261,9 @@ class Behaviour:
                 target.range_rate = (1 - a) * old.range_rate + a * max(-p.max_target_speed_m_s,
                                                                        min(p.max_target_speed_m_s, rate))
             self._boxes[label] = target
+            pose = self.pose(now)
+            if pose is not None:
+                self._seen_heading[label] = pose.yaw + where.bearing_rad
         return True
 
     def on_classification(self, result: Classification, now: float) -> bool:
@@ -536,8 +543,17 @@ class Behaviour:
             lost_for = now - self._last_target_seen
             if lost_for > p.follow_lost_s:
                 self._enter(WATCHING, f"lost the {who} for {lost_for:.0f} s: stopped following", now)
-            else:
-                self.detail = f"following the {who}: target lost {lost_for:.1f} s, holding still"
+                return 0.0, 0.0, False
+            # turn (in place) to where it last saw one: it may have turned away after the messenger meanwhile
+            pose = self.pose(now)
+            seen = [self._seen_heading[label] for label in labels if label in self._seen_heading]
+            error = math.remainder(seen[-1] - pose.yaw, 2 * math.pi) if seen and pose is not None else 0.0
+            if abs(error) > p.follow_turn_tolerance_rad:
+                w = max(-p.search_rate_rad_s, min(p.search_rate_rad_s, error))
+                self.detail = (f"following the {who}: target lost {lost_for:.1f} s, turning to where it was seen "
+                               f"({math.degrees(error):+.0f} deg)")
+                return 0.0, w, False
+            self.detail = f"following the {who}: target lost {lost_for:.1f} s, holding still"
             return 0.0, 0.0, False
         self._last_target_seen = now
         pose = self.pose(now)

@@ -67,6 +67,8 @@ class BehaviourParams:
     goal_wait_s: float = 15.0  # [s] after a triangle, wait this long for its goal
     track_timeout_s: float = 0.5  # [s] a track older than this is not used
     follow_lost_s: float = 10.0  # [s] follow target lost this long: back to watching
+    # [rad] meanwhile it turns (at search_rate_rad_s) to where it last saw one, until this near that heading
+    follow_turn_tolerance_rad: float = math.radians(10.0)
     odom_timeout_s: float = 0.5  # [s] odometry older than this: no motion
     velocity_smoothing: float = 0.5  # weight of the newest finite-difference target velocity (0..1]
     association_gate_m: float = 0.8  # [m] a track this close to a known one of the same label updates it
