@@ -1,0 +1,99 @@
+"""The package robot's two follow states (``following_messenger``, ``following_human``) for
+:class:`services.plan.behaviour.Behaviour`, which mixes this class in: the same state, tracks and boxes.
+
+Following uses the depth track (:class:`~shared.messages.TrackEstimate`) when there is one and otherwise the
+detection box (box-size ranging, as in the paper); every command is checked like a DWA sample. A target out
+of view is looked for where it was last seen, and given up after ``follow_lost_s``. Following a human who
+stopped, a messenger that comes up to gesture ends it.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .behaviour_params import FOLLOW_MESSENGER, WATCHING
+from .dwa import safe_command
+from .follow import follow_command
+
+
+class Following:
+    """The follow states' step (:meth:`_follow`); mixed into :class:`~services.plan.behaviour.Behaviour`."""
+
+    def _messenger_came_to_gesture(self, now: float) -> bool:
+        """Following a person who stopped, a messenger came up to this robot and stopped: it is about to gesture.
+
+        It has to have moved ``head_on_moved_m`` from where its last gesture was read (a messenger that stayed
+        where it drew is not coming), to rest within ``head_on_range_m``, while this robot holds still.
+        """
+        p = self.params
+        pose = self.pose(now)
+        if pose is None or self._messenger_at_gesture is None or abs(pose.v) > p.gesture_speed_m_s:
+            return False
+        c, s_ = math.cos(pose.yaw), math.sin(pose.yaw)
+        for t in self._fresh_tracks(now):
+            if t.msg.label not in p.messenger_labels or not t.msg.valid:
+                continue
+            moving = math.hypot(t.msg.vx, t.msg.vy) >= p.gesture_speed_m_s
+            if moving or math.hypot(t.msg.x, t.msg.y) > p.head_on_range_m:
+                continue
+            at = (pose.x + c * t.msg.x - s_ * t.msg.y, pose.y + s_ * t.msg.x + c * t.msg.y)
+            if math.dist(at, self._messenger_at_gesture) >= p.head_on_moved_m:
+                return True
+        return False
+
+    def _follow(self, now: float) -> tuple[float, float, bool]:
+        p = self.params
+        messenger = self.state == FOLLOW_MESSENGER
+        labels = p.messenger_labels if messenger else p.human_labels
+        fparams = p.follow_messenger if messenger else p.follow_human
+        who = "messenger" if messenger else "human"
+        if not messenger and self._messenger_came_to_gesture(now):
+            self._enter(WATCHING, "the messenger came up to gesture: stopped following the human, watching it", now)
+            return 0.0, 0.0, False
+        targets = [t for t in self._fresh_tracks(now) if t.msg.label in labels]
+        boxes = [b for label, b in self._boxes.items() if label in labels and now - b.received <= p.track_timeout_s]
+        if not targets and not boxes:
+            lost_for = now - self._last_target_seen
+            if lost_for > p.follow_lost_s:
+                self._enter(WATCHING, f"lost the {who} for {lost_for:.0f} s: stopped following", now)
+                return 0.0, 0.0, False
+            # turn (in place) to where it last saw one: it may have turned away after the messenger meanwhile
+            pose = self.pose(now)
+            seen = [self._seen_heading[label] for label in labels if label in self._seen_heading]
+            error = math.remainder(seen[-1] - pose.yaw, 2 * math.pi) if seen and pose is not None else 0.0
+            if abs(error) > p.follow_turn_tolerance_rad:
+                w = max(-p.search_rate_rad_s, min(p.search_rate_rad_s, error))
+                self.detail = (f"following the {who}: target lost {lost_for:.1f} s, turning to where it was seen "
+                               f"({math.degrees(error):+.0f} deg)")
+                return 0.0, w, False
+            self.detail = f"following the {who}: target lost {lost_for:.1f} s, holding still"
+            return 0.0, 0.0, False
+        self._last_target_seen = now
+        pose = self.pose(now)
+        speed_ff = 0.0
+        if targets:  # a depth track: range and bearing from it, target velocity from its map positions
+            source = "depth"
+            target = min(targets, key=lambda t: math.hypot(t.msg.x, t.msg.y))
+            rng = math.hypot(target.msg.x, target.msg.y)
+            bearing = math.atan2(target.msg.y, target.msg.x)
+            if pose is not None and math.isfinite(target.msg.map_x):
+                ux, uy = target.msg.map_x - pose.x, target.msg.map_y - pose.y
+                norm = math.hypot(ux, uy)
+                if norm > 1e-6:
+                    speed_ff = (target.vx_map * ux + target.vy_map * uy) / norm
+        else:  # no depth: box-size ranging; the target's speed along the line of sight = ours + range rate
+            source = "box"
+            box = min(boxes, key=lambda b: b.where.range_m)
+            rng, bearing = box.where.range_m, box.where.bearing_rad
+            if pose is not None:
+                speed_ff = pose.v * math.cos(bearing) + box.range_rate
+        v, w = follow_command(rng, bearing, fparams, p.nav.limits, target_speed_m_s=speed_ff)
+        if pose is None:
+            self.detail = f"following the {who}: no fresh odometry, holding still"
+            return 0.0, 0.0, False
+        dynamic, _ = self._obstacles(now, exclude=labels)
+        costmap = self.navigator.static if self.navigator is not None else None
+        v, w, ok = safe_command(pose, v, w, costmap, dynamic, p.nav.limits, p.nav.dwa)
+        self.detail = f"following the {who} at {rng:.2f} m ({source}; set {fparams.set_distance_m:.2f} m)" + \
+            ("" if ok else "; obstacle ahead, slowed")
+        return v, w, False
