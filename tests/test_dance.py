@@ -318,3 +318,30 @@ def test_a_package_robot_box_the_lidar_sees_through_is_not_followed():
     svc.last_scan = scan(3.4)  # the beams pass where the box puts it and hit a wall behind: nothing is there
     assert svc._target_bearing_range(1.0) == (None, None) and svc.false_boxes == 1
     svc.close()
+
+
+def test_a_lidar_return_from_a_mapped_pole_is_not_taken_for_the_package_robot():
+    from shared.camera import intrinsics_from_fov
+    from shared.maps import OccupancyMap
+    from shared.messages import Box, Detections, LaserScan, Odometry
+
+    grid = np.zeros((100, 160), dtype=np.int8)  # 8 x 5 m at 0.05 m; the messenger at (1, 2.5) facing +x
+    grid[49:52, 59:62] = 100  # a pole at (3.0, 2.5): 2 m ahead, on the map
+    bus = InProcessBus()
+    svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(),
+                                     dance_service.DanceServiceParams(odom_origin=(1.0, 2.5, 0.0)), worker="w0",
+                                     occupancy=OccupancyMap(grid, resolution=0.05))
+    info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12), mount_x_m=0.05)
+    sim = Unicycle(UnicycleParams(), seed=0, yaw=0.0)
+    box = _box_of(sim, (sim.x + 3.0, sim.y), info)  # the package robot 3 m ahead, behind the pole
+    svc.camera_info, svc.last_odom = info, Odometry(stamp=1.0)
+    svc.last_detections = Detections(frame_seq=1, frame_stamp=1.0, width=640, height=480,
+                                     boxes=[Box(label="package_robot", score=0.9, x1=box[0], y1=box[1], x2=box[2],
+                                                y2=box[3])])
+    ranges = [1.93 if abs(i - 180) <= 2 else 0.0 for i in range(360)]  # the pole's face, 1.93 m ahead
+    svc.last_scan = LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
+                              range_max_m=3.5, ranges=ranges, stamp=1.0)
+    bearing, rng = svc._target_bearing_range(1.0)
+    # not 1.93 + 0.18 m (the pole's return); the box's own range, about 3 m
+    assert rng == pytest.approx(3.0, abs=0.35)
+    svc.close()

@@ -25,6 +25,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+import numpy as np
+
 from shared.bodies import BODIES
 from shared.messages import CmdVel
 
@@ -295,6 +297,45 @@ def scan_sees_through(bearing_rad: float, box_range_m: float, angle_min_rad: flo
     beams = []
     for i in range(lo, hi + 1):
         j = i % n if increment_rad * n >= 2 * _math.pi - 1e-6 else i
-        if 0 <= j < n:
+        if 0 <= j < n and ranges[j] >= 0:  # (a negative range: masked, it says nothing either way)
             beams.append(ranges[j])
     return len(beams) >= min_beams and all(r <= 0 or r > face_m + gate_m for r in beams)
+
+
+def mask_mapped_returns(ranges, angle_min_rad: float, increment_rad: float, pose: tuple[float, float, float],
+                        clearance_at, bearing_rad: float, half_width_rad: float = 0.1,
+                        clear_m: float = 0.12) -> list[float]:
+    """The scan with the returns near ``bearing_rad`` that hit the map masked (range -1).
+
+    A beam that ends within ``clear_m`` of a mapped wall or pole hit that, not the robot a box shows there: a pole
+    in front of the package robot would otherwise be taken for its face. ``pose`` is the robot's map pose (x [m],
+    y [m], yaw [rad]); ``clearance_at(x, y)`` the map's distance to the nearest obstacle [m] (vectorised, as
+    :meth:`services.plan.costmap.Costmap.clearance_at`).
+
+    >>> import math
+    >>> ranges = [0.0] * 360
+    >>> for i in range(176, 185): ranges[i] = 2.0     # something 2 m ahead
+    >>> pole_at_2m = lambda x, y: np.hypot(np.asarray(x) - 2.0, np.asarray(y))
+    >>> out = mask_mapped_returns(ranges, -math.pi, 2 * math.pi / 360, (0.0, 0.0, 0.0), pole_at_2m, 0.0)
+    >>> out[180], out[170]                             # the pole's return is masked; no return stays no return
+    (-1.0, 0.0)
+    """
+    out = [float(r) for r in ranges]
+    n = len(out)
+    if n == 0 or not math.isfinite(bearing_rad):
+        return out
+    lo = int(math.ceil((bearing_rad - half_width_rad - angle_min_rad) / increment_rad))
+    hi = int(math.floor((bearing_rad + half_width_rad - angle_min_rad) / increment_rad))
+    wraps = increment_rad * n >= 2 * math.pi - 1e-6
+    idx = sorted({i % n if wraps else i for i in range(lo, hi + 1)} & set(range(n)))
+    idx = [j for j in idx if out[j] > 0]
+    if not idx:
+        return out
+    x, y, yaw = pose
+    r = np.array([out[j] for j in idx])
+    a = yaw + angle_min_rad + increment_rad * np.array(idx, dtype=float)
+    mapped = np.asarray(clearance_at(x + r * np.cos(a), y + r * np.sin(a))) < clear_m
+    for j, hit in zip(idx, mapped, strict=True):
+        if hit:
+            out[j] = -1.0
+    return out

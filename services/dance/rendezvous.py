@@ -322,8 +322,10 @@ class Rendezvous:
             elif self.mode == "aligning":
                 ignored = True  # aligning on a box in a wall would drive at the wall: it is not the package robot
             if (self.mode == "aligning" and self.package_xy is not None and not self._expecting
-                    and math.dist(at, self.package_xy) > p.align_agree_m):
-                ignored = True  # a box far from where the agreeing sightings put it: something else
+                    and now - self._seen_at <= p.lost_s and math.dist(at, self.package_xy) > p.align_agree_m):
+                # a box far from where agreeing sightings put it just now: something else (when they have not
+                # agreed for a while, the box approach goes by the box: what else it could go by)
+                ignored = True
             seen = seen and not ignored
         if self._since is None:
             self._since = now

@@ -43,6 +43,7 @@ from services.dance.approach import (
     FacePersonParams,
     GestureApproachParams,
     face_person_command,
+    mask_mapped_returns,
     range_from_scan,
     range_package_robot,
     scan_sees_through,
@@ -241,13 +242,20 @@ class DanceService(Service):
         bearing, rng = range_package_robot(b.x1, b.y1, b.x2, b.y2, cam, self.approach_params)
         scan = self.last_scan
         if scan is not None and abs(scan.stamp - det.frame_stamp) <= MAX_DETECTION_AGE_S:
+            ranges = scan.ranges
+            odom = self.last_odom
+            if self._rendezvous is not None and odom is not None:
+                # returns from the map's walls and poles are not the package robot (a pole in front of it)
+                ranges = mask_mapped_returns(ranges, scan.angle_min_rad, scan.angle_increment_rad,
+                                             self.frame.to_map(odom.x, odom.y, odom.yaw),
+                                             self._rendezvous.navigator.static.clearance_at, bearing)
             # the camera sits mount_x ahead of the lidar at the centre: the same bearing within a degree at 2.5 m
-            lidar = range_from_scan(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad, scan.ranges,
+            lidar = range_from_scan(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad, ranges,
                                     self.approach_params.target_radius_m)
             if lidar is not None:
                 return bearing, lidar
             if rng is not None and scan_sees_through(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad,
-                                                     scan.ranges, scan.range_max_m,
+                                                     ranges, scan.range_max_m,
                                                      self.approach_params.target_radius_m):
                 self.false_boxes += 1  # the lidar's beams pass where the box puts a robot: nothing stands there
                 return None, None
