@@ -48,10 +48,12 @@ from services.dance.approach import (
     range_package_robot,
     scan_sees_through,
 )
+from services.dance.clear_way import ClearWay, ClearWayParams
 from services.dance.controller import DanceController
 from services.dance.frames import target_in_package_frame
 from services.dance.rendezvous import Rendezvous, RendezvousParams, sighting_on_map
 from services.dance.shapes import DanceParams, plan_shape
+from services.plan.dwa import DWAState
 from shared import keys
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code
 from shared.localization import OdomOnMap
@@ -103,12 +105,14 @@ class DanceService(Service):
         self.commands = self.queue(keys.human_command(robot), HumanCommand, maxlen=16)
         # the odometry frame on the map: the odometry origin until the localize service corrects it
         self.frame = OdomOnMap(settings.odom_origin, self.latest(keys.map_to_odom(robot), Pose2D))
-        self.mode = "idle"  # idle | approaching | drawing
+        self.mode = "idle"  # idle | approaching | drawing | clearing
         self.stopped = False  # a human stopped it: no motion at all until her next command
         self.last_drawn: str | None = None  # the last shape it finished drawing (what the package robot does now)
         # [m] the map target of the last triangle it finished: where the package robot went (None after any other)
         self.sent_to: tuple[float, float] | None = None
         self._drawing_target: tuple[float, float] | None = None
+        self._package_xy: tuple[float, float] | None = None  # [m] where the rendezvous last placed the package robot
+        self.clearing: ClearWay | None = None  # stepping out of the package robot's way after a square
         self.face_person = FacePersonParams()
         self._facing_person = False
         self.pending: HumanCommand | None = None
@@ -133,7 +137,7 @@ class DanceService(Service):
                 self.controller.abort()
             if self.mode != "idle":
                 self.log.info("stop: aborting %s", self.mode)
-            self.mode, self.pending, self.approacher = "idle", None, None
+            self.mode, self.pending, self.approacher, self.clearing = "idle", None, None, None
             self.stopped = True
             self._send(CmdVel())
             if self.controller is not None:
@@ -143,6 +147,8 @@ class DanceService(Service):
         shape = SHAPE_FOR_COMMAND.get(cmd.command)
         if shape is None:
             return
+        if self.mode == "clearing":  # a new command wins over stepping aside
+            self.mode, self.clearing = "idle", None
         if self.mode != "idle":
             self.reject("busy", f"{cmd.command} while {self.mode}")
             return
@@ -291,6 +297,7 @@ class DanceService(Service):
             self.log.info("%s for %s", shape, cmd.command)
         self.controller = DanceController(plan, self.dance_params)
         self._drawing_target = (cmd.target_x, cmd.target_y) if shape == "triangle" else None
+        self._package_xy = getattr(self.approacher, "package_xy", None)
         self.mode, self.approacher, self.pending = "drawing", None, None
 
     def _send(self, cmd: CmdVel) -> None:
@@ -338,6 +345,38 @@ class DanceService(Service):
                 self.last_drawn = self.controller.plan.shape
                 self.sent_to = self._drawing_target
                 self.mode, self.controller = "idle", None
+                if MEANING_OF_SHAPE.get(self.last_drawn) == MEANS_FOLLOW_HUMAN:
+                    self._start_clearing(odom, now)
+        if self.mode == "clearing":
+            x, y, yaw = self.frame.to_map(odom.x, odom.y, odom.yaw)
+            cmd, status = self.clearing.step(DWAState(x, y, yaw, odom.linear, odom.angular), now)
+            self._send(cmd)
+            self._clearing_status(status, now)
+            if self.clearing.done:
+                self.log.info("%s", status)
+                self.mode, self.clearing = "idle", None
+
+    def _start_clearing(self, odom: Odometry, now: float) -> None:
+        """After a square: step out of the package robot's way to the person it is to follow (needs the map and
+        where the package robot was seen)."""
+        if self._rendezvous is None or self._package_xy is None:
+            return
+        x, y, yaw = self.frame.to_map(odom.x, odom.y, odom.yaw)
+        self.clearing = ClearWay(self._rendezvous.navigator, ClearWayParams())
+        status = self.clearing.start(DWAState(x, y, yaw, odom.linear, odom.angular), self._package_xy,
+                                     self._people_on_map((x, y, yaw), now), now)
+        self.log.info("%s", status)
+        self.mode = "idle" if self.clearing.done else "clearing"
+        self._clearing_status(status, now)
+
+    def _clearing_status(self, status: str, now: float) -> None:
+        last_kind, last_at = self._status_sent
+        if status.split(":")[0] != last_kind or now - last_at >= APPROACH_STATUS_PERIOD_S:
+            self._status_sent = (status.split(":")[0], now)
+            # a finished square's progress (the shape stays drawn), its detail saying where it goes
+            self.publish(keys.gesture_progress(self.robot),
+                         GestureProgress(shape=self.last_drawn or "", phase=status[:200], fraction=1.0, done=True,
+                                         stamp=max(0.0, now)))
 
 
 def _overlap(a, b) -> float:

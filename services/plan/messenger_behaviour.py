@@ -15,6 +15,7 @@ from shared.vocabulary import SHAPE_FOR_COMMAND
 from .behaviour_params import IDLE, STOPPED, BehaviourParams, Decision
 
 APPROACH_PHASE = "approach:"  # GestureProgress phases the dance service sends before it draws
+CLEARING_PHASE = "clearing the way"  # ...and after a square, while it steps out of the package robot's way
 
 
 class MessengerBehaviour:
@@ -76,6 +77,8 @@ class MessengerBehaviour:
         if progress.done or progress.aborted:
             self.state = IDLE
             self.detail = f"{progress.shape} {'aborted' if progress.aborted else 'drawn'}"
+            if progress.done and progress.phase.startswith(CLEARING_PHASE):  # after a square: stepping aside
+                self.detail += f"; {progress.phase}"
         else:
             self.state = "drawing"
             self.detail = f"drawing a {progress.shape}: {progress.phase} ({100 * progress.fraction:.0f} %)"
