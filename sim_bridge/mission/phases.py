@@ -18,22 +18,12 @@ import numpy as np
 
 from shared.messages import Classification, GestureProgress, Goal, HumanCommand
 from sim_bridge.mission import walks
+from sim_bridge.mission.errors import DemoError
+from sim_bridge.mission.human_walks import FOLLOW_VIEW_DEG, HumanWalker
 from sim_bridge.mission.judge import Judge
 from sim_bridge.mission.scenario import Mission
 from sim_bridge.mission.stop_timing import COMMAND_TARGET_S, ZERO_TARGET_S, StopTiming, stop_timing
 from sim_bridge.world import BODY_BLEND_S
-
-VIEW_TRIES = 3  # walks into a robot's view, at most: she looks again when she gets there (it may have turned)
-VIEW_SLACK_DEG = 5.0  # [deg] beyond the widest spot she would choose: the robot has turned away from her
-FOLLOW_VIEW_DEG = 28.0  # [deg] she is this near the package robot's heading when it is to follow her
-
-
-class DemoError(RuntimeError):
-    """A phase that did not do what was expected: which phase, expected, seen."""
-
-    def __init__(self, phase: str, expected: str, seen: str) -> None:
-        super().__init__(f"phase {phase!r} failed: expected {expected}; saw {seen}")
-        self.phase, self.expected, self.seen = phase, expected, seen
 
 
 @dataclass
@@ -47,7 +37,7 @@ class PhaseResult:
     detail: str
 
 
-class MissionRunner:
+class MissionRunner(HumanWalker):
     """Plays the human, waits for each phase and judges it.
 
     Parameters
@@ -170,62 +160,6 @@ class MissionRunner:
         with self.judge.seen.lock:
             st = self.judge.seen.states.get(robot)
             return st is not None and st.state == state
-
-    def clearance(self) -> walks.Clearance:
-        """The static world's wall-distance field (built on first use)."""
-        if self._clearance is None:
-            self._clearance = walks.clearance_field(self.static)
-        return self._clearance
-
-    def _robot_poses(self) -> list[tuple[float, float, float]]:
-        """Where both robots truly are now (those with a truth pose yet)."""
-        return [p for p in (self.judge.pose(self.m.package), self.judge.pose(self.m.messenger)) if p is not None]
-
-    def _walk(self, phase: str, x: float, y: float, heading_rad: float = math.nan, speed_m_s: float = 0.8) -> None:
-        """Walk to (x, y) and wait until there (and turned, if a heading is given)."""
-        self.judge.human(body="neutral", x=x, y=y, heading_rad=heading_rad, walk_speed_m_s=speed_m_s)
-
-        def there():
-            h = self.judge.pose(self.m.human)
-            if h is None or math.hypot(h[0] - x, h[1] - y) > 0.1:
-                return False
-            return math.isnan(heading_rad) or abs(math.remainder(h[2] - heading_rad, 2 * math.pi)) < math.radians(5)
-
-        self.wait(phase, f"the human to walk to ({x:.1f}, {y:.1f})", there, 60.0)
-
-    def human_walks_in_front_of_messenger(self, phase: str) -> None:
-        """The human walks round the robots to where the messenger's camera sees her, and faces it."""
-        # the messenger's low camera sees a person's shoulders only from about 2.6 m on
-        self.human_walks_in_front_of(phase, self.m.messenger, distances=(2.9, 3.2, 2.7, 3.5),
-                                     offsets=(0, 8, -8, 15, -15, 22, -22, 26, -26))
-
-    def human_walks_in_front_of(self, phase: str, robot: str, distances, offsets, face_away: bool = False) -> None:
-        """The human walks round the robots into ``robot``'s camera view, facing it (or facing away).
-
-        A robot may still be turning while she walks (it squares up, or turns to a person it sees): like a
-        person, she looks again when she gets there and steps in front of it once more if it faces elsewhere
-        (at most :data:`VIEW_TRIES` walks)."""
-        other = self.m.package if robot == self.m.messenger else self.m.messenger
-        for _ in range(VIEW_TRIES):
-            walk = walks.walk_in_front_of(self.judge.pose(robot), self.judge.pose(other),
-                                          self.judge.pose(self.m.human), self.static, self.clearance(), distances,
-                                          offsets, face_away=face_away)
-            if walk is None:
-                raise DemoError(phase, "a spot in front of the messenger the human can walk to",
-                                f"none; {self.where()}")
-            for wx, wy in walk.route[:-1]:
-                self._walk(phase, wx, wy)
-            x, y = walk.route[-1]
-            self._walk(phase, x, y, heading_rad=walk.heading_rad)
-            self.hold(1.0)
-            if self._in_view_of(robot, max(abs(o) for o in offsets) + VIEW_SLACK_DEG):
-                return
-
-    def _in_view_of(self, robot: str, within_deg: float) -> bool:
-        """Whether the human stands within ``within_deg`` of ``robot``'s heading (truth; the judge plays her)."""
-        r, h = self.judge.pose(robot), self.judge.pose(self.m.human)
-        off = math.remainder(math.atan2(h[1] - r[1], h[0] - r[0]) - r[2], 2 * math.pi)
-        return abs(math.degrees(off)) <= within_deg
 
     def run_all(self, stacks: dict[str, tuple[str, ...]], startup_timeout_wall_s: float = 90.0) -> None:
         """Every phase in order (the module docstring); raises DemoError at the first that fails."""
