@@ -308,6 +308,24 @@ def test_a_lost_follow_target_is_looked_for_where_it_was_last_seen():
     assert abs(math.remainder(loop.robot.yaw - seen_at, 2 * math.pi)) <= math.radians(12.0)
 
 
+def test_following_steers_round_a_robot_standing_in_the_way():
+    # the messenger that just drew stands between it and the person it is to follow
+    start = DWAState(1.5, 3.0, 0.0)
+    loop = Loop(behaviour_at(start, open_hall()), start)
+    loop.step()
+    loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
+    her, messenger = (8.0, 3.0), (3.8, 3.0)
+    nearest = math.inf
+    details = set()
+    for _ in range(400):
+        out = loop.step([("person", *her, 0.0, 0.0), ("messenger", *messenger, 0.0, 0.0)])
+        nearest = min(nearest, math.dist((loop.robot.x, loop.robot.y), messenger))
+        details.add(out.state.detail.split("; ")[-1])
+    assert "steering round an obstacle" in details
+    assert math.dist((loop.robot.x, loop.robot.y), her) == pytest.approx(3.0, abs=0.3)  # past it, at the set distance
+    assert nearest > loop.limits.radius_m + 0.1  # never touching it
+
+
 def test_following_does_not_drive_into_a_wall():
     # The person stands behind a wall segment; the robot must stop short of it.
     occupancy = open_hall()

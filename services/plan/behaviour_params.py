@@ -69,6 +69,9 @@ class BehaviourParams:
     follow_lost_s: float = 10.0  # [s] follow target lost this long: back to watching
     # [rad] meanwhile it turns (at search_rate_rad_s) to where it last saw one, until this near that heading
     follow_turn_tolerance_rad: float = math.radians(10.0)
+    # [m] a follow command the safety check slowed, with the target this much beyond the set distance: DWA steers
+    # round what is in the way instead
+    follow_detour_m: float = 0.3
     odom_timeout_s: float = 0.5  # [s] odometry older than this: no motion
     velocity_smoothing: float = 0.5  # weight of the newest finite-difference target velocity (0..1]
     association_gate_m: float = 0.8  # [m] a track this close to a known one of the same label updates it

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from .behaviour_params import FOLLOW_MESSENGER, WATCHING
-from .dwa import safe_command
+from .dwa import dwa_step, safe_command
 from .follow import follow_command
 
 
@@ -94,6 +94,14 @@ class Following:
         dynamic, _ = self._obstacles(now, exclude=labels)
         costmap = self.navigator.static if self.navigator is not None else None
         v, w, ok = safe_command(pose, v, w, costmap, dynamic, p.nav.limits, p.nav.dwa)
-        self.detail = f"following the {who} at {rng:.2f} m ({source}; set {fparams.set_distance_m:.2f} m)" + \
-            ("" if ok else "; obstacle ahead, slowed")
+        how = "" if ok else "; obstacle ahead, slowed"
+        if not ok and rng > fparams.set_distance_m + p.follow_detour_m:
+            # something stands between it and the target (the messenger that drew, a person): steer round it
+            # with DWA towards the place set_distance short of the target, as the navigator would
+            reach = rng - fparams.set_distance_m
+            aim = (pose.x + reach * math.cos(pose.yaw + bearing), pose.y + reach * math.sin(pose.yaw + bearing))
+            out = dwa_step(pose, aim, None, costmap, dynamic, p.nav.limits, p.nav.dwa)
+            if out.status == "ok" and out.v > v:
+                v, w, how = out.v, out.w, "; steering round an obstacle"
+        self.detail = f"following the {who} at {rng:.2f} m ({source}; set {fparams.set_distance_m:.2f} m)" + how
         return v, w, False
