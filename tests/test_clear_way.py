@@ -44,10 +44,11 @@ def test_it_steps_aside_away_from_the_person_and_stops():
     start = (3.5, 2.5, math.pi)  # it drew facing the package robot at (1.0, 2.5); she stands at (4.5, 3.2)
     said = way.start(DWAState(*start), (1.0, 2.5), [(4.5, 3.2)], 0.0)
     assert said.startswith("clearing the way: moving aside to (3.50, 1.70)")
-    (x, y, _), status = run(way, start)
+    (x, y, yaw), status = run(way, start)
     assert way.done and status == "out of the package robot's way"
     assert (x, y) == pytest.approx((3.5, 1.7), abs=0.2)
     assert math.dist((x, y), start[:2]) < 1.0  # never as far as the package robot's "came up to gesture" 1 m
+    assert abs(math.remainder(yaw - start[2], 2 * math.pi)) < math.radians(5.0)  # facing as it drew again
 
 
 def test_with_no_room_either_side_it_stays_and_says_so():

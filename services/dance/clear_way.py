@@ -4,8 +4,9 @@ The messenger draws its shapes 2.5 m in front of the package robot, on its camer
 be followed stands a little to one side, further out. Following her, the package robot would drive straight at
 the messenger, and its safety check stops it there. So once the square is drawn the messenger drives
 ``step_m`` to one side, across the package robot's line of sight, to the side away from her, with the same
-Navigator it approached with (:class:`services.plan.navigate.Navigator`), and then stands still. If neither
-side is free, or it is not there within ``timeout_s``, it stops where it is and says so.
+Navigator it approached with (:class:`services.plan.navigate.Navigator`), then turns back to the heading it drew
+with (a person who comes to command it next stands in front of it, beside the package robot) and stands still.
+If neither side is free, or it is not done within ``timeout_s``, it stops where it is and says so.
 
 Examples
 --------
@@ -41,6 +42,9 @@ class ClearWayParams:
     room_m: float = 0.3  # [m] wall clearance at the spot
     timeout_s: float = 25.0  # [s] not there by then: stop where it is
     person_radius_m: float = 0.25  # [m] people kept clear of while driving
+    turn_gain: float = 1.5  # [1/s] turning back to the heading it drew with
+    max_turn_rad_s: float = 0.8  # [rad/s]
+    heading_tol_rad: float = math.radians(4.0)  # [rad]
 
 
 def clear_spots(costmap: Costmap, messenger_xy: Sequence[float], package_xy: Sequence[float],
@@ -69,11 +73,13 @@ class ClearWay:
     started: float | None = None
     done: bool = False
     spot: tuple[float, float] | None = None
+    heading_rad: float | None = None  # [rad] the heading it drew with, turned back to once there
+    _there: bool = False
 
     def start(self, pose: DWAState, package_xy: Sequence[float], people: Sequence[Sequence[float]],
               now: float) -> str:
         """Plan the step aside; a readable status."""
-        self.started = now
+        self.started, self.heading_rad = now, pose.yaw
         self.navigator.clear()
         discs = [Disc(h[0], h[1], self.params.person_radius_m) for h in people]
         for spot in clear_spots(self.navigator.static, (pose.x, pose.y), package_xy, people, self.params):
@@ -93,10 +99,18 @@ class ClearWay:
             self.navigator.clear()
             return CmdVel(stamp=max(0.0, now)), f"clearing the way: not there in {self.params.timeout_s:.0f} s, " \
                                                 "staying here"
-        out = self.navigator.step(pose, now)
-        if out.status in ("arrived", "unreachable", "idle"):
-            self.done = True
+        p = self.params
+        if not self._there:
+            out = self.navigator.step(pose, now)
+            if out.status not in ("arrived", "unreachable", "idle"):
+                return (CmdVel(linear=out.v, angular=out.w, emergency=out.brake, stamp=max(0.0, now)),
+                        f"clearing the way: {out.status}, {out.detail}")
+            self._there = True
             self.navigator.clear()
-            return CmdVel(stamp=max(0.0, now)), "out of the package robot's way"
-        return (CmdVel(linear=out.v, angular=out.w, emergency=out.brake, stamp=max(0.0, now)),
-                f"clearing the way: {out.status}, {out.detail}")
+        error = math.remainder(self.heading_rad - pose.yaw, 2 * math.pi)
+        if abs(error) > p.heading_tol_rad:
+            w = max(-p.max_turn_rad_s, min(p.max_turn_rad_s, p.turn_gain * error))
+            turning = f"clearing the way: turning back ({math.degrees(error):+.0f} deg)"
+            return CmdVel(angular=w, stamp=max(0.0, now)), turning
+        self.done = True
+        return CmdVel(stamp=max(0.0, now)), "out of the package robot's way"
