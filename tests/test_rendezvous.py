@@ -227,3 +227,12 @@ def test_a_box_on_a_thin_wall_is_the_wall_not_the_package_robot():
     for i in range(5):  # the package robot itself, its face 0.4 m before the wall
         in_front.step(pose, 0.0, 2.6 + face, 0.1 * i)
     assert in_front.package_xy == pytest.approx((4.6 + face, 2.0), abs=1e-6)
+
+
+def test_a_box_behind_a_wall_is_not_seen_in_any_mode():
+    # a hall with a wall across x = 5 m (y 0-4 m): a box ranged beyond it is the wall itself, read as a robot
+    r = Rendezvous.on_map(hall(wall=True))
+    pose = (2.0, 2.0, 0.0, 0.0, 0.0)
+    statuses = [r.step(pose, 0.0, 4.5, 0.1 * i).status for i in range(40)]  # "at" (6.5, 2.0): behind the wall
+    assert r.package_xy is None and r.mode == "turning"  # never believed: it searches
+    assert not any("aligning" in s for s in statuses)

@@ -93,6 +93,7 @@ class RendezvousParams:
     package_face_m: float = BODIES["package_robot"].near_surface_m  # [m] its centre behind the face ranged
     # [m] a sighting whose centre or near face is nearer a wall than this (or off the map) is not believed
     sighting_clear_m: float = 0.1
+    sight_through_m: float = 0.03  # [m] the line to a sighting's face passes a wall this near: it lies behind it
     # a place is believed once this many sightings within ``sightings_s`` agree within ``sightings_agree_m`` (one
     # false detection of something else must not send the messenger across the hall)
     sightings_needed: int = 3
@@ -304,14 +305,17 @@ class Rendezvous:
             self._people[(round(2 * x), round(2 * y))] = (x, y, now)
         self._people = {k: v for k, v in self._people.items() if now - v[2] <= p.person_memory_s}
         seen = bearing_rad is not None and math.isfinite(bearing_rad)
-        ignored = False  # while aligning: the box seen is not the package robot
+        ignored = False  # the box seen is not the package robot
         if seen and range_m is not None and math.isfinite(range_m):
             at = sighting_on_map(pose[:3], bearing_rad, range_m)
             # its near face, where the lidar's beams (or the box) ranged it: on a wall, they ranged the wall, and a
             # box there is a false detection of the wall; with the centre inside a wall or off the map, a bad range
             face = sighting_on_map(pose[:3], bearing_rad, max(0.0, range_m - p.package_face_m))
             static = self.navigator.static
-            if min(float(static.clearance_at(*at)), float(static.clearance_at(*face))) >= p.sighting_clear_m:
+            # and a wall between this robot and that face: a box ranged behind a wall (the wall seen as a robot)
+            plausible = (min(float(static.clearance_at(*at)), float(static.clearance_at(*face))) >= p.sighting_clear_m
+                         and line_is_clear(static, (pose[0], pose[1]), face, p.sight_through_m))
+            if plausible:
                 self._sightings = [s for s in self._sightings if now - s[0] <= p.sightings_s] + [(now, *at)]
                 xs, ys = np.array([s[1] for s in self._sightings]), np.array([s[2] for s in self._sightings])
                 mx, my = float(np.median(xs)), float(np.median(ys))
@@ -319,8 +323,10 @@ class Rendezvous:
                 if agree.sum() >= p.sightings_needed:
                     self.package_xy = (float(xs[agree].mean()), float(ys[agree].mean()))
                     self._seen_at, self._expecting = now, False
-            elif self.mode == "aligning":
-                ignored = True  # aligning on a box in a wall would drive at the wall: it is not the package robot
+            else:
+                # not the package robot, in every mode: aligning on it would drive at a wall, and facing it would
+                # hand it to aligning again
+                ignored = True
             if (self.mode == "aligning" and self.package_xy is not None and not self._expecting
                     and now - self._seen_at <= p.lost_s and math.dist(at, self.package_xy) > p.align_agree_m):
                 # a box far from where agreeing sightings put it just now: something else (when they have not
