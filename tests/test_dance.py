@@ -345,3 +345,42 @@ def test_a_lidar_return_from_a_mapped_pole_is_not_taken_for_the_package_robot():
     # not 1.93 + 0.18 m (the pole's return); the box's own range, about 3 m
     assert rng == pytest.approx(3.0, abs=0.35)
     svc.close()
+
+
+def test_an_idle_messenger_facing_a_wall_turns_to_open_floor_but_not_away_from_a_person():
+    from shared.messages import Box, Detections, LaserScan, Odometry
+
+    bus = InProcessBus()
+    svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(), dance_service.DanceServiceParams(),
+                                     worker="w0")
+    probe = Service(bus.transport(), "messenger", "probe", worker="p0")
+    cmds = probe.queue(keys.cmd_vel("messenger"), CmdVel, maxlen=1000)
+    feed = bus.transport()
+    from shared.camera import intrinsics_from_fov
+
+    feed.publish(keys.camera_info("messenger"), encode(intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22)))
+    # a wall 1.5 m ahead and to its right; open floor from 60 deg to its left round to its back
+    ranges = [0.0 if 240 <= i <= 359 or i < 60 else 1.5 for i in range(360)]
+    scan = LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
+                     range_max_m=3.5, ranges=ranges, stamp=0.0)
+
+    def run(seconds: float, people: bool) -> list:
+        out = []
+        for i in range(int(seconds / DT)):
+            t = svc.last_odom.stamp + DT if svc.last_odom is not None else 0.0
+            scan.stamp = t
+            feed.publish(keys.scan("messenger"), encode(scan))
+            boxes = [Box(label="person", score=0.9, x1=300, y1=50, x2=340, y2=400)] if people else []
+            feed.publish(keys.detections("messenger"), encode(Detections(frame_seq=i, frame_stamp=t, width=640,
+                                                                           height=480, boxes=boxes)))
+            feed.publish(keys.odom("messenger"), encode(Odometry(stamp=t)))
+            svc.step()
+            sent = cmds.drain()
+            out.append(sent[-1].angular if sent else 0.0)  # per step: the turn it commanded (0: none sent)
+        return out
+
+    assert not any(run(8.0, people=True))  # a person in front of it: it stays facing her
+    turns = run(8.0, people=False)  # nobody for 5 s: it turns left, to the open floor
+    assert turns and turns[-1] > 0.0 and not any(turns[: int(4.5 / DT)])
+    svc.close()
+    probe.close()

@@ -339,3 +339,51 @@ def mask_mapped_returns(ranges, angle_min_rad: float, increment_rad: float, pose
         if hit:
             out[j] = -1.0
     return out
+
+
+@dataclass(frozen=True)
+class FaceOpenParams:
+    """An idle messenger that faces a wall turns to open floor, where a person can stand to command it."""
+
+    after_s: float = 5.0  # [s] idle this long (and no person in view) first
+    ahead_half_rad: float = math.radians(10.0)  # [rad] the sector ahead that must be open
+    open_m: float = 3.4  # [m] open this far (a person stands 2.7-3.5 m in front of it to be read)
+    rate_rad_s: float = 0.4  # [rad/s]
+
+
+def face_open_command(angle_min_rad: float, increment_rad: float, ranges, params: FaceOpenParams | None = None
+                      ) -> float:
+    """Turn rate [rad/s] towards the open sector nearest straight ahead; 0 when ahead is open (or none is).
+
+    A beam is open when it returned nothing (beyond the lidar's reach) or farther than ``open_m``; a sector is
+    open when every beam within ``ahead_half_rad`` of its middle is.
+
+    >>> import math
+    >>> ranges = [1.5] * 360                          # walls all round, 1.5 m away...
+    >>> for i in range(260, 300): ranges[i] = 0.0      # ...but open floor 80-120 deg to the left
+    >>> face_open_command(-math.pi, 2 * math.pi / 360, ranges) > 0
+    True
+    >>> face_open_command(-math.pi, 2 * math.pi / 360, [0.0] * 360)    # open ahead: stay
+    0.0
+    """
+    p = params or FaceOpenParams()
+    n = len(ranges)
+    if n == 0 or increment_rad <= 0:
+        return 0.0
+    open_beam = [r <= 0 or r >= p.open_m for r in ranges]
+    half = max(1, int(round(p.ahead_half_rad / increment_rad)))
+    wraps = increment_rad * n >= 2 * math.pi - 1e-6
+
+    def sector_open(i: int) -> bool:
+        idx = [(j % n) if wraps else j for j in range(i - half, i + half + 1)]
+        return all(0 <= j < n and open_beam[j] for j in idx)
+
+    bearings = [math.remainder(angle_min_rad + i * increment_rad, 2 * math.pi) for i in range(n)]
+    ahead = min(range(n), key=lambda i: abs(bearings[i]))
+    if sector_open(ahead):
+        return 0.0
+    candidates = [i for i in range(n) if sector_open(i)]
+    if not candidates:
+        return 0.0
+    target = min(candidates, key=lambda i: abs(bearings[i]))
+    return math.copysign(p.rate_rad_s, bearings[target])

@@ -40,8 +40,10 @@ from dataclasses import dataclass
 
 from services.dance.approach import (
     Approach,
+    FaceOpenParams,
     FacePersonParams,
     GestureApproachParams,
+    face_open_command,
     face_person_command,
     mask_mapped_returns,
     range_from_scan,
@@ -114,6 +116,8 @@ class DanceService(Service):
         self._package_xy: tuple[float, float] | None = None  # [m] where the rendezvous last placed the package robot
         self.clearing: ClearWay | None = None  # stepping out of the package robot's way after a square
         self.face_person = FacePersonParams()
+        self.face_open = FaceOpenParams()
+        self._idle_since: float | None = None  # [s] idle with nobody in view since
         self._facing_person = False
         self.pending: HumanCommand | None = None
         self.approacher: Approach | Rendezvous | None = None
@@ -226,11 +230,23 @@ class DanceService(Service):
         return out
 
     def _idle_step(self, now: float) -> None:
-        """Idle: turn to a person off the middle of the view (never after a stop)."""
-        w = 0.0 if self.stopped else face_person_command(self._person_bearing(now), self.face_person)
+        """Idle: turn to a person off the middle of the view; with nobody in view for a while and a wall ahead,
+        to open floor where she can stand to command it (never after a stop)."""
+        person = self._person_bearing(now)
+        w = 0.0 if self.stopped else face_person_command(person, self.face_person)
+        if person is not None:
+            self._idle_since = None
+        elif self._idle_since is None:
+            self._idle_since = now
+        opening = False
+        scan = self.last_scan
+        if (w == 0.0 and not self.stopped and person is None and scan is not None
+                and now - self._idle_since >= self.face_open.after_s):
+            w = face_open_command(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, self.face_open)
+            opening = w != 0.0
         if w != 0.0 or self._facing_person:
             if w != 0.0 and not self._facing_person:
-                self.log.info("turning to the person in view")
+                self.log.info("turning to open floor" if opening else "turning to the person in view")
             self._send(CmdVel(angular=w))
         self._facing_person = w != 0.0
 
@@ -260,7 +276,12 @@ class DanceService(Service):
                                     self.approach_params.target_radius_m)
             if lidar is not None:
                 return bearing, lidar
-            if rng is not None and scan_sees_through(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad,
+            if rng is None:
+                # the box gives no range (cut by the image's edge: it would be near) and the lidar shows nothing but
+                # the map at its bearing: a wall or a pole read as a robot
+                self.false_boxes += 1
+                return None, None
+            if scan_sees_through(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad,
                                                      ranges, scan.range_max_m,
                                                      self.approach_params.target_radius_m):
                 self.false_boxes += 1  # the lidar's beams pass where the box puts a robot: nothing stands there
@@ -327,6 +348,8 @@ class DanceService(Service):
         self.last_odom = odom
         self.processed += 1
         now = odom.stamp
+        if self.mode != "idle":
+            self._idle_since = None  # idle counts afresh from the end of each command
         if self.mode == "idle":
             self._idle_step(now)
         if self.mode == "approaching":
