@@ -348,27 +348,33 @@ def test_a_lidar_return_from_a_mapped_pole_is_not_taken_for_the_package_robot():
 
 
 def test_an_idle_messenger_facing_a_wall_turns_to_open_floor_but_not_away_from_a_person():
+    from shared.camera import intrinsics_from_fov
+    from shared.maps import OccupancyMap
     from shared.messages import Box, Detections, LaserScan, Odometry
 
-    bus = InProcessBus()
-    svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(), dance_service.DanceServiceParams(),
-                                     worker="w0")
-    probe = Service(bus.transport(), "messenger", "probe", worker="p0")
-    cmds = probe.queue(keys.cmd_vel("messenger"), CmdVel, maxlen=1000)
-    feed = bus.transport()
-    from shared.camera import intrinsics_from_fov
+    # it stands at (4, 4) facing +x; a wall 1.5 m round it from 120 deg to its right to 59 deg to its left
+    grid = np.zeros((160, 160), dtype=np.int8)  # 8 x 8 m at 0.05 m
+    for a in np.radians(np.arange(-120.0, 60.0, 0.5)):
+        for r in (1.5, 1.55):
+            grid[int((4.0 + r * np.sin(a)) / 0.05), int((4.0 + r * np.cos(a)) / 0.05)] = 100
+    ranges = [1.5 if 60 <= i < 240 else 0.0 for i in range(360)]  # beam i points -180 + i deg
 
-    feed.publish(keys.camera_info("messenger"), encode(intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22)))
-    # a wall 1.5 m ahead and to its right; open floor from 60 deg to its left round to its back
-    ranges = [0.0 if 240 <= i <= 359 or i < 60 else 1.5 for i in range(360)]
-    scan = LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
-                     range_max_m=3.5, ranges=ranges, stamp=0.0)
+    def messenger(with_map: bool):
+        bus = InProcessBus()
+        svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(),
+                                         dance_service.DanceServiceParams(odom_origin=(4.0, 4.0, 0.0)), worker="w0",
+                                         occupancy=OccupancyMap(grid if with_map else np.zeros_like(grid), 0.05))
+        probe = Service(bus.transport(), "messenger", "probe", worker="p0")
+        return bus, svc, probe, probe.queue(keys.cmd_vel("messenger"), CmdVel, maxlen=1000)
 
-    def run(seconds: float, people: bool) -> list:
+    def run(bus, svc, cmds, seconds: float, people: bool) -> list:
+        feed = bus.transport()
+        feed.publish(keys.camera_info("messenger"), encode(intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22)))
         out = []
         for i in range(int(seconds / DT)):
             t = svc.last_odom.stamp + DT if svc.last_odom is not None else 0.0
-            scan.stamp = t
+            scan = LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
+                             range_max_m=3.5, ranges=ranges, stamp=t)
             feed.publish(keys.scan("messenger"), encode(scan))
             boxes = [Box(label="person", score=0.9, x1=300, y1=50, x2=340, y2=400)] if people else []
             feed.publish(keys.detections("messenger"), encode(Detections(frame_seq=i, frame_stamp=t, width=640,
@@ -379,8 +385,12 @@ def test_an_idle_messenger_facing_a_wall_turns_to_open_floor_but_not_away_from_a
             out.append(sent[-1].angular if sent else 0.0)  # per step: the turn it commanded (0: none sent)
         return out
 
-    assert not any(run(8.0, people=True))  # a person in front of it: it stays facing her
-    turns = run(8.0, people=False)  # nobody for 5 s: it turns left, to the open floor
-    assert turns and turns[-1] > 0.0 and not any(turns[: int(4.5 / DT)])
-    svc.close()
-    probe.close()
+    bus, svc, probe, cmds = messenger(with_map=True)
+    assert not any(run(bus, svc, cmds, 8.0, people=True))  # a person in front of it: it stays facing her
+    turns = run(bus, svc, cmds, 8.0, people=False)  # nobody for 5 s: it turns left, to the open floor
+    assert turns[-1] > 0.0 and not any(turns[: int(4.5 / DT)])
+    svc.close(), probe.close()
+    # the same returns off the map (robots, people round it): nothing to turn away from
+    bus, svc, probe, cmds = messenger(with_map=False)
+    assert not any(run(bus, svc, cmds, 8.0, people=False))
+    svc.close(), probe.close()

@@ -351,12 +351,14 @@ class FaceOpenParams:
     rate_rad_s: float = 0.4  # [rad/s]
 
 
-def face_open_command(angle_min_rad: float, increment_rad: float, ranges, params: FaceOpenParams | None = None
-                      ) -> float:
+def face_open_command(angle_min_rad: float, increment_rad: float, ranges, params: FaceOpenParams | None = None,
+                      blocking=None) -> float:
     """Turn rate [rad/s] towards the open sector nearest straight ahead; 0 when ahead is open (or none is).
 
-    A beam is open when it returned nothing (beyond the lidar's reach) or farther than ``open_m``; a sector is
-    open when every beam within ``ahead_half_rad`` of its middle is.
+    A beam is open when it returned nothing (beyond the lidar's reach) or farther than ``open_m``, or when
+    ``blocking`` (one bool per beam, optional) says its return is not a wall (a robot or a person stands
+    there: they move, and the package robot it faces is what it waits for); a sector is open when every beam
+    within ``ahead_half_rad`` of its middle is.
 
     >>> import math
     >>> ranges = [1.5] * 360                          # walls all round, 1.5 m away...
@@ -370,7 +372,7 @@ def face_open_command(angle_min_rad: float, increment_rad: float, ranges, params
     n = len(ranges)
     if n == 0 or increment_rad <= 0:
         return 0.0
-    open_beam = [r <= 0 or r >= p.open_m for r in ranges]
+    open_beam = [r <= 0 or r >= p.open_m or (blocking is not None and not blocking[i]) for i, r in enumerate(ranges)]
     half = max(1, int(round(p.ahead_half_rad / increment_rad)))
     wraps = increment_rad * n >= 2 * math.pi - 1e-6
 
@@ -387,3 +389,19 @@ def face_open_command(angle_min_rad: float, increment_rad: float, ranges, params
         return 0.0
     target = min(candidates, key=lambda i: abs(bearings[i]))
     return math.copysign(p.rate_rad_s, bearings[target])
+
+
+def mapped_returns(ranges, angle_min_rad: float, increment_rad: float, pose: tuple[float, float, float],
+                   clearance_at, clear_m: float = 0.12) -> list[bool]:
+    """For each beam: whether its return ends within ``clear_m`` of the map's walls (False: no return, or
+    something not on the map). ``pose`` is the robot's map pose; ``clearance_at`` as in :func:`mask_mapped_returns`.
+
+    >>> import math
+    >>> wall_x2 = lambda x, y: np.abs(np.asarray(x) - 2.0)      # a wall along x = 2 m
+    >>> mapped_returns([2.0, 1.0, 0.0], -0.1, 0.1, (0.0, 0.0, 0.0), wall_x2)
+    [True, False, False]
+    """
+    r = np.asarray(ranges, dtype=float)
+    a = pose[2] + angle_min_rad + increment_rad * np.arange(r.size)
+    hit = np.asarray(clearance_at(pose[0] + r * np.cos(a), pose[1] + r * np.sin(a))) < clear_m
+    return [bool(v) for v in (hit & (r > 0))]

@@ -45,6 +45,7 @@ from services.dance.approach import (
     GestureApproachParams,
     face_open_command,
     face_person_command,
+    mapped_returns,
     mask_mapped_returns,
     range_from_scan,
     range_package_robot,
@@ -230,8 +231,8 @@ class DanceService(Service):
         return out
 
     def _idle_step(self, now: float) -> None:
-        """Idle: turn to a person off the middle of the view; with nobody in view for a while and a wall ahead,
-        to open floor where she can stand to command it (never after a stop)."""
+        """Idle: turn to a person off the middle of the view; with nobody in view for a while and a wall of the map
+        ahead, to open floor where she can stand to command it (never after a stop)."""
         person = self._person_bearing(now)
         w = 0.0 if self.stopped else face_person_command(person, self.face_person)
         if person is not None:
@@ -240,9 +241,14 @@ class DanceService(Service):
             self._idle_since = now
         opening = False
         scan = self.last_scan
-        if (w == 0.0 and not self.stopped and person is None and scan is not None
-                and now - self._idle_since >= self.face_open.after_s):
-            w = face_open_command(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, self.face_open)
+        odom = self.last_odom
+        if (w == 0.0 and not self.stopped and person is None and scan is not None and odom is not None
+                and self._rendezvous is not None and now - self._idle_since >= self.face_open.after_s):
+            # only the map's walls count as in the way: the package robot it faces, or a person, does not
+            walls = mapped_returns(scan.ranges, scan.angle_min_rad, scan.angle_increment_rad,
+                                   self.frame.to_map(odom.x, odom.y, odom.yaw),
+                                   self._rendezvous.navigator.static.clearance_at)
+            w = face_open_command(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, self.face_open, walls)
             opening = w != 0.0
         if w != 0.0 or self._facing_person:
             if w != 0.0 and not self._facing_person:
