@@ -223,6 +223,30 @@ def face_person_command(bearing_rad: float | None, params: FacePersonParams | No
     return max(-p.max_angular_rad_s, min(p.max_angular_rad_s, p.k_bearing * bearing_rad))
 
 
+def beams_near(bearing_rad: float, half_width_rad: float, angle_min_rad: float, increment_rad: float,
+               n: int) -> list[int]:
+    """Indices of a scan's ``n`` beams within ``half_width_rad`` of ``bearing_rad`` (wrapping round a full circle).
+
+    >>> import math
+    >>> beams_near(0.0, math.radians(2.5), -math.pi, 2 * math.pi / 360, 360)
+    [178, 179, 180, 181, 182]
+    >>> beams_near(math.pi, math.radians(1.5), -math.pi, 2 * math.pi / 360, 360)   # behind: both ends of the scan
+    [359, 0, 1]
+    """
+    lo = math.ceil((bearing_rad - half_width_rad - angle_min_rad) / increment_rad)
+    hi = math.floor((bearing_rad + half_width_rad - angle_min_rad) / increment_rad)
+    wraps = increment_rad * n >= 2 * math.pi - 1e-6
+    return [j for j in ((i % n if wraps else i) for i in range(lo, hi + 1)) if 0 <= j < n]
+
+
+def _ends_on_map(ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], clearance_at,
+                 clear_m: float) -> np.ndarray:
+    """Whether each beam (range [m], angle [rad] from the heading) ends within ``clear_m`` of the map's walls."""
+    x, y, yaw = pose
+    a = yaw + angles
+    return (np.asarray(clearance_at(x + ranges * np.cos(a), y + ranges * np.sin(a))) < clear_m) & (ranges > 0)
+
+
 def range_from_scan(bearing_rad: float, box_range_m: float | None, angle_min_rad: float, increment_rad: float,
                     ranges, near_surface_m: float = _PACKAGE_ROBOT.near_surface_m, half_width_rad: float = 0.035,
                     gate_m: float = 0.8, min_beams: int = 2) -> float | None:
@@ -242,20 +266,14 @@ def range_from_scan(bearing_rad: float, box_range_m: float | None, angle_min_rad
     >>> range_from_scan(0.5, 2.6, -math.pi, 2 * math.pi / 360, ranges) is None    # nothing at that bearing
     True
     """
-    import math as _math
-
     n = len(ranges)
-    if n == 0 or not _math.isfinite(bearing_rad):
+    if n == 0 or not math.isfinite(bearing_rad):
         return None
-    lo = int(_math.ceil((bearing_rad - half_width_rad - angle_min_rad) / increment_rad))
-    hi = int(_math.floor((bearing_rad + half_width_rad - angle_min_rad) / increment_rad))
     hits = []
-    for i in range(lo, hi + 1):
-        j = i % n if increment_rad * n >= 2 * _math.pi - 1e-6 else i
-        if 0 <= j < n and ranges[j] > 0:
-            r = ranges[j]
-            if box_range_m is None or abs(r + near_surface_m - box_range_m) <= gate_m:
-                hits.append(r)
+    for j in beams_near(bearing_rad, half_width_rad, angle_min_rad, increment_rad, n):
+        r = ranges[j]
+        if r > 0 and (box_range_m is None or abs(r + near_surface_m - box_range_m) <= gate_m):
+            hits.append(r)
     if len(hits) < min_beams:
         return None
     hits.sort()
@@ -286,19 +304,13 @@ def scan_sees_through(bearing_rad: float, box_range_m: float, angle_min_rad: flo
     >>> scan_sees_through(0.0, 6.0, -math.pi, 2 * math.pi / 360, [0.0] * 360, 3.5)  # beyond the lidar: no say
     False
     """
-    import math as _math
-
     face_m = box_range_m - near_surface_m
     n = len(ranges)
-    if n == 0 or not (_math.isfinite(bearing_rad) and _math.isfinite(face_m)) or face_m > range_max_m - margin_m:
+    if n == 0 or not (math.isfinite(bearing_rad) and math.isfinite(face_m)) or face_m > range_max_m - margin_m:
         return False
-    lo = int(_math.ceil((bearing_rad - half_width_rad - angle_min_rad) / increment_rad))
-    hi = int(_math.floor((bearing_rad + half_width_rad - angle_min_rad) / increment_rad))
-    beams = []
-    for i in range(lo, hi + 1):
-        j = i % n if increment_rad * n >= 2 * _math.pi - 1e-6 else i
-        if 0 <= j < n and ranges[j] >= 0:  # (a negative range: masked, it says nothing either way)
-            beams.append(ranges[j])
+    # (a negative range: masked, it says nothing either way)
+    beams = [ranges[j] for j in beams_near(bearing_rad, half_width_rad, angle_min_rad, increment_rad, n)
+             if ranges[j] >= 0]
     return len(beams) >= min_beams and all(r <= 0 or r > face_m + gate_m for r in beams)
 
 
@@ -324,17 +336,11 @@ def mask_mapped_returns(ranges, angle_min_rad: float, increment_rad: float, pose
     n = len(out)
     if n == 0 or not math.isfinite(bearing_rad):
         return out
-    lo = int(math.ceil((bearing_rad - half_width_rad - angle_min_rad) / increment_rad))
-    hi = int(math.floor((bearing_rad + half_width_rad - angle_min_rad) / increment_rad))
-    wraps = increment_rad * n >= 2 * math.pi - 1e-6
-    idx = sorted({i % n if wraps else i for i in range(lo, hi + 1)} & set(range(n)))
-    idx = [j for j in idx if out[j] > 0]
+    idx = [j for j in beams_near(bearing_rad, half_width_rad, angle_min_rad, increment_rad, n) if out[j] > 0]
     if not idx:
         return out
-    x, y, yaw = pose
-    r = np.array([out[j] for j in idx])
-    a = yaw + angle_min_rad + increment_rad * np.array(idx, dtype=float)
-    mapped = np.asarray(clearance_at(x + r * np.cos(a), y + r * np.sin(a))) < clear_m
+    mapped = _ends_on_map(np.array([out[j] for j in idx]), angle_min_rad + increment_rad * np.array(idx, dtype=float),
+                          pose, clearance_at, clear_m)
     for j, hit in zip(idx, mapped, strict=True):
         if hit:
             out[j] = -1.0
@@ -402,6 +408,5 @@ def mapped_returns(ranges, angle_min_rad: float, increment_rad: float, pose: tup
     [True, False, False]
     """
     r = np.asarray(ranges, dtype=float)
-    a = pose[2] + angle_min_rad + increment_rad * np.arange(r.size)
-    hit = np.asarray(clearance_at(pose[0] + r * np.cos(a), pose[1] + r * np.sin(a))) < clear_m
-    return [bool(v) for v in (hit & (r > 0))]
+    return [bool(v) for v in _ends_on_map(r, angle_min_rad + increment_rad * np.arange(r.size), pose, clearance_at,
+                                          clear_m)]
