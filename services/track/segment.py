@@ -54,16 +54,9 @@ least-squares slope of the filtered positions over the last
 ``speed_window_s`` (the filter's own velocity state is too noisy for 0.05 m/s
 thresholds on a stationary target and lags as much). The start and end are then refined to a fraction of a frame by
 fitting a hinge to the raw ground-plane measurements around each coarse time:
-constant position on one side of the hinge, constant velocity on the other
-(:func:`fit_onset`), by exhaustive search of the hinge time.
-
-Examples
---------
->>> import numpy as np
->>> t = np.arange(0, 6, 1 / 30)
->>> x = np.where(t < 2.0, 0.0, 0.05 * (t - 2.0))
->>> round(fit_onset(t, x, np.zeros_like(t), 0.0, 6.0), 2)
-2.0
+constant position on one side of the hinge, constant velocity on the other, by
+exhaustive search of the hinge time (:mod:`services.track.hinge_fit`, with its
+examples).
 """
 
 from __future__ import annotations
