@@ -287,9 +287,8 @@ class DanceService(Service):
                 # the map at its bearing: a wall or a pole read as a robot
                 self.false_boxes += 1
                 return None, None
-            if scan_sees_through(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad,
-                                                     ranges, scan.range_max_m,
-                                                     self.approach_params.target_radius_m):
+            if scan_sees_through(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad, ranges,
+                                 scan.range_max_m, self.approach_params.target_radius_m):
                 self.false_boxes += 1  # the lidar's beams pass where the box puts a robot: nothing stands there
                 return None, None
         return bearing, rng
