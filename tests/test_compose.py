@@ -247,7 +247,10 @@ def test_demo_through_docker_compose(docker, tmp_path, monkeypatch):
         monkeypatch.setattr(demo, "Supervisor", compose_supervisor)
     monkeypatch.setenv("WAGGLE_IMAGE", IMAGE)
     try:
-        code = demo.main(["--out", str(out)])
+        # Containers start slower than processes and share the CI machine's two cores with
+        # dockerd; this test is about the stacks running in containers, so it allows more wall
+        # time than the demo's own budget (the demo's speed is measured without compose).
+        code = demo.main(["--out", str(out), "--wall-timeout", "360"])
     finally:
         for launcher in launchers:
             launcher.stop()

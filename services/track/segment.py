@@ -418,7 +418,22 @@ class GestureSegmenter:
 
 def segment_track(t, x, y, valid=None, measured_x=None, measured_y=None, measured_cov=None,
                   params: SegmentParams = SegmentParams()) -> list[Gesture]:
-    """Offline: every gesture in a whole filtered track (arrays of equal length; ``measured_cov`` (N, 2, 2))."""
+    """Offline: every gesture in a whole filtered track (arrays of equal length; ``measured_cov`` (N, 2, 2)).
+
+    Examples
+    --------
+    A target still for 10 s, then three 1 m sides at 0.1 m/s with a 4 s
+    turn after each, then still again (30 frames per second):
+
+    >>> import numpy as np
+    >>> t = np.arange(0, 62, 1 / 30)
+    >>> times = [0, 10, 20, 24, 34, 38, 48, 62]  # [s] each corner reached and left
+    >>> xs, ys = [0, 0, 1, 1, 0.5, 0.5, 0, 0], [0, 0, 0, 0, 0.866, 0.866, 0, 0]  # [m]
+    >>> p = np.column_stack([np.interp(t, times, xs), np.interp(t, times, ys)])
+    >>> (g,) = segment_track(t, p[:, 0], p[:, 1])
+    >>> round(g.t_start), round(g.t_motion_end), round(g.path_m, 2)  # [s], [s], [m]
+    (10, 48, 3.0)
+    """
     seg = GestureSegmenter(params)
     n = len(t)
     valid = np.ones(n, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
