@@ -55,7 +55,7 @@ from sim_bridge.mission.phases import DemoError, MissionRunner
 from sim_bridge.mission.report import build_report, write_judged_views
 from sim_bridge.mission.scenario import DEFAULT_SCENARIO, load_mission, prepare_scenario
 from sim_bridge.mission.stacks import robot_specs, stack_names
-from sim_bridge.mission.walks import pointing_arm_offset
+from sim_bridge.mission.walks import pointing_arm
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{', '.join(world.human_names) or 'none'}); its `mission:` section names who gestures "
               f"(see sim_bridge/scenarios/mission.yaml)", file=sys.stderr)
         return 2
-    arm_offset = pointing_arm_offset(world, mission.human, mission.point_body)
+    arm = pointing_arm(world, mission.human, mission.point_body)
     del world
 
     from shared.supervisor import Supervisor, load_stack
@@ -159,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         # the runner calls this at every poll of startup and of every wait: a service that cannot start ends the demo
         runner = MissionRunner(judge, mission, static, wall_start + args.wall_timeout,
                                check_processes=lambda: step_supervisors(supervisors))
-        runner.arm_offset_rad = arm_offset
+        runner.arm = arm
         runner.run_all(stacks, startup_timeout_wall_s=90.0)
     except DemoError as exc:
         failure = exc

@@ -467,6 +467,12 @@ def test_following_a_human_who_stopped_it_turns_to_a_messenger_that_came_up_to_g
     for _ in range(40):  # she stands still, 3 m ahead; the messenger stays where it drew: keep following her
         loop.step([("person", *human, 0.0, 0.0), ("messenger", *drawn_at, 0.0, 0.0)])
     assert loop.b.state == "following_human"
+    aside = (7.0, 3.2)  # right after the square it steps 1.6 m out of the way, 2.7 m from it: not coming
+    for _ in range(40):
+        loop.step([("person", *human, 0.0, 0.0), ("messenger", *aside, 0.0, 0.0)])
+    assert loop.b.state == "following_human"
+    while loop.t < loop.b.params.came_to_gesture_after_s + 1.0:  # she stands still a while
+        loop.step([("person", *human, 0.0, 0.0), ("messenger", *aside, 0.0, 0.0)])
     came_to = (6.5, 7.0)  # it drove 5 m and came to rest 2.5 m from the package robot
     for _ in range(40):
         loop.step([("person", *human, 0.0, 0.0), ("messenger", *came_to, 0.0, 0.0)])

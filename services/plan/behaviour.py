@@ -149,6 +149,7 @@ class Behaviour(Following):
         self._turning = False  # this tick turns in place to keep the messenger in view
         self._messenger_last_seen = 0.0  # [s] when a messenger track last arrived
         self._messenger_at_gesture: tuple[float, float] | None = None  # [m] where it was when its gesture was read
+        self._gesture_read_at = -math.inf  # [s] when that was
         # Once per gesture, face a messenger that came to rest in front of it head-on (services/plan/square_up.py).
         p = self.params
         self._square_up = SquareUp(p.head_on_tolerance_rad, p.head_on_range_m, p.head_on_moved_m, p.gesture_speed_m_s)
@@ -270,7 +271,7 @@ class Behaviour(Following):
     def on_classification(self, result: Classification, now: float) -> bool:
         """A classified gesture. Returns True if it changed what the robot does."""
         self._square_up.reset()  # square up again for the next one
-        self._messenger_at_gesture = self._messenger_seen_at
+        self._messenger_at_gesture, self._gesture_read_at = self._messenger_seen_at, now
         if self.state == STOPPED:
             self.detail = f"stopped: ignored a {result.shape} gesture (only a human command resumes)"
             return False

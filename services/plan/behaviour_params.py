@@ -96,6 +96,10 @@ class BehaviourParams:
     head_on_tolerance_rad: float = math.radians(1.0)  # [rad] squared up to a messenger at rest this well
     head_on_range_m: float = 4.0  # [m] only a messenger at rest this near is about to draw
     head_on_moved_m: float = 1.0  # [m] a messenger this far from where it was squared up to left (gestures are smaller)
+    # [s] after a gesture is read, a messenger moving off is not coming to gesture again: after a square it
+    # steps aside out of this robot's way and turns back (services.dance.clear_way: 0.8 m, about 8 s at its
+    # 0.22 m/s), while a new gesture needs a new human command and an approach first
+    came_to_gesture_after_s: float = 15.0
     face_rate_rad_s: float = 0.8  # [rad/s] top turn rate while facing it
 
 

@@ -23,11 +23,13 @@ class Following:
         """Following a person who stopped, a messenger came up to this robot and stopped: it is about to gesture.
 
         It has to have moved ``head_on_moved_m`` from where its last gesture was read (a messenger that stayed
-        where it drew is not coming), to rest within ``head_on_range_m``, while this robot holds still.
+        where it drew is not coming), to rest within ``head_on_range_m``, while this robot holds still, and
+        ``came_to_gesture_after_s`` after that gesture was read (before, it is stepping out of the way).
         """
         p = self.params
         pose = self.pose(now)
-        if pose is None or self._messenger_at_gesture is None or abs(pose.v) > p.gesture_speed_m_s:
+        if (pose is None or self._messenger_at_gesture is None or abs(pose.v) > p.gesture_speed_m_s
+                or now - self._gesture_read_at < p.came_to_gesture_after_s):
             return False
         c, s_ = math.cos(pose.yaw), math.sin(pose.yaw)
         for t in self._fresh_tracks(now):

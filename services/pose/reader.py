@@ -61,6 +61,13 @@ class ReaderParams:
     pointing: PointingParams = field(default_factory=PointingParams)
     body: BodyShape = field(default_factory=BodyShape)
     min_target_fraction: float = 0.5  # go_to needs a target in at least this fraction of the held frames
+    # A held point whose target is unclear (two stations about as near the combined ray, or the ray's heading
+    # still uncertain) is not read until the pose has held this long [s]; the debouncer repeats the held pose
+    # once a second, each time with more frames. Then the best target is taken.
+    unclear_wait_s: float = 2.5
+    # two stations are told apart when their angles off the ray differ by this much [deg] plus twice the
+    # heading's standard error
+    station_margin_deg: float = 3.0
 
 
 @dataclass
@@ -104,17 +111,73 @@ def locate(points: np.ndarray, frame: FrameResult, info: CameraInfo | None,
     return geo
 
 
-def _held_target(held: Held, min_fraction: float) -> PointingTarget:
-    """One target for a held go_to: the most named station, else the median floor point."""
-    targets = [g.target for g in held.payloads if g is not None and g.target.kind != "none"]
-    if not held.payloads or len(targets) < min_fraction * len(held.payloads):
-        return PointingTarget()
-    stations = [t for t in targets if t.kind == "station"]
-    if len(stations) * 2 >= len(targets):
-        name, _ = collections.Counter(t.station for t in stations).most_common(1)[0]
-        return next(t for t in stations if t.station == name)
-    floor = np.array([(t.x, t.y) for t in targets if t.kind == "floor"])
-    return PointingTarget(kind="floor", x=float(np.median(floor[:, 0])), y=float(np.median(floor[:, 1])))
+def _has_ray(g) -> bool:
+    return (g is not None and g.ray_origin is not None and g.ray_direction is not None
+            and bool(np.all(np.isfinite(g.ray_origin)) and np.all(np.isfinite(g.ray_direction)))
+            and math.hypot(g.ray_direction[0], g.ray_direction[1]) > 1e-9)
+
+
+def held_ray(geometries) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """One pointing ray (map-frame origin, unit direction, heading's standard error [rad]) from frames' rays.
+
+    Each frame's ray is only as good as its landmarks' depths (a few centimetres of noise at the wrist turn
+    its heading by several degrees), so the frames are combined before a target is chosen: the median
+    origin, the mean of the frames' horizontal unit headings and the median dip below the horizon. The
+    standard error is the headings' circular standard deviation over the root of their number. None when
+    no frame had a ray.
+
+    >>> import math
+    >>> geos = [FrameGeometry(ray_origin=np.array([0.0, 0.0, 1.4]),
+    ...                       ray_direction=np.array([math.cos(a), math.sin(a), -0.36])) for a in (-0.1, 0.0, 0.1)]
+    >>> origin, direction, se = held_ray(geos)
+    >>> [round(float(v), 2) for v in direction], round(math.degrees(se), 1)
+    ([0.94, 0.0, -0.34], 2.7)
+    """
+    rays = [(g.ray_origin, g.ray_direction) for g in geometries if _has_ray(g)]
+    if not rays:
+        return None
+    origins = np.array([o for o, _ in rays], dtype=float)
+    d = np.array([r for _, r in rays], dtype=float)
+    horizontal = np.hypot(d[:, 0], d[:, 1])
+    mean_y, mean_x = float(np.mean(d[:, 1] / horizontal)), float(np.mean(d[:, 0] / horizontal))
+    heading = math.atan2(mean_y, mean_x)
+    spread = math.sqrt(max(0.0, -2.0 * math.log(max(math.hypot(mean_x, mean_y), 1e-12))))  # circular std [rad]
+    se = spread / math.sqrt(len(rays))
+    if d.shape[1] == 2:
+        return np.median(origins, axis=0), np.array([math.cos(heading), math.sin(heading)]), se
+    dip = float(np.median(np.arctan2(-d[:, 2], horizontal)))  # [rad] below the horizon
+    direction = np.array([math.cos(heading) * math.cos(dip), math.sin(heading) * math.cos(dip), -math.sin(dip)])
+    return np.median(origins, axis=0), direction, se
+
+
+def target_is_clear(origin, direction, heading_se_rad: float, stations, params: ReaderParams) -> bool:
+    """Whether a combined pointing ray picks its target beyond doubt (see :attr:`ReaderParams.unclear_wait_s`).
+
+    Unclear: the two stations nearest the ray in angle (among those the ray could select, its reach
+    widened by twice the heading's standard error) differ by less than ``station_margin_deg`` plus twice
+    the error; or the one station there lies within twice the error of the reach's edge.
+
+    >>> stations = [Station("a", 5.0, 0.0), Station("b", 5.0, 0.6)]  # 0 and 6.8 deg from the origin
+    >>> target_is_clear((0.0, 0.0), (1.0, 0.0), math.radians(0.5), stations, ReaderParams())
+    True
+    >>> target_is_clear((0.0, 0.0), (1.0, 0.02), math.radians(2.0), stations, ReaderParams())
+    False
+    >>> target_is_clear((0.0, 0.0), (1.0, 0.0), math.radians(5.0), stations[:1], ReaderParams())  # one, in line
+    True
+    """
+    se_deg = math.degrees(heading_se_rad)
+    heading = math.atan2(direction[1], direction[0])
+    reach = params.pointing.max_station_angle_deg + 2.0 * se_deg
+    offs = sorted(abs(math.degrees(math.remainder(math.atan2(st.y - origin[1], st.x - origin[0]) - heading,
+                                                  2 * math.pi)))
+                  for st in stations if 1e-6 < math.hypot(st.x - origin[0], st.y - origin[1])
+                  <= params.pointing.max_range_m)
+    offs = [o for o in offs if o <= reach]
+    if not offs:
+        return True  # no station near: the floor point
+    if len(offs) == 1:  # one station: clear unless the error could carry the ray out of its reach
+        return abs(offs[0] - params.pointing.max_station_angle_deg) >= 2.0 * se_deg
+    return offs[1] - offs[0] >= params.station_margin_deg + 2.0 * se_deg
 
 
 class CommandReader:
@@ -139,6 +202,9 @@ class CommandReader:
         self.debouncer = Debouncer(params.debounce)
         self.counts: collections.Counter[str] = collections.Counter()
         self.last_frame: FrameResult | None = None
+        # this pointing's frames (stamp, side, geometry), kept across the debouncer's restarts (a flickering
+        # label restarts its hold, not her pointing): cleared by another command, the other arm or a pause
+        self.rays: collections.deque[tuple[float, str, FrameGeometry]] = collections.deque(maxlen=128)
 
     def update(self, landmarks: PoseLandmarks, info: CameraInfo | None = None,
                robot_pose: tuple[float, float, float] | None = None) -> tuple[FrameResult, HumanCommand | None]:
@@ -159,6 +225,7 @@ class CommandReader:
             self.counts["landmark image size differs from camera info"] += 1
             info = None  # the geometry would be wrong: no position, no pointing target
         geo = locate(points, frame, info, robot_pose, self.stations, self.params) if frame.command != "none" else None
+        self._keep_ray(landmarks.stamp, frame, geo)
         before = self.debouncer.out_of_order
         held = self.debouncer.update(landmarks.stamp, frame.label, frame.confidence, geo)
         if self.debouncer.out_of_order != before:
@@ -166,6 +233,14 @@ class CommandReader:
         if held is None:
             return frame, None
         return frame, self._command(held, frame, landmarks)
+
+    def _keep_ray(self, stamp: float, frame: FrameResult, geo: FrameGeometry | None) -> None:
+        if self.rays and (stamp < self.rays[-1][0] or stamp - self.rays[-1][0] > self.params.debounce.max_gap_s
+                          or (frame.command not in ("go_to", "none"))
+                          or (frame.command == "go_to" and frame.pointing != self.rays[-1][1])):
+            self.rays.clear()
+        if frame.command == "go_to" and _has_ray(geo):
+            self.rays.append((stamp, frame.pointing, geo))
 
     def _command(self, held: Held, frame: FrameResult, landmarks: PoseLandmarks) -> HumanCommand | None:
         positions = np.array([(g.human_x, g.human_y) for g in held.payloads if g is not None],
@@ -176,9 +251,18 @@ class CommandReader:
         cmd = HumanCommand(command=frame.command, confidence=float(np.clip(held.confidence, 0.0, 1.0)),
                            human=landmarks.human, human_x=hx, human_y=hy, package=frame.package, stamp=landmarks.stamp)
         if frame.command == "go_to":
-            target = _held_target(held, self.params.min_target_fraction)
+            with_ray = sum(_has_ray(g) for g in held.payloads)
+            ray = held_ray(g for _, _, g in self.rays) if with_ray >= self.params.min_target_fraction * len(
+                held.payloads) else None
+            target = (PointingTarget() if ray is None
+                      else pointing_target(ray[0], ray[1], self.stations, self.params.pointing))
             if target.kind == "none":
                 self.counts["go_to without target"] += 1
+                return None
+            pointed_s = self.rays[-1][0] - self.rays[0][0]
+            if (pointed_s < self.params.unclear_wait_s - 1e-9
+                    and not target_is_clear(ray[0], ray[1], ray[2], self.stations, self.params)):
+                self.counts["go_to target unclear (waiting for more frames)"] += 1
                 return None
             cmd.target_x, cmd.target_y = target.x, target.y
         return cmd

@@ -20,7 +20,7 @@ from sim_bridge.mission.phases import DemoError, MissionRunner
 from sim_bridge.mission.report import build_report, write_judged_views
 from sim_bridge.mission.scenario import load_mission, prepare_scenario
 from sim_bridge.mission.stacks import robot_specs, stack_names
-from sim_bridge.mission.walks import pointing_arm_offset
+from sim_bridge.mission.walks import pointing_arm
 
 POLL_S = 0.05  # [s of sim time] the simulator advances between two polls of the judge
 
@@ -94,8 +94,7 @@ def run_mission(scenario: str | Path | None, out_dir: Path, seed: int | None = N
         if not echo:
             runner.say = lambda line: None
         # measured on a world of its own: measuring poses the human there
-        runner.arm_offset_rad = pointing_arm_offset(World.from_scenario(sc, seed=seed), mission.human,
-                                                    mission.point_body)
+        runner.arm = pointing_arm(World.from_scenario(sc, seed=seed), mission.human, mission.point_body)
         runner.run_all(stack_names(mission), startup_timeout_wall_s=60.0)
     except DemoError as exc:
         failure = exc

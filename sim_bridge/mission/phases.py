@@ -23,6 +23,7 @@ from sim_bridge.mission.human_walks import FOLLOW_VIEW_DEG, HumanWalker
 from sim_bridge.mission.judge import Judge
 from sim_bridge.mission.scenario import Mission
 from sim_bridge.mission.stop_timing import COMMAND_TARGET_S, ZERO_TARGET_S, StopTiming, stop_timing
+from sim_bridge.mission.walks import PointingArm
 from sim_bridge.world import BODY_BLEND_S
 
 
@@ -70,7 +71,7 @@ class MissionRunner(HumanWalker):
         self.check_processes = check_processes
         self.phases: list[PhaseResult] = []
         self.intended = mission.destination
-        self.arm_offset_rad = 0.0  # direction of the pointing arm relative to her heading [rad]
+        self.arm = PointingArm()  # her pointing arm: its direction relative to her heading and its shoulder
         self.decoded: tuple[float, float] | None = None
         self.reached = False
         self.decode_measure: dict | None = None  # the first decoded triangle against ground truth
@@ -219,8 +220,7 @@ class MissionRunner(HumanWalker):
             self.human_walks_in_front_of_messenger("point")
         # she turns so that her pointing arm aims at the destination, as a person would
         hx, hy, _ = self.judge.pose(self.m.human)
-        aim = math.atan2(self.intended[1] - hy, self.intended[0] - hx)
-        self.judge.human(heading_rad=aim - self.arm_offset_rad)
+        self.judge.human(heading_rad=self.arm.heading_to_aim(hx, hy, self.intended))
         self.hold(2.0)
         since = self.judge.now()
         self.judge.human(body=self.m.point_body)
@@ -229,7 +229,11 @@ class MissionRunner(HumanWalker):
         self.hold(1.0)
         self.judge.human(body="neutral")
         err = math.hypot(cmd.target_x - self.intended[0], cmd.target_y - self.intended[1])
-        self.intended = (cmd.target_x, cmd.target_y) if err < 1.0 else self.intended
+        if err >= 1.0:  # a wrong place read: what follows would carry the package there
+            raise DemoError("point", f"the messenger to read where {self.m.human} pointed "
+                                     f"({self.intended[0]:.2f}, {self.intended[1]:.2f})",
+                            f"go_to -> ({cmd.target_x:.2f}, {cmd.target_y:.2f}), {err:.2f} m away")
+        self.intended = (cmd.target_x, cmd.target_y)
         return (f"messenger read go_to -> ({cmd.target_x:.2f}, {cmd.target_y:.2f}) "
                 f"(confidence {cmd.confidence:.2f}; {err:.2f} m from where she pointed)")
 

@@ -380,14 +380,52 @@ def arm_offset_rad(shoulder: Sequence[float], wrist: Sequence[float], heading_ra
     return math.atan2(math.sin(direction - heading_rad), math.cos(direction - heading_rad))
 
 
-def pointing_arm_offset(world, human: str, point_body: str) -> float:
-    """Where the pointing pose ``point_body`` aims, relative to the person's heading [rad].
+@dataclass(frozen=True)
+class PointingArm:
+    """A pointing pose as the person knows her own body: the arm's direction and where it starts.
 
-    The human's own knowledge of her body, measured on a private copy of the world (``world`` is stepped
-    1 s with her in that pose; do not use it for anything else afterwards).
+    ``offset_rad``: the arm's direction (shoulder -> wrist) relative to her heading; ``shoulder_fwd_m`` and
+    ``shoulder_left_m``: the shoulder relative to her position, in her frame [m]. She aims the arm's line,
+    which starts at the shoulder, not at her centre: for a target a metre away the shoulder's 0.2 m lies
+    several degrees off.
     """
+
+    offset_rad: float = 0.0
+    shoulder_fwd_m: float = 0.0
+    shoulder_left_m: float = 0.0
+
+    def heading_to_aim(self, x: float, y: float, target: Sequence[float]) -> float:
+        """Her heading [rad] at (x, y) [m] that puts the arm's line through ``target`` (x, y) [m].
+
+        >>> arm = PointingArm(offset_rad=-math.pi / 2, shoulder_left_m=-0.2)  # right arm straight sideways
+        >>> round(math.degrees(arm.heading_to_aim(0.0, 0.0, (0.0, -1.0))), 1)  # target on her right: face +x
+        0.0
+        >>> arm = PointingArm(offset_rad=0.0, shoulder_left_m=-0.2)  # arm straight ahead from the right shoulder
+        >>> round(math.degrees(arm.heading_to_aim(0.0, 0.0, (1.0, 0.0))), 1)  # turns a little left of it
+        11.5
+        """
+        heading = math.atan2(target[1] - y, target[0] - x) - self.offset_rad
+        for _ in range(8):  # fixed point: the shoulder moves as she turns
+            c, s = math.cos(heading), math.sin(heading)
+            sx = x + c * self.shoulder_fwd_m - s * self.shoulder_left_m
+            sy = y + s * self.shoulder_fwd_m + c * self.shoulder_left_m
+            heading = math.atan2(target[1] - sy, target[0] - sx) - self.offset_rad
+        return math.atan2(math.sin(heading), math.cos(heading))
+
+
+def pointing_arm(world, human: str, point_body: str) -> PointingArm:
+    """The pointing pose ``point_body`` of ``human``, measured on a private copy of the world (``world`` is
+    stepped 1 s with her in that pose; do not use it for anything else afterwards)."""
     world.command_human(human, body=point_body)
     world.step(1.0)
     lm = world.human_landmarks(human)
     shoulder, wrist = (11, 15) if "left" in point_body else (12, 16)  # BlazePose landmark indices
-    return arm_offset_rad(lm[shoulder], lm[wrist], world.true_pose(human)[2])
+    x, y, heading = world.true_pose(human)
+    dx, dy = lm[shoulder][0] - x, lm[shoulder][1] - y
+    c, s = math.cos(heading), math.sin(heading)
+    return PointingArm(arm_offset_rad(lm[shoulder], lm[wrist], heading), c * dx + s * dy, -s * dx + c * dy)
+
+
+def pointing_arm_offset(world, human: str, point_body: str) -> float:
+    """Where the pointing pose ``point_body`` aims, relative to the person's heading [rad] (:func:`pointing_arm`)."""
+    return pointing_arm(world, human, point_body).offset_rad
