@@ -628,7 +628,10 @@ class LandmarkNoise:
     pixel_std: float = 2.0  # [px] image-plane noise
     z_std: float = 0.02  # [normalised units] depth noise
     dropout: float = 0.02  # probability that a landmark is reported with low visibility at a random spot
-    occlusion_tolerance_m: float = 0.12  # a landmark behind the rendered depth by more than this is occluded
+    # [m] a landmark behind the rendered depth by more than this is occluded. Joints lie inside the body: the
+    # torso box's front is 0.11 m before the shoulders, and more once she turns; at 0.12 m a person turned 15 deg
+    # lost her far shoulder (python -m sim_bridge.checks.pointing_view), which a pose estimator still finds
+    occlusion_tolerance_m: float = 0.25
 
     def __post_init__(self) -> None:
         _check_numbers(self, "landmark_noise")

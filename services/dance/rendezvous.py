@@ -106,8 +106,10 @@ class RendezvousParams:
     person_radius_m: float = BODIES["person"].obstacle_radius_m  # [m]
     spot_near_m: float = 0.8  # [m] already this near the best spot (and seen): align from here, no detour
     align_timeout_s: float = 40.0  # [s] aligning this long without settling (blocked, or not what it seems): respot
-    # [m] with ``follows_person``: the person it follows stands this near the package robot (it keeps 3 m)
-    person_near_package_m: float = 4.5
+    # [m] with ``follows_person``: the person it follows stands this near the package robot (it keeps 3 m, and
+    # while it follows her, where the messenger last saw it lags a metre or two behind: 4.5 m missed her on
+    # development seed 315)
+    person_near_package_m: float = 6.0
     # [m] while aligning, a box whose sighting lies farther than this from where the agreeing sightings put the
     # package robot is something else (a shelf, a person read as a robot): not aligned on
     align_agree_m: float = 1.0

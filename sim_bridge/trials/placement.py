@@ -61,10 +61,12 @@ class PlacementParams:
     goal_margin_m: float = 0.3  # [m] inside the code's range at both ends
     goal_away_from_people_m: float = 1.2  # [m] from the human and the messenger
     station_clear_deg: float = 20.0  # [deg] no other station this near her aim (she points within 15 deg)
-    # [deg] her front stays this near the messenger while she points: turned further, the simulated body hides
-    # the far shoulder from the messenger's camera and no pose is read (seen on development seeds 1-2; the
-    # messenger turning to a person, and reading her from any side, is issue work still open)
-    max_turn_from_messenger_deg: float = 15.0
+    # [deg] her front stays this near the messenger while she points: turned much further, her own torso hides
+    # the far shoulder from the messenger's camera and no pose is read. ``python -m sim_bridge.checks.pointing_view``
+    # on the demo's scenario (docs/pose/pointing_view.json): read in most frames up to 45 deg either way, in
+    # none from 60 deg; this keeps a margin (the messenger turning to a person, and reading her from any side,
+    # is issue work still open)
+    max_turn_from_messenger_deg: float = 30.0
     facing_noise_deg: float = 10.0  # [deg] how exactly the messenger and the human face each other
     # [deg] the package robot's heading at the start, this far either side of the messenger's bearing: 180 is
     # any heading (both robots look for each other; the messenger drives round what stands between them)
