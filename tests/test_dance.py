@@ -347,6 +347,40 @@ def test_a_lidar_return_from_a_mapped_pole_is_not_taken_for_the_package_robot():
     svc.close()
 
 
+def test_a_mapped_wall_read_as_the_package_robot_is_not_followed():
+    """A box on a wall (the detector's false package robot on a depot's doorway, development seed 415): every
+    lidar beam across it ends on the map, at about the box's range. Not the package robot, range or no range."""
+    from shared.camera import intrinsics_from_fov
+    from shared.maps import OccupancyMap
+    from shared.messages import Box, Detections, LaserScan, Odometry
+
+    grid = np.zeros((100, 160), dtype=np.int8)  # 8 x 5 m at 0.05 m; the messenger at (1, 2.5) facing +x
+    grid[:, 72:74] = 100  # a wall across the hall at x = 3.6-3.7 m: 2.6 m ahead
+    bus = InProcessBus()
+    svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(),
+                                     dance_service.DanceServiceParams(odom_origin=(1.0, 2.5, 0.0)), worker="w0",
+                                     occupancy=OccupancyMap(grid, resolution=0.05))
+    info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12), mount_x_m=0.05)
+    sim = Unicycle(UnicycleParams(), seed=0, yaw=0.0)
+    box = _box_of(sim, (sim.x + 2.6, sim.y), info)  # what a package robot 2.6 m ahead would look like
+    svc.camera_info, svc.last_odom = info, Odometry(stamp=1.0)
+    svc.last_detections = Detections(frame_seq=1, frame_stamp=1.0, width=640, height=480,
+                                     boxes=[Box(label="package_robot", score=0.5, x1=box[0], y1=box[1], x2=box[2],
+                                                y2=box[3])])
+    # the wall's face at 2.6 m straight ahead, a little farther to the sides
+    ranges = [2.6 / math.cos(math.radians(i - 180)) if abs(i - 180) <= 40 else 0.0 for i in range(360)]
+    svc.last_scan = LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
+                              range_max_m=3.5, ranges=ranges, stamp=1.0)
+    assert svc._target_bearing_range(1.0) == (None, None) and svc.false_boxes == 1
+    # the same box with the package robot truly there, in front of the wall: its face returns first
+    ranges = [2.42 if abs(i - 180) <= 3 else r for i, r in enumerate(ranges)]
+    svc.last_scan = LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
+                              range_max_m=3.5, ranges=ranges, stamp=1.0)
+    bearing, rng = svc._target_bearing_range(1.0)
+    assert rng == pytest.approx(2.42 + 0.177, abs=0.02) and svc.false_boxes == 1
+    svc.close()
+
+
 def test_an_idle_messenger_facing_a_wall_turns_to_open_floor_but_not_away_from_a_person():
     from shared.camera import intrinsics_from_fov
     from shared.maps import OccupancyMap

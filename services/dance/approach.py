@@ -397,6 +397,39 @@ def face_open_command(angle_min_rad: float, increment_rad: float, ranges, params
     return math.copysign(p.rate_rad_s, bearings[target])
 
 
+def only_map_at(bearings_rad: tuple[float, float], box_range_m: float, angle_min_rad: float, increment_rad: float,
+                ranges, masked, gate_m: float = 0.8, min_fraction: float = 0.8, min_beams: int = 2) -> bool:
+    """Whether the lidar shows only the map across a box that says a robot stands there: a wall read as one.
+
+    ``bearings_rad`` is the box's (left, right) edge bearings [rad]; ``ranges`` the scan, ``masked`` the same with
+    the returns that end on the map set to -1 (:func:`mask_mapped_returns`). True when, of the beams across the
+    box, at least ``min_fraction`` (and ``min_beams``) ended on the map no farther than the box's range plus
+    ``gate_m``, and none hit anything else: a robot there, in front of that wall, would have returned first. A
+    pole in front of the package robot covers only part of its box.
+
+    >>> import math
+    >>> ranges = [0.0] * 360
+    >>> for i in range(170, 191): ranges[i] = 2.6                   # a mapped wall 2.6 m ahead, 10 deg either side
+    >>> masked = [-1.0 if r > 0 else r for r in ranges]
+    >>> box = (math.radians(4), math.radians(-4))
+    >>> only_map_at(box, 2.4, -math.pi, 2 * math.pi / 360, ranges, masked)
+    True
+    >>> masked[180] = 2.2                                            # something not on the map in front of it
+    >>> only_map_at(box, 2.4, -math.pi, 2 * math.pi / 360, ranges, masked)
+    False
+    """
+    n = len(ranges)
+    lo, hi = sorted(bearings_rad)
+    if n == 0 or len(masked) != n or not all(math.isfinite(v) for v in (lo, hi, box_range_m)):
+        return False
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    idx = beams_near(centre, max(half, 0.5 * increment_rad), angle_min_rad, increment_rad, n)
+    if len(idx) < min_beams or any(masked[j] > 0 for j in idx):
+        return False
+    walls = [j for j in idx if ranges[j] > 0 and masked[j] < 0 and ranges[j] <= box_range_m + gate_m]
+    return len(walls) >= max(min_beams, min_fraction * len(idx))
+
+
 def mapped_returns(ranges, angle_min_rad: float, increment_rad: float, pose: tuple[float, float, float],
                    clearance_at, clear_m: float = 0.12) -> list[bool]:
     """For each beam: whether its return ends within ``clear_m`` of the map's walls (False: no return, or

@@ -47,6 +47,7 @@ from services.dance.approach import (
     face_person_command,
     mapped_returns,
     mask_mapped_returns,
+    only_map_at,
     range_from_scan,
     range_package_robot,
     scan_sees_through,
@@ -58,6 +59,7 @@ from services.dance.rendezvous import Rendezvous, RendezvousParams, sighting_on_
 from services.dance.shapes import DanceParams, plan_shape
 from services.plan.dwa import DWAState
 from shared import keys
+from shared.camera import pixel_ray
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code
 from shared.localization import OdomOnMap
 from shared.messages import (
@@ -287,6 +289,11 @@ class DanceService(Service):
                 # the map at its bearing: a wall or a pole read as a robot
                 self.false_boxes += 1
                 return None, None
+            edges = (_pixel_bearing(b.x1, 0.5 * (b.y1 + b.y2), cam), _pixel_bearing(b.x2, 0.5 * (b.y1 + b.y2), cam))
+            if ranges is not scan.ranges and only_map_at(edges, rng, scan.angle_min_rad, scan.angle_increment_rad,
+                                                         scan.ranges, ranges):
+                self.false_boxes += 1  # every beam there ends on a mapped wall, at or before the box's range
+                return None, None
             if scan_sees_through(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad, ranges,
                                  scan.range_max_m, self.approach_params.target_radius_m):
                 self.false_boxes += 1  # the lidar's beams pass where the box puts a robot: nothing stands there
@@ -405,6 +412,12 @@ class DanceService(Service):
             self.publish(keys.gesture_progress(self.robot),
                          GestureProgress(shape=self.last_drawn or "", phase=status[:200], fraction=1.0, done=True,
                                          stamp=max(0.0, now)))
+
+
+def _pixel_bearing(u: float, v: float, cam) -> float:
+    """Bearing [rad] in the robot's frame of the ray through pixel (u, v)."""
+    ray = pixel_ray(u, v, cam)
+    return math.atan2(ray[1], ray[0])
 
 
 def _overlap(a, b) -> float:
