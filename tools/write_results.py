@@ -45,8 +45,11 @@ APPROACH_FILES = (("eval/approach_development.json", "development",
                    "waggle eval --approach --split development --workers 2 --json docs/eval/approach_development.json"),
                   ("eval/approach.json", "report",
                    "waggle eval --approach --split report --workers 2 --json docs/eval/approach.json"))
-LOCALIZE_FILE = ("localize/drive.json", "python -m sim_bridge.checks.localize_drive --seeds 4 --seed 200 --seconds 90 "
-                 "--json docs/localize/drive.json")
+LOCALIZE_FILES = (("testbed", "localize/drive.json", "python -m sim_bridge.checks.localize_drive --seeds 4 --seed 200 "
+                   "--seconds 90 --json docs/localize/drive.json"),
+                  ("depot", "localize/drive_depot.json", "python -m sim_bridge.checks.localize_drive --scenario "
+                   "sim_bridge/scenarios/depot_mission.yaml --seeds 4 --seed 200 --seconds 90 "
+                   "--json docs/localize/drive_depot.json"))
 
 
 def _load(path: Path) -> dict | None:
@@ -144,28 +147,32 @@ def approach_section(docs: Path) -> list[str]:
 
 
 def localize_section(docs: Path) -> list[str]:
-    doc = _load(docs / LOCALIZE_FILE[0])
-    out = ["## Localisation (`sim_bridge.checks.localize_drive`)", ""]
-    if doc is None:
-        return out + [f"- missing: `docs/{LOCALIZE_FILE[0]}` (`{LOCALIZE_FILE[1]}`)", ""]
-    out += [f"`{LOCALIZE_FILE[1]}`; {_machine(doc)}.", "",
-            f"Each robot drives random routes on the testbed for {doc['seconds']:.0f} s of sim time with the "
-            "simulator's odometry errors; its map pose from dead reckoning and with `waggle localize` against ground "
-            "truth.", "",
-            "| seed | robot | dead reckoning: position RMS (max) [m] | heading RMS (max) [deg] | "
-            "localised: position RMS (max) [m] | heading RMS (max) [deg] | scans matched |",
-            "|---|---|---|---|---|---|---|"]
-    for run in doc["runs"]:
-        for robot, r in run.items():
-            if robot == "seed":
-                continue
-            o, lo = r["odometry"], r["localize"]
-            out.append(f"| {run['seed']} | {robot} | {o['pos_rms_m']:.3f} ({o['pos_max_m']:.3f}) | "
-                       f"{o['yaw_rms_deg']:.2f} ({o['yaw_max_deg']:.2f}) | "
-                       f"{lo['pos_rms_m']:.3f} ({lo['pos_max_m']:.3f}) | "
-                       f"{lo['yaw_rms_deg']:.2f} ({lo['yaw_max_deg']:.2f}) | "
-                       f"{r['matched']['matched']} of {sum(r['matched'].values())} |")
-    return out + [""]
+    out = ["## Localisation (`sim_bridge.checks.localize_drive`)", "",
+           "Each robot drives random routes on the map for the given sim time with the simulator's odometry errors; "
+           "its map pose from dead reckoning and with `waggle localize` against ground truth. The matcher's "
+           "settings were chosen on seeds 100-101 (development); these are seeds 200 on (report).", ""]
+    for where, name, command in LOCALIZE_FILES:
+        doc = _load(docs / name)
+        out += [f"### {where}", ""]
+        if doc is None:
+            out += [f"- missing: `docs/{name}` (`{command}`)", ""]
+            continue
+        out += [f"`{command}`; {doc['seconds']:.0f} s per drive; {_machine(doc)}.", "",
+                "| seed | robot | dead reckoning: position RMS (max) [m] | heading RMS (max) [deg] | "
+                "localised: position RMS (max) [m] | heading RMS (max) [deg] | scans matched |",
+                "|---|---|---|---|---|---|---|"]
+        for run in doc["runs"]:
+            for robot, r in run.items():
+                if robot == "seed":
+                    continue
+                o, lo = r["odometry"], r["localize"]
+                out.append(f"| {run['seed']} | {robot} | {o['pos_rms_m']:.3f} ({o['pos_max_m']:.3f}) | "
+                           f"{o['yaw_rms_deg']:.2f} ({o['yaw_max_deg']:.2f}) | "
+                           f"{lo['pos_rms_m']:.3f} ({lo['pos_max_m']:.3f}) | "
+                           f"{lo['yaw_rms_deg']:.2f} ({lo['yaw_max_deg']:.2f}) | "
+                           f"{r['matched']['matched']} of {sum(r['matched'].values())} |")
+        out.append("")
+    return out
 
 
 def stop_hold_section(docs: Path) -> list[str]:

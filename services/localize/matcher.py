@@ -73,7 +73,10 @@ class MatchParams:
     fine_step_m: float = 0.0125  # [m] fine grid round the coarse best (one coarse step either side)
     fine_step_rad: float = math.radians(0.25)  # [rad]
     max_points: int = 80  # beams used (evenly subsampled)
-    min_points: int = 25  # fewer returns: no match (nothing to fit)
+    # fewer returns: no match (nothing to fit). The messenger's 3.5 m scanner sees a dozen or two wall returns in
+    # a depot's open floor; at 25 it went unmatched half the time and drifted (heading RMS 1.8-3.4 deg on the
+    # depot drives of development seeds 100-101, 0.9-1.9 at 12; python -m sim_bridge.checks.localize_drive)
+    min_points: int = 12
     # mean likelihood needed: most beams on a wall within ~sigma (a true fit with the other robot and a person in
     # view scores 0.65-0.85 on the testbed; a wrong local fit half a metre and 9 deg off 0.52)
     min_score: float = 0.6
