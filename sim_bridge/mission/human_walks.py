@@ -12,6 +12,7 @@ import math
 from sim_bridge.mission import walks
 from sim_bridge.mission.errors import DemoError
 
+ROOM_WAIT_S = 20.0  # [s] of sim time she waits for a robot with no room in front of it to turn round
 VIEW_TRIES = 3  # walks into a robot's view, at most: she looks again when she gets there (it may have turned)
 VIEW_SLACK_DEG = 5.0  # [deg] beyond the widest spot she would choose: the robot has turned away from her
 FOLLOW_VIEW_DEG = 28.0  # [deg] she is this near the package robot's heading when it is to follow her
@@ -56,12 +57,17 @@ class HumanWalker:
         (at most :data:`VIEW_TRIES` walks)."""
         other = self.m.package if robot == self.m.messenger else self.m.messenger
         for _ in range(VIEW_TRIES):
-            walk = walks.walk_in_front_of(self.judge.pose(robot), self.judge.pose(other),
-                                          self.judge.pose(self.m.human), self.static, self.clearance(), distances,
-                                          offsets, face_away=face_away)
-            if walk is None:
-                raise DemoError(phase, "a spot in front of the messenger the human can walk to",
-                                f"none; {self.where()}")
+            waited = 0.0
+            while (walk := walks.walk_in_front_of(self.judge.pose(robot), self.judge.pose(other),
+                                                  self.judge.pose(self.m.human), self.static, self.clearance(),
+                                                  distances, offsets, face_away=face_away)) is None:
+                # no room in front of it (it faces a wall, the other robot beside it): she waits for it to turn
+                # round, as an idle messenger facing a wall does, then looks again
+                if waited >= ROOM_WAIT_S:
+                    raise DemoError(phase, f"a spot in front of the {robot} the human can walk to",
+                                    f"none in {ROOM_WAIT_S:.0f} s; {self.where()}")
+                self.hold(2.0)
+                waited += 2.0
             for wx, wy in walk.route[:-1]:
                 self._walk(phase, wx, wy)
             x, y = walk.route[-1]
