@@ -354,6 +354,10 @@ class FaceOpenParams:
     after_s: float = 5.0  # [s] idle this long (and no person in view) first
     ahead_half_rad: float = math.radians(10.0)  # [rad] the sector ahead that must be open
     open_m: float = 3.4  # [m] open this far (a person stands 2.7-3.5 m in front of it to be read)
+    # [m] and nothing at all this near within ``near_half_rad``: a robot parked beside it hides her spots (the
+    # package robot it drew for stands 2.5 m away)
+    near_m: float = 1.2
+    near_half_rad: float = math.radians(35.0)  # [rad] her spots lie up to 26 deg off its heading
     rate_rad_s: float = 0.4  # [rad/s]
 
 
@@ -364,7 +368,8 @@ def face_open_command(angle_min_rad: float, increment_rad: float, ranges, params
     A beam is open when it returned nothing (beyond the lidar's reach) or farther than ``open_m``, or when
     ``blocking`` (one bool per beam, optional) says its return is not a wall (a robot or a person stands
     there: they move, and the package robot it faces is what it waits for); a sector is open when every beam
-    within ``ahead_half_rad`` of its middle is.
+    within ``ahead_half_rad`` of its middle is, and no beam within ``near_half_rad`` returned nearer than
+    ``near_m`` (whatever it hit).
 
     >>> import math
     >>> ranges = [1.5] * 360                          # walls all round, 1.5 m away...
@@ -373,18 +378,26 @@ def face_open_command(angle_min_rad: float, increment_rad: float, ranges, params
     True
     >>> face_open_command(-math.pi, 2 * math.pi / 360, [0.0] * 360)    # open ahead: stay
     0.0
+    >>> beside = [0.0] * 360
+    >>> for i in range(200, 210): beside[i] = 0.5      # a robot 0.5 m away, 20-30 deg to the left
+    >>> face_open_command(-math.pi, 2 * math.pi / 360, beside, blocking=[False] * 360) < 0    # turn right
+    True
     """
     p = params or FaceOpenParams()
     n = len(ranges)
     if n == 0 or increment_rad <= 0:
         return 0.0
     open_beam = [r <= 0 or r >= p.open_m or (blocking is not None and not blocking[i]) for i, r in enumerate(ranges)]
+    near_beam = [0 < r < p.near_m for r in ranges]
     half = max(1, int(round(p.ahead_half_rad / increment_rad)))
+    near_half = max(1, int(round(p.near_half_rad / increment_rad)))
     wraps = increment_rad * n >= 2 * math.pi - 1e-6
 
     def sector_open(i: int) -> bool:
         idx = [(j % n) if wraps else j for j in range(i - half, i + half + 1)]
-        return all(0 <= j < n and open_beam[j] for j in idx)
+        near = [(j % n) if wraps else j for j in range(i - near_half, i + near_half + 1)]
+        return (all(0 <= j < n and open_beam[j] for j in idx)
+                and not any(0 <= j < n and near_beam[j] for j in near))
 
     bearings = [math.remainder(angle_min_rad + i * increment_rad, 2 * math.pi) for i in range(n)]
     ahead = min(range(n), key=lambda i: abs(bearings[i]))

@@ -234,7 +234,7 @@ class DanceService(Service):
 
     def _idle_step(self, now: float) -> None:
         """Idle: turn to a person off the middle of the view; with nobody in view for a while and a wall of the map
-        ahead, to open floor where she can stand to command it (never after a stop)."""
+        ahead, or anything right beside it, to open floor where she can stand to command it (never after a stop)."""
         person = self._person_bearing(now)
         w = 0.0 if self.stopped else face_person_command(person, self.face_person)
         if person is not None:
@@ -246,7 +246,8 @@ class DanceService(Service):
         odom = self.last_odom
         if (w == 0.0 and not self.stopped and person is None and scan is not None and odom is not None
                 and self._rendezvous is not None and now - self._idle_since >= self.face_open.after_s):
-            # only the map's walls count as in the way: the package robot it faces, or a person, does not
+            # only the map's walls count as in the way (the package robot it faces, or a person, does not),
+            # and whatever stands right beside it
             walls = mapped_returns(scan.ranges, scan.angle_min_rad, scan.angle_increment_rad,
                                    self.frame.to_map(odom.x, odom.y, odom.yaw),
                                    self._rendezvous.navigator.static.clearance_at)
