@@ -38,6 +38,9 @@ SPOT_ROBOT_CLEARANCE_M = 0.9  # [m] a free spot keeps this far from every robot
 WALK_ROBOT_CLEARANCE_M = 0.7  # [m] a clear walk passes no robot nearer than this
 WALK_SAMPLE_M = 0.2  # [m] a walk is tested at points this far apart
 SIGHT_CLEARANCE_M = 0.4  # [m] a robot this near the line of sight blocks it
+# [m] either side of her, the camera's lines to her must miss every wall: her arms out sideways (the
+# follow_messenger T) span 0.8 m each way, and a wall's edge that hides a hand hides the pose (development seed 411)
+VIEW_HALF_WIDTH_M = 0.85
 DETOUR_RADIUS_M = 1.6  # [m] a walk round a robot goes via a point this far beside it
 DETOUR_BEARINGS_DEG = tuple(range(0, 360, 30))  # [deg] bearings of those points from the robot
 OFF_LINE_DEG = 40.0  # [deg] a spot this far off the line between the robots keeps that line free...
@@ -159,6 +162,34 @@ def in_sight(viewer: Sequence[float], target: Sequence[float], blocker: Sequence
     dx, dy = x - mx, y - my
     s = max(0.0, min(1.0, ((blocker[0] - mx) * dx + (blocker[1] - my) * dy) / (dx * dx + dy * dy)))
     return math.hypot(mx + s * dx - blocker[0], my + s * dy - blocker[1]) > SIGHT_CLEARANCE_M
+
+
+def body_in_view(viewer: Sequence[float], target: Sequence[float], clearance: Clearance,
+                 half_width_m: float = VIEW_HALF_WIDTH_M) -> bool:
+    """Whether no wall hides any of a person at ``target`` (x, y [m]) from a camera at ``viewer``: the lines
+    from the camera to her centre and to points ``half_width_m`` either side of her, across the line of sight,
+    cross no solid box (sampled every 5 cm, from 0.3 m out from the camera).
+
+    >>> import numpy as np
+    >>> grid = np.full((100, 100), 1.0); grid[60:, 60:65] = 0.0   # a wall piece x 3-3.25 m, y >= 3 m
+    >>> field = Clearance(grid, 0.0, 0.0, 0.05)
+    >>> body_in_view((2.5, 0.5), (2.5, 3.4), field)                # her right hand behind its edge
+    False
+    >>> body_in_view((1.0, 0.5), (1.0, 3.4), field)
+    True
+    """
+    (vx, vy), (tx, ty) = viewer[:2], target[:2]
+    d = math.hypot(tx - vx, ty - vy)
+    if d < 1e-6:
+        return True
+    nx, ny = -(ty - vy) / d, (tx - vx) / d  # across the line of sight
+    for side in (0.0, half_width_m, -half_width_m):
+        ex, ey = tx + side * nx, ty + side * ny
+        length = math.hypot(ex - vx, ey - vy)
+        for s in np.arange(0.3, length, 0.05) / length:
+            if clearance.at(vx + s * (ex - vx), vy + s * (ey - vy)) <= 0.0:
+                return False
+    return True
 
 
 class RouteField:
@@ -310,7 +341,8 @@ def walk_in_front_of(robot: Pose, other: Pose, human: Sequence[float], static, c
         for offset_deg in offsets_deg:
             a = myaw + math.radians(offset_deg)
             x, y = mx + dist * math.cos(a), my + dist * math.sin(a)
-            if not is_free(x, y, static, clearance, robots) or not in_sight((mx, my), (x, y), blocker=other):
+            if (not is_free(x, y, static, clearance, robots) or not in_sight((mx, my), (x, y), blocker=other)
+                    or not body_in_view((mx, my), (x, y), clearance)):
                 continue
             routes = [[(x, y)]] + [[(mx + DETOUR_RADIUS_M * math.cos(b), my + DETOUR_RADIUS_M * math.sin(b)), (x, y)]
                                    for b in np.radians(DETOUR_BEARINGS_DEG)]
