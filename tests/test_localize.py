@@ -119,3 +119,30 @@ def test_a_robot_pushed_half_a_metre_is_found_again_by_the_widening_search():
     assert svc.counts["no fit"] >= 5  # lost at first...
     assert math.dist((x, y), true[:2]) < 0.05  # ...then found
     assert abs(math.degrees(math.remainder(yaw - true[2], 2 * math.pi))) < 1.0
+
+
+def test_a_robot_spun_by_a_collision_is_found_again_by_searching_every_heading():
+    """Spun 64 deg and shoved 0.2 m (the package robot drove into the messenger: development seed 313): far
+    beyond the widening search; after RELOCATE_AFTER misses the search all round in heading finds it."""
+    from services.localize.service import RELOCATE_AFTER
+    from sim_bridge.scan import SCANNERS, raycast_scan
+    from sim_bridge.world import World
+
+    world = World.from_scenario("sim_bridge/scenarios/mission.yaml", seed=4)
+    robot = "messenger"
+    true = world.true_pose(robot)
+    believed = (true[0] - 0.15, true[1] + 0.12, true[2] - math.radians(64.0))
+    bus = InProcessBus()
+    svc = LocalizeService(bus.transport(), robot, load_any_map("testbed"), believed, worker="w0")
+    feed = bus.transport()
+    for k in range(RELOCATE_AFTER + 10):  # scans at 5 Hz, standing still
+        stamp = 0.2 * k
+        feed.publish(keys.odom(robot), encode(Odometry(stamp=stamp)))
+        scan = raycast_scan(world, robot, SCANNERS["messenger"], k + 1)
+        scan.stamp = stamp
+        feed.publish(keys.scan(robot), encode(scan))
+        svc.step()
+    x, y, yaw = svc.frame.origin
+    assert svc.counts.get("relocated", 0) >= 1
+    assert math.dist((x, y), true[:2]) < 0.05
+    assert abs(math.degrees(math.remainder(yaw - true[2], 2 * math.pi))) < 1.0

@@ -477,3 +477,45 @@ def test_following_a_human_who_stopped_it_turns_to_a_messenger_that_came_up_to_g
     for _ in range(40):
         loop.step([("person", *human, 0.0, 0.0), ("messenger", *came_to, 0.0, 0.0)])
     assert loop.b.state == "watching" and "came up to gesture" in loop.b.detail
+
+
+def _scan_of_disc(robot: DWAState, cx: float, cy: float, radius: float, t: float):
+    """360 beams from ``robot`` (range 3.5 m) that hit only a disc at (cx, cy)."""
+    from shared.messages import LaserScan
+
+    ranges = []
+    for i in range(360):
+        a = robot.yaw - math.pi + i * 2 * math.pi / 360
+        dx, dy = cx - robot.x, cy - robot.y
+        along = dx * math.cos(a) + dy * math.sin(a)
+        miss2 = dx * dx + dy * dy - along * along
+        r = along - math.sqrt(radius * radius - miss2) if along > 0 and miss2 <= radius * radius else 0.0
+        ranges.append(r if 0 < r <= 3.5 else 0.0)
+    return LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
+                     range_max_m=3.5, ranges=ranges, stamp=t)
+
+
+@pytest.mark.parametrize("with_scan", [True, False])
+def test_going_to_a_goal_it_steers_round_what_only_its_lidar_sees(with_scan):
+    """The messenger that just drew stands between it and its goal, untracked (no camera track of it): the
+    lidar's returns off the map keep it clear (development seed 313: it drove into the messenger and spun it).
+    Without the scan it drives straight through, which is what the scan is for."""
+    start = DWAState(2.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start)
+    loop.step([("messenger", 4.5, 5.0, 0.0, 0.0)])
+    loop.b.on_classification(Classification(shape="triangle", confidence=0.9), loop.t)
+    loop.b._tracks.clear()  # its track dropped: the camera no longer reports it
+    assert loop.b.on_goal(Goal(x=8.0, y=5.0), loop.t) and loop.b.state == "going_to_goal"
+    obstacle, radius = (4.5, 5.0), 0.15
+    nearest = math.inf
+    for _ in range(800):
+        if with_scan:
+            loop.b.on_scan(_scan_of_disc(loop.robot, *obstacle, radius, loop.t), loop.t)
+        if loop.step().state.state != "going_to_goal":
+            break
+        nearest = min(nearest, math.hypot(loop.robot.x - obstacle[0], loop.robot.y - obstacle[1]) - radius)
+    robot_radius = loop.b.params.nav.limits.radius_m
+    if with_scan:
+        assert nearest > robot_radius and math.hypot(loop.robot.x - 8.0, loop.robot.y - 5.0) < 0.2
+    else:
+        assert nearest < robot_radius

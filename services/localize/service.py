@@ -9,7 +9,9 @@ It matches at most ``--rate`` times a second (the scanners give 5), using the
 odometry sample nearest the scan's stamp as the prior. A scan with too few returns, or one that fits nowhere
 near the prior, changes nothing and is counted; a bad message is rejected. After ``LOST_AFTER`` misses in a
 row (odometry that jumped: a robot pushed, or wheels spinning against an obstacle) it searches a window twice
-and then four times as wide, on a grid as much coarser, before the usual fine match.
+and then four times as wide, on a grid as much coarser, before the usual fine match; after ``RELOCATE_AFTER``
+it also searches every heading within ``RELOCATE_M`` of where it believes it is, and takes only a fit that
+scores ``RELOCATE_SCORE`` or better.
 """
 
 from __future__ import annotations
@@ -36,6 +38,13 @@ REPUBLISH_S = 1.0  # [s] the frame goes out at least this often
 BLEND = 0.6
 LOST_AFTER = 5  # misses in a row before the search window widens
 MAX_WIDEN = 4  # widest window: 4 x (0.2 m, 4 deg)
+# Lost for good (a robot pushed or spun by a collision, its wheels slipping while odometry counted): after this
+# many misses in a row, every few scans a search all round in heading and RELOCATE_M either way, a match kept
+# only at RELOCATE_SCORE or better (a wider search finds more wrong fits that score well)
+RELOCATE_AFTER = 4 * LOST_AFTER
+RELOCATE_EVERY = LOST_AFTER
+RELOCATE_M = 1.0  # [m]
+RELOCATE_SCORE = 0.75
 
 
 class LocalizeService(Service):
@@ -72,7 +81,16 @@ class LocalizeService(Service):
         points = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, self.params.max_points)
         prior = self.frame.to_map(odom.x, odom.y, odom.yaw)
         widen = min(MAX_WIDEN, 2 ** (self.misses // LOST_AFTER)) if self.misses >= LOST_AFTER else 1
-        if widen > 1:  # lost: a coarse search over a wider window first, then the usual one round its best
+        relocate = self.misses >= RELOCATE_AFTER and self.misses % RELOCATE_EVERY == 0
+        if relocate:
+            p = self.params
+            wide = dataclasses.replace(p, window_m=RELOCATE_M, step_m=0.1, window_rad=math.pi,
+                                       step_rad=math.radians(3.0))
+            found = match_scan(self.field, points, prior, wide)
+            if found.ok and found.score >= RELOCATE_SCORE:
+                prior = found.pose
+                self.counts["relocated"] = self.counts.get("relocated", 0) + 1
+        elif widen > 1:  # lost: a coarse search over a wider window first, then the usual one round its best
             p = self.params
             wide = dataclasses.replace(p, window_m=p.window_m * widen, step_m=p.step_m * widen,
                                        window_rad=p.window_rad * widen, step_rad=p.step_rad * widen)

@@ -84,6 +84,7 @@ from shared.messages import (
     Detections,
     Goal,
     HumanCommand,
+    LaserScan,
     Odometry,
     TrackEstimate,
 )
@@ -106,6 +107,7 @@ from .follow import BoxRange, box_range_bearing
 from .following import Following
 from .look_round import LookRound
 from .navigate import Navigator
+from .scan_obstacles import unmapped_returns
 from .square_up import SquareUp
 
 
@@ -138,6 +140,8 @@ class Behaviour(Following):
         self.entered_at = 0.0
         self._odom: Odometry | None = None
         self._odom_received = -math.inf
+        self._scan_points = np.zeros((0, 2))  # [m] map points of its lidar's returns off the map's walls
+        self._scan_received = -math.inf
         self._tracks: dict[str, list[_Track]] = {}  # per label: several people or robots may be tracked
         self._boxes: dict[str, _BoxTarget] = {}  # per label: the best box of the latest frame (no-depth fallback)
         self._seen_heading: dict[str, float] = {}  # per label: [rad] map heading it was last seen at, from here
@@ -186,6 +190,19 @@ class Behaviour(Following):
             return False
         self._odom = odom
         self._odom_received = now
+        return True
+
+    def on_scan(self, scan: LaserScan, now: float) -> bool:
+        """Its own lidar: the returns off the map's walls are obstacles while it drives (scan_obstacles)."""
+        if not (math.isfinite(scan.angle_min_rad) and math.isfinite(scan.angle_increment_rad)):
+            return False
+        pose = self.pose(now)
+        if pose is None or self.navigator is None:
+            return True
+        self._scan_points = unmapped_returns(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges,
+                                             (pose.x, pose.y, pose.yaw), self.navigator.static.clearance_at,
+                                             self.params.scan_obstacles)
+        self._scan_received = now
         return True
 
     def on_track(self, track: TrackEstimate, now: float) -> bool:
@@ -431,6 +448,13 @@ class Behaviour(Following):
             self.detail = "going to goal: no fresh odometry, holding still"
             return 0.0, 0.0, False
         dynamic, discs = self._obstacles(now)
+        sp = self.params.scan_obstacles
+        if len(self._scan_points) and now - self._scan_received <= sp.max_age_s:
+            # what its lidar shows off the map: a robot it does not track (the messenger that just drew)
+            pts = self._scan_points
+            dynamic = np.vstack([dynamic, np.column_stack([pts, np.full(len(pts), sp.radius_m),
+                                                           np.zeros((len(pts), 2))])])
+            discs = discs + [Disc(float(x), float(y), sp.radius_m) for x, y in pts]  # replans go round them
         out = self.navigator.step(pose, now, dynamic, discs)
         if out.status == "arrived":
             face = self.params.face_messenger and self._messenger_seen_at is not None

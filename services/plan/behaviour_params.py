@@ -26,6 +26,7 @@ from shared.messages import BehaviourState, CmdVel
 
 from .follow import FollowParams
 from .navigate import NavParams
+from .scan_obstacles import ScanObstacleParams
 
 #: The package robot's states (:attr:`shared.messages.BehaviourState.STATES`).
 IDLE, WATCHING, RECEIVING, GOING, FOLLOW_MESSENGER, FOLLOW_HUMAN, STOPPED = (
@@ -37,6 +38,7 @@ class BehaviourParams:
     """Everything the state machine needs to decide."""
 
     nav: NavParams = field(default_factory=NavParams)
+    scan_obstacles: ScanObstacleParams = field(default_factory=ScanObstacleParams)  # its lidar's, while it drives
     # 2.5 m: the distance it watches gestures from (the messenger's stand-off), so a messenger it follows can
     # draw its next gesture where it is, and the messenger's camera still sees a person beside the package robot.
     # It does not back away from a nearer messenger: the messenger comes up to it on purpose, to gesture (the

@@ -10,7 +10,7 @@ Two modes, one entry point (:func:`main`)::
 as a map_server map (:data:`shared.maps.TESTBED_MAP`).
 
 **Service.** A thin shell over :class:`services.plan.behaviour.Behaviour`:
-it subscribes the robot's odometry, detections and camera info (latest
+it subscribes the robot's odometry, detections, camera info and lidar scan (latest
 values), track estimates, classified shapes, decoded goals and human
 commands (bounded queues: none may be skipped), feeds them to the state
 machine, and at ``--rate`` Hz of sim (or sensor) time publishes the
@@ -43,6 +43,7 @@ from shared.messages import (
     GestureProgress,
     Goal,
     HumanCommand,
+    LaserScan,
     Odometry,
     Pose2D,
     TrackEstimate,
@@ -108,6 +109,7 @@ class PlanService(Service):
             # Boxes for following without depth (box-size ranging); sensor streams, newest only.
             self.detections = self.latest(keys.detections(robot), Detections)
             self.camera_info = self.latest(keys.camera_info(robot), CameraInfo)
+            self.scan = self.latest(keys.scan(robot), LaserScan)  # its lidar: obstacles no track reports
         else:
             self.progress = self.queue(keys.gesture_progress(robot), GestureProgress, maxlen=32)
         self._info: CameraInfo | None = None
@@ -141,6 +143,9 @@ class PlanService(Service):
         for track in self.tracks.drain():
             if not b.on_track(track, now):
                 self.reject("bad TrackEstimate", "non-finite values")
+        scan = self.scan.take()
+        if scan is not None and not b.on_scan(scan, now):
+            self.reject("bad LaserScan", "non-finite angles")
         info = self.camera_info.take()
         if info is not None:
             self._info = info

@@ -1,0 +1,54 @@
+"""What the robot's own lidar shows that the map does not: obstacles for DWA that no camera track has to report.
+
+The package robot's tracks come from its camera; a robot or person it does not track (out of view, too near
+to range, its track just dropped) is still in its lidar. Nav2 puts the scan into its local costmap; here the
+returns that end off the map's walls become small discs for the DWA check (:func:`unmapped_returns`).
+
+Examples
+--------
+>>> import math
+>>> wall_x3 = lambda x, y: np.abs(np.asarray(x, dtype=float) - 3.0)   # the map: a wall along x = 3 m
+>>> ranges = [0.0] * 360
+>>> ranges[180] = 3.0                                                 # the wall, straight ahead
+>>> ranges[190] = 1.0                                                 # something 1 m away, 10 deg to the left
+>>> pts = unmapped_returns(-math.pi, 2 * math.pi / 360, ranges, (0.0, 0.0, 0.0), wall_x3)
+>>> [[round(float(v), 2) for v in p] for p in pts]
+[[0.98, 0.17]]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ScanObstacleParams:
+    """Which lidar returns become obstacles (units in the names)."""
+
+    max_range_m: float = 2.5  # [m] farther returns are left to the planner's next look
+    clear_m: float = 0.15  # [m] a return this near a mapped wall is that wall (the costmap has it already)
+    radius_m: float = 0.05  # [m] each return's disc (the robot's own radius is added by the check)
+    max_points: int = 48  # nearest first: DWA checks every sample against every disc
+    max_age_s: float = 0.5  # [s] an older scan is not used
+
+
+def unmapped_returns(angle_min_rad: float, increment_rad: float, ranges, pose: tuple[float, float, float],
+                     clearance_at, params: ScanObstacleParams = ScanObstacleParams()) -> np.ndarray:
+    """(N, 2) map points [m] of the returns within ``max_range_m`` that end off the map's walls, nearest first.
+
+    ``pose`` is the robot's map pose (x [m], y [m], yaw [rad]) at the scan; ``clearance_at(x, y)`` the map's
+    distance to the nearest obstacle [m] (vectorised, as :meth:`services.plan.costmap.Costmap.clearance_at`).
+    """
+    r = np.asarray(ranges, dtype=float)
+    if r.size == 0 or not (math.isfinite(angle_min_rad) and math.isfinite(increment_rad)):
+        return np.zeros((0, 2))
+    a = angle_min_rad + increment_rad * np.arange(r.size) + pose[2]
+    keep = np.isfinite(r) & (r > 0) & (r <= params.max_range_m)
+    r, a = r[keep], a[keep]
+    x, y = pose[0] + r * np.cos(a), pose[1] + r * np.sin(a)
+    off_map = np.asarray(clearance_at(x, y), dtype=float) >= params.clear_m
+    order = np.argsort(r[off_map], kind="stable")[: params.max_points]
+    return np.column_stack([x[off_map][order], y[off_map][order]])
