@@ -11,7 +11,7 @@ near the prior, changes nothing and is counted; a bad message is rejected. After
 row (odometry that jumped: a robot pushed, or wheels spinning against an obstacle) it searches a window twice
 and then four times as wide, on a grid as much coarser, before the usual fine match; after ``RELOCATE_AFTER``
 it also searches every heading within ``RELOCATE_M`` of where it believes it is, and takes only a fit that
-scores ``RELOCATE_SCORE`` or better.
+scores ``RELOCATE_SCORE`` or better (a scanner that sees all round only).
 """
 
 from __future__ import annotations
@@ -45,6 +45,9 @@ RELOCATE_AFTER = 4 * LOST_AFTER
 RELOCATE_EVERY = LOST_AFTER
 RELOCATE_M = 1.0  # [m]
 RELOCATE_SCORE = 0.75
+# [rad] and only with a scan this wide: the package robot's 69 deg depth-camera scan fitted a wrong heading
+# ~100 deg off while it stood watching (a decoded goal 12 m off in the first try of this session's report runs)
+RELOCATE_MIN_SPAN_RAD = math.radians(300.0)
 
 
 class LocalizeService(Service):
@@ -81,7 +84,9 @@ class LocalizeService(Service):
         points = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, self.params.max_points)
         prior = self.frame.to_map(odom.x, odom.y, odom.yaw)
         widen = min(MAX_WIDEN, 2 ** (self.misses // LOST_AFTER)) if self.misses >= LOST_AFTER else 1
-        relocate = self.misses >= RELOCATE_AFTER and self.misses % RELOCATE_EVERY == 0
+        # only a scan all round can tell its heading on its own: a camera's narrow scan fits many headings
+        all_round = abs(scan.angle_increment_rad) * len(scan.ranges) >= RELOCATE_MIN_SPAN_RAD
+        relocate = all_round and self.misses >= RELOCATE_AFTER and self.misses % RELOCATE_EVERY == 0
         if relocate:
             p = self.params
             wide = dataclasses.replace(p, window_m=RELOCATE_M, step_m=0.1, window_rad=math.pi,

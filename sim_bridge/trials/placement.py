@@ -64,9 +64,10 @@ class PlacementParams:
     # [deg] her front stays this near the messenger while she points: turned much further, her own torso hides
     # the far shoulder from the messenger's camera and no pose is read. ``python -m sim_bridge.checks.pointing_view``
     # on the demo's scenario (docs/pose/pointing_view.json): read in most frames up to 45 deg either way, in
-    # none from 60 deg; this keeps a margin (the messenger turning to a person, and reading her from any side,
-    # is issue work still open)
-    max_turn_from_messenger_deg: float = 30.0
+    # none from 60 deg. How well the ray's direction is read when she is turned is not measured yet, so this
+    # stays at the 15 deg the development seeds 1-2 set (the messenger turning to a person, and reading her
+    # from any side, is issue work still open)
+    max_turn_from_messenger_deg: float = 15.0
     facing_noise_deg: float = 10.0  # [deg] how exactly the messenger and the human face each other
     # [deg] the package robot's heading at the start, this far either side of the messenger's bearing: 180 is
     # any heading (both robots look for each other; the messenger drives round what stands between them)
