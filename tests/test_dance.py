@@ -18,7 +18,7 @@ from services.dance.unicycle import Unicycle, UnicycleParams
 from services.decode.decoder import fit_triangle
 from shared import equations, keys
 from shared.gesture_code import GestureCode
-from shared.messages import CmdVel, GestureProgress, HumanCommand, Odometry, encode
+from shared.messages import CmdVel, GestureProgress, HumanCommand, LaserScan, Odometry, encode
 from shared.service import InProcessBus, Service
 
 NOISY = UnicycleParams(odom_scale_sigma=0.01, odom_turn_sigma=0.005, odom_heading_walk_rad_sqrt_s=0.002)
@@ -320,27 +320,37 @@ def test_a_package_robot_box_the_lidar_sees_through_is_not_followed():
     svc.close()
 
 
-def test_a_lidar_return_from_a_mapped_pole_is_not_taken_for_the_package_robot():
+def _messenger_seeing_a_box_on_a_map(grid: np.ndarray, box_ahead_m: float, score: float):
+    """A dance service on an 8 x 5 m map (``grid`` at 0.05 m) with the messenger at (1, 2.5) facing +x, and a
+    package robot's box as one ``box_ahead_m`` straight ahead would look (lidar scans: the test's)."""
     from shared.camera import intrinsics_from_fov
     from shared.maps import OccupancyMap
-    from shared.messages import Box, Detections, LaserScan, Odometry
+    from shared.messages import Box, Detections
 
-    grid = np.zeros((100, 160), dtype=np.int8)  # 8 x 5 m at 0.05 m; the messenger at (1, 2.5) facing +x
-    grid[49:52, 59:62] = 100  # a pole at (3.0, 2.5): 2 m ahead, on the map
     bus = InProcessBus()
     svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(),
                                      dance_service.DanceServiceParams(odom_origin=(1.0, 2.5, 0.0)), worker="w0",
                                      occupancy=OccupancyMap(grid, resolution=0.05))
     info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12), mount_x_m=0.05)
     sim = Unicycle(UnicycleParams(), seed=0, yaw=0.0)
-    box = _box_of(sim, (sim.x + 3.0, sim.y), info)  # the package robot 3 m ahead, behind the pole
+    box = _box_of(sim, (sim.x + box_ahead_m, sim.y), info)
     svc.camera_info, svc.last_odom = info, Odometry(stamp=1.0)
     svc.last_detections = Detections(frame_seq=1, frame_stamp=1.0, width=640, height=480,
-                                     boxes=[Box(label="package_robot", score=0.9, x1=box[0], y1=box[1], x2=box[2],
+                                     boxes=[Box(label="package_robot", score=score, x1=box[0], y1=box[1], x2=box[2],
                                                 y2=box[3])])
-    ranges = [1.93 if abs(i - 180) <= 2 else 0.0 for i in range(360)]  # the pole's face, 1.93 m ahead
-    svc.last_scan = LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
-                              range_max_m=3.5, ranges=ranges, stamp=1.0)
+    return svc
+
+
+def _scan(ranges) -> LaserScan:
+    return LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
+                     range_max_m=3.5, ranges=list(ranges), stamp=1.0)
+
+
+def test_a_lidar_return_from_a_mapped_pole_is_not_taken_for_the_package_robot():
+    grid = np.zeros((100, 160), dtype=np.int8)
+    grid[49:52, 59:62] = 100  # a pole at (3.0, 2.5): 2 m ahead, on the map
+    svc = _messenger_seeing_a_box_on_a_map(grid, 3.0, 0.9)  # the package robot 3 m ahead, behind the pole
+    svc.last_scan = _scan(1.93 if abs(i - 180) <= 2 else 0.0 for i in range(360))  # the pole's face, 1.93 m ahead
     bearing, rng = svc._target_bearing_range(1.0)
     # not 1.93 + 0.18 m (the pole's return); the box's own range, about 3 m
     assert rng == pytest.approx(3.0, abs=0.35)
@@ -350,32 +360,15 @@ def test_a_lidar_return_from_a_mapped_pole_is_not_taken_for_the_package_robot():
 def test_a_mapped_wall_read_as_the_package_robot_is_not_followed():
     """A box on a wall (the detector's false package robot on a depot's doorway, development seed 415): every
     lidar beam across it ends on the map, at about the box's range. Not the package robot, range or no range."""
-    from shared.camera import intrinsics_from_fov
-    from shared.maps import OccupancyMap
-    from shared.messages import Box, Detections, LaserScan, Odometry
-
-    grid = np.zeros((100, 160), dtype=np.int8)  # 8 x 5 m at 0.05 m; the messenger at (1, 2.5) facing +x
+    grid = np.zeros((100, 160), dtype=np.int8)
     grid[:, 72:74] = 100  # a wall across the hall at x = 3.6-3.7 m: 2.6 m ahead
-    bus = InProcessBus()
-    svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(),
-                                     dance_service.DanceServiceParams(odom_origin=(1.0, 2.5, 0.0)), worker="w0",
-                                     occupancy=OccupancyMap(grid, resolution=0.05))
-    info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12), mount_x_m=0.05)
-    sim = Unicycle(UnicycleParams(), seed=0, yaw=0.0)
-    box = _box_of(sim, (sim.x + 2.6, sim.y), info)  # what a package robot 2.6 m ahead would look like
-    svc.camera_info, svc.last_odom = info, Odometry(stamp=1.0)
-    svc.last_detections = Detections(frame_seq=1, frame_stamp=1.0, width=640, height=480,
-                                     boxes=[Box(label="package_robot", score=0.5, x1=box[0], y1=box[1], x2=box[2],
-                                                y2=box[3])])
+    svc = _messenger_seeing_a_box_on_a_map(grid, 2.6, 0.5)  # what a package robot 2.6 m ahead would look like
     # the wall's face at 2.6 m straight ahead, a little farther to the sides
     ranges = [2.6 / math.cos(math.radians(i - 180)) if abs(i - 180) <= 40 else 0.0 for i in range(360)]
-    svc.last_scan = LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
-                              range_max_m=3.5, ranges=ranges, stamp=1.0)
+    svc.last_scan = _scan(ranges)
     assert svc._target_bearing_range(1.0) == (None, None) and svc.false_boxes == 1
     # the same box with the package robot truly there, in front of the wall: its face returns first
-    ranges = [2.42 if abs(i - 180) <= 3 else r for i, r in enumerate(ranges)]
-    svc.last_scan = LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
-                              range_max_m=3.5, ranges=ranges, stamp=1.0)
+    svc.last_scan = _scan(2.42 if abs(i - 180) <= 3 else r for i, r in enumerate(ranges))
     bearing, rng = svc._target_bearing_range(1.0)
     assert rng == pytest.approx(2.42 + 0.177, abs=0.02) and svc.false_boxes == 1
     svc.close()

@@ -97,24 +97,32 @@ def test_odom_frame_from_inverts_the_composition():
     assert OdomOnMap(frame).to_map(0.5, 0.25, 0.3) == pytest.approx((3.0, -2.0, 1.0))
 
 
-def test_a_robot_pushed_half_a_metre_is_found_again_by_the_widening_search():
+def _lost_messenger_stands_still(error: tuple[float, float, float], scans: int):
+    """The demo's messenger standing still, believed ``error`` (dx, dy [m], dyaw [rad]) off its true pose, fed
+    ``scans`` raycast scans at 5 Hz: (its true pose, the localize service)."""
     from sim_bridge.scan import SCANNERS, raycast_scan
     from sim_bridge.world import World
 
     world = World.from_scenario("sim_bridge/scenarios/mission.yaml", seed=4)
     robot = "messenger"
     true = world.true_pose(robot)
-    believed = (true[0] - 0.5, true[1] + 0.3, true[2] - math.radians(9.0))  # far outside the usual window
+    believed = (true[0] + error[0], true[1] + error[1], true[2] + error[2])
     bus = InProcessBus()
     svc = LocalizeService(bus.transport(), robot, load_any_map("testbed"), believed, worker="w0")
     feed = bus.transport()
-    for k in range(20):  # 4 s of scans at 5 Hz, standing still
+    for k in range(scans):
         stamp = 0.2 * k
         feed.publish(keys.odom(robot), encode(Odometry(stamp=stamp)))
         scan = raycast_scan(world, robot, SCANNERS["messenger"], k + 1)
         scan.stamp = stamp
         feed.publish(keys.scan(robot), encode(scan))
         svc.step()
+    return true, svc
+
+
+def test_a_robot_pushed_half_a_metre_is_found_again_by_the_widening_search():
+    # far outside the usual window; 4 s of scans
+    true, svc = _lost_messenger_stands_still((-0.5, 0.3, -math.radians(9.0)), 20)
     x, y, yaw = svc.frame.origin
     assert svc.counts["no fit"] >= 5  # lost at first...
     assert math.dist((x, y), true[:2]) < 0.05  # ...then found
@@ -125,23 +133,8 @@ def test_a_robot_spun_by_a_collision_is_found_again_by_searching_every_heading()
     """Spun 64 deg and shoved 0.2 m (the package robot drove into the messenger: development seed 313): far
     beyond the widening search; after RELOCATE_AFTER misses the search all round in heading finds it."""
     from services.localize.service import RELOCATE_AFTER
-    from sim_bridge.scan import SCANNERS, raycast_scan
-    from sim_bridge.world import World
 
-    world = World.from_scenario("sim_bridge/scenarios/mission.yaml", seed=4)
-    robot = "messenger"
-    true = world.true_pose(robot)
-    believed = (true[0] - 0.15, true[1] + 0.12, true[2] - math.radians(64.0))
-    bus = InProcessBus()
-    svc = LocalizeService(bus.transport(), robot, load_any_map("testbed"), believed, worker="w0")
-    feed = bus.transport()
-    for k in range(RELOCATE_AFTER + 10):  # scans at 5 Hz, standing still
-        stamp = 0.2 * k
-        feed.publish(keys.odom(robot), encode(Odometry(stamp=stamp)))
-        scan = raycast_scan(world, robot, SCANNERS["messenger"], k + 1)
-        scan.stamp = stamp
-        feed.publish(keys.scan(robot), encode(scan))
-        svc.step()
+    true, svc = _lost_messenger_stands_still((-0.15, 0.12, -math.radians(64.0)), RELOCATE_AFTER + 10)
     x, y, yaw = svc.frame.origin
     assert svc.counts.get("relocated", 0) >= 1
     assert math.dist((x, y), true[:2]) < 0.05
