@@ -44,7 +44,6 @@ from services.pose.vocabulary import (
     Held,
     PointingParams,
     PointingTarget,
-    Station,
     classify_frame,
     pointing_target,
 )
@@ -61,9 +60,10 @@ class ReaderParams:
     pointing: PointingParams = field(default_factory=PointingParams)
     body: BodyShape = field(default_factory=BodyShape)
     min_target_fraction: float = 0.5  # go_to needs a target in at least this fraction of the held frames
-    # A held point whose target is unclear (two stations about as near the combined ray, or the ray's heading
-    # still uncertain) is not read until the pose has held this long [s]; the debouncer repeats the held pose
-    # once a second, each time with more frames. Then the best target is taken.
+    # A held point whose target is unclear (two stations about as near the combined ray, or its one station
+    # near the edge of the ray's reach; see target_is_clear) is not read until she has pointed this long [s];
+    # the debouncer repeats the held pose once a second, each time with more frames. Then the best target is
+    # taken.
     unclear_wait_s: float = 2.5
     # two stations are told apart when their angles off the ray differ by this much [deg] plus twice the
     # heading's standard error
@@ -72,7 +72,8 @@ class ReaderParams:
 
 @dataclass
 class FrameGeometry:
-    """Where one frame puts the person and their pointing target (map frame, NaN if unknown)."""
+    """Where one frame puts the person and her pointing ray (map frame, NaN if unknown); the target is chosen
+    from the rays of all her pointing's frames (:func:`held_ray`)."""
 
     human_x: float = math.nan  # [m]
     human_y: float = math.nan  # [m]
@@ -80,13 +81,11 @@ class FrameGeometry:
     depth_method: str = "none"  # feet | torso | shoulders | none
     ray_origin: np.ndarray | None = None  # (3,) map frame [m], shoulder
     ray_direction: np.ndarray | None = None  # (3,) shoulder -> wrist
-    target: PointingTarget = field(default_factory=PointingTarget)
 
 
 def locate(points: np.ndarray, frame: FrameResult, info: CameraInfo | None,
-           robot_pose: tuple[float, float, float] | None, stations: tuple[Station, ...] = (),
-           params: ReaderParams = ReaderParams()) -> FrameGeometry:
-    """The person's map position and (for go_to) the pointing target, from one frame.
+           robot_pose: tuple[float, float, float] | None, params: ReaderParams = ReaderParams()) -> FrameGeometry:
+    """The person's map position and (for go_to) her pointing ray, from one frame.
 
     Needs the camera geometry (``info``) and the observing robot's map pose;
     without either, everything stays NaN.
@@ -107,7 +106,6 @@ def locate(points: np.ndarray, frame: FrameResult, info: CameraInfo | None,
     if frame.pointing:
         sh, wr = (LEFT_SHOULDER, LEFT_WRIST) if frame.pointing == "left" else (RIGHT_SHOULDER, RIGHT_WRIST)
         geo.ray_origin, geo.ray_direction = map_pts[sh], map_pts[wr] - map_pts[sh]
-        geo.target = pointing_target(geo.ray_origin, geo.ray_direction, stations, params.pointing)
     return geo
 
 
@@ -157,6 +155,7 @@ def target_is_clear(origin, direction, heading_se_rad: float, stations, params: 
     widened by twice the heading's standard error) differ by less than ``station_margin_deg`` plus twice
     the error; or the one station there lies within twice the error of the reach's edge.
 
+    >>> from services.pose.vocabulary import Station
     >>> stations = [Station("a", 5.0, 0.0), Station("b", 5.0, 0.6)]  # 0 and 6.8 deg from the origin
     >>> target_is_clear((0.0, 0.0), (1.0, 0.0), math.radians(0.5), stations, ReaderParams())
     True
@@ -224,7 +223,7 @@ class CommandReader:
         if info is not None and (info.width, info.height) != (landmarks.width, landmarks.height):
             self.counts["landmark image size differs from camera info"] += 1
             info = None  # the geometry would be wrong: no position, no pointing target
-        geo = locate(points, frame, info, robot_pose, self.stations, self.params) if frame.command != "none" else None
+        geo = locate(points, frame, info, robot_pose, self.params) if frame.command != "none" else None
         self._keep_ray(landmarks.stamp, frame, geo)
         before = self.debouncer.out_of_order
         held = self.debouncer.update(landmarks.stamp, frame.label, frame.confidence, geo)
