@@ -421,3 +421,21 @@ def test_an_idle_messenger_facing_a_wall_turns_to_open_floor_but_not_away_from_a
     bus, svc, probe, cmds = messenger(with_map=False)
     assert not any(run(bus, svc, cmds, 8.0, people=False))
     svc.close(), probe.close()
+
+
+def test_a_box_whose_beams_pass_it_onto_mapped_walls_is_a_false_detection():
+    """Development seed 413: a box on a depot's wall corner ranges 2.4 m by its height; across it the lidar's
+    beams return nothing within reach, or end on the map's walls 3.3 m away, past where a robot's face would
+    stop them. Those mapped returns say the place is empty as surely as the beams that returned nothing."""
+    grid = np.zeros((100, 160), dtype=np.int8)
+    grid[46:54, 86:88] = 100  # a stretch of wall at x = 4.3 m, y 2.3-2.7 m: 3.3 m straight ahead
+    svc = _messenger_seeing_a_box_on_a_map(grid, 2.4, 0.45)
+    ranges = [0.0] * 360
+    for i in range(177, 184):  # the wall, 3 deg either side of straight ahead; beyond it nothing within reach
+        ranges[i] = 3.3 / math.cos(math.radians(180 - i))
+    svc.last_scan = _scan(ranges)
+    assert svc._target_bearing_range(1.0) == (None, None) and svc.false_boxes == 1
+    # a package robot there after all: its face returns first
+    svc.last_scan = _scan(2.22 if abs(i - 180) <= 4 else r for i, r in enumerate(ranges))
+    bearing, rng = svc._target_bearing_range(1.0)
+    assert rng == pytest.approx(2.22 + 0.177, abs=0.02) and svc.lidar_ranged

@@ -49,6 +49,32 @@ def test_along_a_bare_corridor_the_prior_wins_where_the_scan_cannot_tell():
     assert m.pose[1] == pytest.approx(1.0, abs=0.02)  # across: the walls
 
 
+def test_a_narrow_scan_of_a_thick_wall_does_not_slide_into_it():
+    """The package robot's 69 deg scan, where it sees one thick wall only (a map drawn from a plan, walls a metre
+    thick), matched from the true pose: points inside a wall are as far from its surface as points in front of it,
+    so the fit stays on the wall's face (with zero distance inside, 10 noisy scans leant 6 cm into it and turned
+    1.5 deg on average). Along the wall the scan cannot tell: not asserted."""
+    from shared.maps import OccupancyMap
+
+    grid = np.zeros((160, 160), dtype=np.int8)  # 8 x 8 m at 0.05 m
+    grid[:, 110:130] = 100  # a wall 1 m thick, its face at x = 5.5 m
+    field = distance_field(OccupancyMap(grid, resolution=0.05))
+    assert float(field.at(np.array(6.0), np.array(4.0))) == pytest.approx(0.5, abs=0.03)  # mid-wall: 0.5 m in
+    true = (3.0, 4.0, math.radians(25.0))
+    rng = np.random.default_rng(0)
+    a = np.radians(np.linspace(-34.7, 34.7, 140))  # its beams [rad]
+    errors = []
+    for _ in range(10):
+        r = (5.5 - true[0]) / np.cos(true[2] + a)  # where each beam meets the face [m]
+        r = r + (0.005 + 0.01 * r) * rng.standard_normal(r.size)  # the simulator's range noise
+        pts = np.column_stack([r * np.cos(a), r * np.sin(a)])[(r > 0) & (r < 8.0)]
+        m = match_scan(field, pts, true)
+        assert m.ok
+        errors.append((m.pose[0] - true[0], math.degrees(math.remainder(m.pose[2] - true[2], 2 * math.pi))))
+    dx, dyaw = np.array(errors).T
+    assert abs(dx.mean()) < 0.02 and abs(dyaw.mean()) < 0.3 and np.abs(dyaw).max() < 1.0
+
+
 def test_too_few_returns_or_a_scan_that_fits_nowhere_changes_nothing(field):
     true = (5.0, 3.0, 0.4)
     few = simulated_points(field, true)[:10]

@@ -236,3 +236,44 @@ def test_a_box_behind_a_wall_is_not_seen_in_any_mode():
     statuses = [r.step(pose, 0.0, 4.5, 0.1 * i).status for i in range(40)]  # "at" (6.5, 2.0): behind the wall
     assert r.package_xy is None and r.mode == "turning"  # never believed: it searches
     assert not any("aligning" in s for s in statuses)
+
+
+def test_a_place_it_cannot_align_on_without_a_lidar_body_is_doubted_then_searched_elsewhere():
+    """A box that comes back at one place, never ranged by the lidar (the detector's false package robot on a
+    depot's wall, development seed 413): after ``align_timeout_s`` of aligning it is doubted and the messenger
+    searches; a box there is believed again only when the lidar ranges a body."""
+    p = RendezvousParams()
+    r = Rendezvous.on_map(hall(wall=False), p)
+    pose = (2.0, 3.0, 0.0, 0.0, 0.0)
+    t = 0.0
+    for _ in range(5):  # 2.5 m ahead, in view: it aligns
+        r.step(pose, 0.0, 2.5, t)
+        t += 0.1
+    assert r.mode == "aligning"
+    # it never settles: the box's bearing flickers by 5 deg (a wall's stripes, not a robot)
+    statuses = []
+    while t < p.align_timeout_s + 1.0:
+        statuses.append(r.step(pose, math.radians(5.0 if int(t * 10) % 2 else -5.0), 2.5, t).status)
+        t += 0.1
+    assert any("the lidar found no body: searching elsewhere" in s for s in statuses)
+    assert r.package_xy is None and r.doubted((4.5, 3.0), t)
+    for _ in range(20):  # the same box again: not believed, it keeps searching
+        out = r.step(pose, 0.0, 2.5, t)
+        t += 0.1
+    assert r.package_xy is None and "searching" in out.status
+    for _ in range(5):  # ranged by the lidar: a body stands there after all
+        r.step(pose, 0.0, 2.5, t, lidar_ranged=True)
+        t += 0.1
+    assert r.package_xy == pytest.approx((4.5, 3.0), abs=1e-6)
+    assert not r.doubted((4.5, 3.0), t + p.doubt_s)  # and the doubt lapses
+
+
+def test_a_place_where_the_lidar_ranged_a_body_is_not_doubted_when_alignment_times_out():
+    p = RendezvousParams()
+    r = Rendezvous.on_map(hall(wall=False), p)
+    pose = (2.0, 3.0, 0.0, 0.0, 0.0)
+    t = 0.0
+    while t < p.align_timeout_s + 1.0:  # a real robot, ranged by the lidar, that it cannot settle on
+        r.step(pose, math.radians(5.0 if int(t * 10) % 2 else -5.0), 2.5, t, lidar_ranged=True)
+        t += 0.1
+    assert not r.doubted((4.5, 3.0), t) and r.package_xy is not None

@@ -51,6 +51,12 @@ LOCALIZE_FILES = (("testbed", "localize/drive.json", "python -m sim_bridge.check
                    "sim_bridge/scenarios/depot_mission.yaml --seeds 4 --seed 200 --seconds 90 "
                    "--json docs/localize/drive_depot.json"))
 
+SCAN_MATCH_FILES = tuple((f"localize/scan_match_{m}_{r}.json",
+                          f"python -m sim_bridge.checks.scan_match --map {arg} --robot {r} "
+                          f"--json docs/localize/scan_match_{m}_{r}.json")
+                         for m, arg in (("testbed", "testbed"), ("depot", "../shared/maps/depot.yaml"))
+                         for r in ("package", "messenger"))
+
 
 def _load(path: Path) -> dict | None:
     try:
@@ -172,6 +178,22 @@ def localize_section(docs: Path) -> list[str]:
                            f"{lo['yaw_rms_deg']:.2f} ({lo['yaw_max_deg']:.2f}) | "
                            f"{r['matched']['matched']} of {sum(r['matched'].values())} |")
         out.append("")
+    out += ["### One scan from a drifted prior (`sim_bridge.checks.scan_match`)", "",
+            "At 40 random free places per map (seed 7), four scans each, matched from the true pose plus a random "
+            "prior error (5 cm, 5 cm, 1 deg standard deviations). No setting was chosen on these places. Made by "
+            "`python -m sim_bridge.checks.scan_match --map testbed|../shared/maps/depot.yaml --robot "
+            "package|messenger --json docs/localize/scan_match_<map>_<robot>.json`.", "",
+            "| map | robot's scanner | scans matched | position RMS (p90) [m] | heading RMS (p90) [deg] | machine |",
+            "|---|---|---|---|---|---|"]
+    for name, command in SCAN_MATCH_FILES:
+        doc = _load(docs / name)
+        if doc is None:
+            out.append(f"| missing: `docs/{name}` (`{command}`) | | | | | |")
+            continue
+        out.append(f"| {doc['map']} | {doc['robot']} | {doc['matched']} of {doc['scans']} | "
+                   f"{doc['pos_rms_m']:.3f} ({doc['pos_p90_m']:.3f}) | {doc['yaw_rms_deg']:.2f} "
+                   f"({doc['yaw_p90_deg']:.2f}) | {_machine(doc)} |")
+    out.append("")
     return out
 
 

@@ -242,9 +242,9 @@ def beams_near(bearing_rad: float, half_width_rad: float, angle_min_rad: float, 
 def _ends_on_map(ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], clearance_at,
                  clear_m: float) -> np.ndarray:
     """Whether each beam (range [m], angle [rad] from the heading) ends within ``clear_m`` of the map's walls."""
-    x, y, yaw = pose
-    a = yaw + angles
-    return (np.asarray(clearance_at(x + ranges * np.cos(a), y + ranges * np.sin(a))) < clear_m) & (ranges > 0)
+    from services.plan.scan_obstacles import beam_ends
+
+    return (np.asarray(clearance_at(*beam_ends(pose, ranges, angles))) < clear_m) & (ranges > 0)
 
 
 def range_from_scan(bearing_rad: float, box_range_m: float | None, angle_min_rad: float, increment_rad: float,

@@ -113,6 +113,11 @@ class RendezvousParams:
     # [m] while aligning, a box whose sighting lies farther than this from where the agreeing sightings put the
     # package robot is something else (a shelf, a person read as a robot): not aligned on
     align_agree_m: float = 1.0
+    # a place it aligned on for ``align_timeout_s`` without settling is doubted for ``doubt_s``: a box within
+    # ``doubt_radius_m`` of it is believed only when the lidar ranged a body there (the detector's false package
+    # robots on a depot's walls and doorways come back at the same place every time it looks; development seed 413)
+    doubt_s: float = 120.0  # [s]
+    doubt_radius_m: float = 1.0  # [m]
 
 
 def sighting_on_map(pose: tuple[float, float, float], bearing_rad: float, range_m: float) -> tuple[float, float]:
@@ -209,6 +214,8 @@ class Rendezvous:
     # [m] where the messenger last sent the package robot (a triangle's target): looked at first, unseen
     expected_xy: tuple[float, float] | None = None
     _expecting: bool = False  # package_xy is expected_xy, not a sighting yet
+    _doubted: list = field(default_factory=list)  # (x, y, until) of places it could not align on
+    _lidar_saw_body: bool = False  # while aligning, a sighting was ranged by the lidar
 
     @classmethod
     def on_map(cls, occupancy, params: RendezvousParams | None = None,
@@ -226,6 +233,7 @@ class Rendezvous:
             self._turned_rad, self._last_yaw = 0.0, None
         if mode == "aligning":
             self._approach = Approach(self.approach_params)
+            self._lidar_saw_body = False
 
     def people(self) -> list[tuple[float, float]]:
         """Where it saw people lately [m]."""
@@ -286,8 +294,13 @@ class Rendezvous:
         return self.navigator.step(pose, now, self._dynamic(), self._discs())
 
     # ------------------------------------------------------------------ the step
+    def doubted(self, xy: tuple[float, float], now: float) -> bool:
+        """Whether ``xy`` [m] lies by a place it could not align on, lately (see ``RendezvousParams.doubt_s``)."""
+        self._doubted = [d for d in self._doubted if now < d[2]]
+        return any(math.dist(xy, d[:2]) <= self.params.doubt_radius_m for d in self._doubted)
+
     def step(self, pose: tuple[float, float, float, float, float], bearing_rad: float | None,
-             range_m: float | None, now: float, people=()) -> RendezvousStep:
+             range_m: float | None, now: float, people=(), lidar_ranged: bool = False) -> RendezvousStep:
         """One control step.
 
         Parameters
@@ -300,6 +313,8 @@ class Rendezvous:
             Time [s].
         people : sequence of (float, float)
             Where it sees people now, on the map [m].
+        lidar_ranged : bool
+            The range came from lidar beams that hit a body there (not from the box alone).
         """
         p = self.params
         state = DWAState(*pose)
@@ -316,7 +331,8 @@ class Rendezvous:
             static = self.navigator.static
             # and a wall between this robot and that face: a box ranged behind a wall (the wall seen as a robot)
             plausible = (min(float(static.clearance_at(*at)), float(static.clearance_at(*face))) >= p.sighting_clear_m
-                         and line_is_clear(static, (pose[0], pose[1]), face, p.sight_through_m))
+                         and line_is_clear(static, (pose[0], pose[1]), face, p.sight_through_m)
+                         and (lidar_ranged or not self.doubted(at, now)))
             if plausible:
                 self._sightings = [s for s in self._sightings if now - s[0] <= p.sightings_s] + [(now, *at)]
                 xs, ys = np.array([s[1] for s in self._sightings]), np.array([s[2] for s in self._sightings])
@@ -343,6 +359,7 @@ class Rendezvous:
         if self.mode == "done":
             return RendezvousStep(CmdVel(stamp=max(0.0, now)), True, "in front of the package robot")
         if self.mode == "aligning":
+            self._lidar_saw_body = self._lidar_saw_body or (seen and lidar_ranged)
             # a box that is not the package robot: hold still (the approach would turn to look for it)
             cmd = CmdVel(stamp=max(0.0, now)) if ignored else self._approach.step(bearing_rad if seen else None,
                                                                                  range_m, now)
@@ -356,6 +373,15 @@ class Rendezvous:
             if now - self._mode_since > p.align_timeout_s:
                 self._spot_for, self.spot = None, None
                 self._enter("driving", now)
+                if self.package_xy is not None and not self._expecting and not self._lidar_saw_body:
+                    # the lidar never hit a body there: doubted, and forgotten (not driven to again on the strength
+                    # of its old sightings)
+                    where = self.package_xy
+                    self._doubted.append((*where, now + p.doubt_s))
+                    self.package_xy, self._sightings = None, []
+                    return RendezvousStep(CmdVel(stamp=max(0.0, now)), False,
+                                          f"could not align in {p.align_timeout_s:.0f} s on ({where[0]:.2f}, "
+                                          f"{where[1]:.2f}), where the lidar found no body: searching elsewhere")
                 return RendezvousStep(CmdVel(stamp=max(0.0, now)), False,
                                       f"could not align in {p.align_timeout_s:.0f} s: choosing a spot again")
             if seen or now - self._seen_at < p.lost_s:

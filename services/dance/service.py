@@ -134,6 +134,7 @@ class DanceService(Service):
         self.camera_info: CameraInfo | None = None
         self.package_range_m = math.nan
         self.false_boxes = 0  # package-robot boxes the lidar showed nothing behind (false detections)
+        self.lidar_ranged = False  # the latest package-robot sighting was ranged by the lidar (it confirms a body)
         # [m] the last ranges while approaching; the gesture is placed with their median (box noise)
         self._recent_ranges: collections.deque[float] = collections.deque(maxlen=RANGE_MEDIAN_FRAMES)
 
@@ -187,7 +188,8 @@ class DanceService(Service):
             return self.approacher.done
         x, y, yaw = self.frame.to_map(odom.x, odom.y, odom.yaw)
         out = self.approacher.step((x, y, yaw, odom.linear, odom.angular), bearing, rng, now,
-                                   people=self._people_on_map((x, y, yaw), now))
+                                   people=self._people_on_map((x, y, yaw), now),
+                                   lidar_ranged=bearing is not None and self.lidar_ranged)
         self._send(out.cmd)
         kind = self.approacher.mode
         last_kind, last_at = self._status_sent
@@ -267,6 +269,7 @@ class DanceService(Service):
         # a box that mostly covers a person's box is the person read as a robot, not the package robot
         boxes = [b for b in det.boxes if b.label == self.settings.target_label
                  and not any(_overlap(b, h) > PERSON_OVERLAP and h.score >= b.score for h in people)]
+        self.lidar_ranged = False
         if not boxes:
             return None, None
         b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
@@ -284,6 +287,7 @@ class DanceService(Service):
             lidar = range_from_scan(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad, ranges,
                                     self.approach_params.target_radius_m)
             if lidar is not None:
+                self.lidar_ranged = True
                 return bearing, lidar
             if rng is None:
                 # the box gives no range (cut by the image's edge: it would be near) and the lidar shows nothing but
@@ -295,7 +299,9 @@ class DanceService(Service):
                                                          scan.ranges, ranges):
                 self.false_boxes += 1  # every beam there ends on a mapped wall, at or before the box's range
                 return None, None
-            if scan_sees_through(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad, ranges,
+            # the raw returns: a beam that ended on a mapped wall beyond where the box puts the robot's face passed
+            # that place as surely as one that returned nothing (a mapped pole in front of it returns nearer)
+            if scan_sees_through(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad, scan.ranges,
                                  scan.range_max_m, self.approach_params.target_radius_m):
                 self.false_boxes += 1  # the lidar's beams pass where the box puts a robot: nothing stands there
                 return None, None

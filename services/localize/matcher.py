@@ -35,28 +35,57 @@ from shared.maps import OccupancyMap
 
 @dataclass(frozen=True)
 class DistanceField:
-    """Distance [m] from each cell's centre to the nearest occupied cell, on the map's cells."""
+    """Signed distance [m] from each cell's centre to the nearest wall surface: positive in free space,
+    negative inside walls (the map's cells, :func:`distance_field`)."""
 
-    d: np.ndarray  # float32 (rows, cols) [m]
+    d: np.ndarray  # float32 (rows, cols) [m], signed
     resolution: float  # [m/cell]
     origin_x: float  # [m]
     origin_y: float  # [m]
 
+    def signed_at(self, x: np.ndarray, y: np.ndarray, off_map_m: float = 1.0) -> np.ndarray:
+        """Signed distances at world points (any shape), bilinear between cell centres; ``off_map_m`` off the grid.
+
+        Between cell centres, so a wall's surface (an occupied cell's edge) reads zero, where a beam that hit it
+        ends: a lookup of the nearest cell would read up to half a cell either side of it.
+        """
+        fx = (np.asarray(x, dtype=float) - self.origin_x) / self.resolution - 0.5
+        fy = (np.asarray(y, dtype=float) - self.origin_y) / self.resolution - 0.5
+        c0, r0 = np.floor(fx).astype(np.intp), np.floor(fy).astype(np.intp)
+        tx, ty = fx - c0, fy - r0
+        rows, cols = self.d.shape
+        inside = (r0 >= 0) & (r0 + 1 < rows) & (c0 >= 0) & (c0 + 1 < cols)
+        r, c = np.where(inside, r0, 0), np.where(inside, c0, 0)
+        d = self.d
+        v = ((1 - ty) * ((1 - tx) * d[r, c] + tx * d[r, c + 1])
+             + ty * ((1 - tx) * d[r + 1, c] + tx * d[r + 1, c + 1]))
+        return np.where(inside, v, off_map_m)
+
     def at(self, x: np.ndarray, y: np.ndarray, off_map_m: float = 1.0) -> np.ndarray:
-        """Distances at world points (any shape); ``off_map_m`` off the grid."""
-        col = np.floor((x - self.origin_x) / self.resolution).astype(np.intp)
-        row = np.floor((y - self.origin_y) / self.resolution).astype(np.intp)
-        inside = (row >= 0) & (row < self.d.shape[0]) & (col >= 0) & (col < self.d.shape[1])
-        return np.where(inside, self.d[np.where(inside, row, 0), np.where(inside, col, 0)], off_map_m)
+        """Distances [m] to the nearest wall surface at world points (any shape), inside a wall as outside."""
+        return np.abs(self.signed_at(x, y, off_map_m))
 
 
 def distance_field(occupancy: OccupancyMap) -> DistanceField:
-    """The map's likelihood field source: distance to the nearest wall surface (unknown cells are not walls)."""
+    """The map's likelihood field source: signed distance to the nearest wall surface (unknown cells are not walls).
+
+    Inside a wall the distance is to its surface too, not zero: with zero there, a scan's points that sink into a
+    thick wall (a map drawn from a floor plan, not from one scan) score as well as points on its face, and a
+    narrow scan that sees one wall slides and turns into it (1-2 deg on the package robot's 69 deg scan, where it
+    stands watching a gesture; ``python -m sim_bridge.checks.goal_budget``).
+
+    >>> grid = np.zeros((10, 10), dtype=np.int8); grid[:, 5:] = 100     # a wall filling x >= 0.5 m
+    >>> f = distance_field(OccupancyMap(grid, resolution=0.1))
+    >>> [round(float(f.signed_at(np.array(x), np.array(0.5))), 3) for x in (0.2, 0.5, 0.7)]
+    [0.3, 0.0, -0.2]
+    """
     occupied = occupancy.grid >= 50
-    # cell centre to cell centre, less half a cell: a wall's surface is the occupied cell's edge, not its centre
-    # (without it every fit leans up to half a cell towards the walls it sees)
-    d = np.maximum(ndimage.distance_transform_edt(~occupied) * occupancy.resolution - 0.5 * occupancy.resolution, 0.0)
-    return DistanceField(d.astype(np.float32), occupancy.resolution, occupancy.origin_x, occupancy.origin_y)
+    res = occupancy.resolution
+    # cell centre to the nearest other-kind cell's centre, less half a cell: to the surface between them
+    free_d = np.maximum(ndimage.distance_transform_edt(~occupied) * res - 0.5 * res, 0.0)
+    wall_d = np.maximum(ndimage.distance_transform_edt(occupied) * res - 0.5 * res, 0.0)
+    d = np.where(occupied, -wall_d, free_d)
+    return DistanceField(d.astype(np.float32), res, occupancy.origin_x, occupancy.origin_y)
 
 
 @dataclass(frozen=True)
@@ -134,7 +163,10 @@ def match_scan(field: DistanceField, points: np.ndarray, prior: tuple[float, flo
         xs = bx + np.arange(-half_m, half_m + 1e-9, step_m)
         ys = by + np.arange(-half_m, half_m + 1e-9, step_m)
         yaws = byaw + np.arange(-half_rad, half_rad + 1e-9, step_rad)
-        score = _scores(field, points, xs, ys, yaws, p.sigma_m)
+        # a coarse grid samples a field at least as wide as its step: narrower, a sample a half-step from the true
+        # pose scores as little as one far off (the widened searches step 0.1-0.2 m)
+        sigma = max(p.sigma_m, 0.5 * step_m) if stage == 0 else p.sigma_m
+        score = _scores(field, points, xs, ys, yaws, sigma)
         # tie-break towards the prior where the scan cannot tell
         stray = (((xs[None, None, :] - x0) ** 2 + (ys[None, :, None] - y0) ** 2) / p.window_m ** 2
                  + ((yaws[:, None, None] - yaw0) / p.window_rad) ** 2)
@@ -152,12 +184,21 @@ def match_scan(field: DistanceField, points: np.ndarray, prior: tuple[float, flo
 
 def simulated_points(field: DistanceField, pose: tuple[float, float, float], beams: int = 180,
                      range_max_m: float = 6.0) -> np.ndarray:
-    """End points (robot frame) a noiseless scanner at ``pose`` sees on the field's map (tests, examples)."""
+    """End points (robot frame) a noiseless scanner at ``pose`` sees on the field's map (tests, examples): each
+    beam steps half a cell at a time to the first point inside a wall, then halves back to its surface."""
     x, y, yaw = pose
+
+    def signed(r: float, a: float) -> float:
+        return float(field.signed_at(np.array(x + r * math.cos(yaw + a)), np.array(y + r * math.sin(yaw + a))))
+
     pts = []
     for a in np.linspace(-math.pi, math.pi, beams, endpoint=False):
         for r in np.arange(0.05, range_max_m, field.resolution / 2):
-            if field.at(np.array(x + r * math.cos(yaw + a)), np.array(y + r * math.sin(yaw + a))) < 1e-6:
-                pts.append((r * math.cos(a), r * math.sin(a)))
+            if signed(r, a) <= 0.0:
+                lo, hi = r - field.resolution / 2, r
+                for _ in range(12):  # to well under a millimetre
+                    mid = 0.5 * (lo + hi)
+                    lo, hi = (lo, mid) if signed(mid, a) <= 0.0 else (mid, hi)
+                pts.append((hi * math.cos(a), hi * math.sin(a)))
                 break
     return np.array(pts)

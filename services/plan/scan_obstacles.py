@@ -35,6 +35,20 @@ class ScanObstacleParams:
     max_age_s: float = 0.5  # [s] an older scan is not used
 
 
+def beam_ends(pose: tuple[float, float, float], ranges: np.ndarray, angles_rad: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Map points (x [m], y [m]) where beams of ``ranges`` [m] at ``angles_rad`` from the heading end, seen from
+    the map pose (x [m], y [m], yaw [rad]); the one place both robots turn their scans into map points.
+
+    >>> x, y = beam_ends((1.0, 2.0, math.pi / 2), np.array([2.0]), np.array([0.0]))
+    >>> round(float(x[0]), 6), round(float(y[0]), 6)
+    (1.0, 4.0)
+    """
+    a = pose[2] + np.asarray(angles_rad, dtype=float)
+    r = np.asarray(ranges, dtype=float)
+    return pose[0] + r * np.cos(a), pose[1] + r * np.sin(a)
+
+
 def unmapped_returns(angle_min_rad: float, increment_rad: float, ranges, pose: tuple[float, float, float],
                      clearance_at, params: ScanObstacleParams = ScanObstacleParams()) -> np.ndarray:
     """(N, 2) map points [m] of the returns within ``max_range_m`` that end off the map's walls, nearest first.
@@ -45,10 +59,10 @@ def unmapped_returns(angle_min_rad: float, increment_rad: float, ranges, pose: t
     r = np.asarray(ranges, dtype=float)
     if r.size == 0 or not (math.isfinite(angle_min_rad) and math.isfinite(increment_rad)):
         return np.zeros((0, 2))
-    a = angle_min_rad + increment_rad * np.arange(r.size) + pose[2]
+    a = angle_min_rad + increment_rad * np.arange(r.size)
     keep = np.isfinite(r) & (r > 0) & (r <= params.max_range_m)
     r, a = r[keep], a[keep]
-    x, y = pose[0] + r * np.cos(a), pose[1] + r * np.sin(a)
+    x, y = beam_ends(pose, r, a)
     off_map = np.asarray(clearance_at(x, y), dtype=float) >= params.clear_m
     order = np.argsort(r[off_map], kind="stable")[: params.max_points]
     return np.column_stack([x[off_map][order], y[off_map][order]])

@@ -23,7 +23,6 @@ from sim_bridge.mission.human_walks import FOLLOW_VIEW_DEG, HumanWalker
 from sim_bridge.mission.judge import Judge
 from sim_bridge.mission.scenario import Mission
 from sim_bridge.mission.stop_timing import COMMAND_TARGET_S, ZERO_TARGET_S, StopTiming, stop_timing
-from sim_bridge.mission.walks import PointingArm
 from sim_bridge.world import BODY_BLEND_S
 
 
@@ -71,7 +70,7 @@ class MissionRunner(HumanWalker):
         self.check_processes = check_processes
         self.phases: list[PhaseResult] = []
         self.intended = mission.destination
-        self.arm = PointingArm()  # her pointing arm: its direction relative to her heading and its shoulder
+        self.arm = walks.PointingArm()  # her pointing arm: its direction relative to her heading and its shoulder
         self.decoded: tuple[float, float] | None = None
         self.reached = False
         self.decode_measure: dict | None = None  # the first decoded triangle against ground truth

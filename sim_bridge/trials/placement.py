@@ -80,7 +80,8 @@ def _angle_deg(a: float, b: float) -> float:
     return abs(math.degrees(math.remainder(a - b, 2 * math.pi)))
 
 
-def _uniform_free(rng, static, clearance, clearance_m: float) -> tuple[float, float] | None:
+def free_spot(rng, static, clearance, clearance_m: float) -> tuple[float, float] | None:
+    """A uniformly random place [m] on the map at least ``clearance_m`` from every wall; None after 200 draws."""
     for _ in range(200):
         x = rng.uniform(static.x_min, static.x_max)
         y = rng.uniform(static.y_min, static.y_max)
@@ -164,7 +165,7 @@ def place_mission(rng: np.random.Generator, static, clearance: walks.Clearance, 
         return None
 
     for draw in range(1, p.max_draws + 1):
-        pkg = _uniform_free(rng, static, clearance, p.package_clearance_m)
+        pkg = free_spot(rng, static, clearance, p.package_clearance_m)
         if pkg is None:
             fail("package robot: no free spot")
             continue
