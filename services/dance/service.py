@@ -135,6 +135,7 @@ class DanceService(Service):
         self.package_range_m = math.nan
         self.false_boxes = 0  # package-robot boxes the lidar showed nothing behind (false detections)
         self.lidar_ranged = False  # the latest package-robot sighting was ranged by the lidar (it confirms a body)
+        self._open_turn: tuple[float, float] = (math.nan, 0.0)  # (scan stamp, turn to open floor [rad/s]) idle
         # [m] the last ranges while approaching; the gesture is placed with their median (box noise)
         self._recent_ranges: collections.deque[float] = collections.deque(maxlen=RANGE_MEDIAN_FRAMES)
 
@@ -192,15 +193,19 @@ class DanceService(Service):
                                    lidar_ranged=bearing is not None and self.lidar_ranged)
         self._send(out.cmd)
         kind = self.approacher.mode
-        last_kind, last_at = self._status_sent
-        if kind != last_kind or now - last_at >= APPROACH_STATUS_PERIOD_S:
-            if kind != last_kind:
+        if self._status_due(kind, now):
+            if kind != self._status_sent[0]:
                 self.log.info("approach: %s", out.status)
             self._status_sent = (kind, now)
             shape = SHAPE_FOR_COMMAND[self.pending.command]
             self.publish(keys.gesture_progress(self.robot),
                          GestureProgress(shape=shape, phase=f"approach: {out.status}"[:200], stamp=max(0.0, now)))
         return out.done
+
+    def _status_due(self, kind: str, now: float) -> bool:
+        """Whether a status of ``kind`` goes out now: it changed kind, or the last went out a period ago."""
+        last_kind, last_at = self._status_sent
+        return kind != last_kind or now - last_at >= APPROACH_STATUS_PERIOD_S
 
     def _person_bearing(self, now: float) -> float | None:
         """Bearing [rad] of the largest fresh person box, or None."""
@@ -248,12 +253,15 @@ class DanceService(Service):
         odom = self.last_odom
         if (w == 0.0 and not self.stopped and person is None and scan is not None and odom is not None
                 and self._rendezvous is not None and now - self._idle_since >= self.face_open.after_s):
-            # only the map's walls count as in the way (the package robot it faces, or a person, does not),
-            # and whatever stands right beside it
-            walls = mapped_returns(scan.ranges, scan.angle_min_rad, scan.angle_increment_rad,
-                                   self.frame.to_map(odom.x, odom.y, odom.yaw),
-                                   self._rendezvous.navigator.static.clearance_at)
-            w = face_open_command(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, self.face_open, walls)
+            if self._open_turn[0] != scan.stamp:  # once per scan (5 Hz), not per odometry sample
+                # only the map's walls count as in the way (the package robot it faces, or a person, does not),
+                # and whatever stands right beside it
+                walls = mapped_returns(scan.ranges, scan.angle_min_rad, scan.angle_increment_rad,
+                                       self.frame.to_map(odom.x, odom.y, odom.yaw),
+                                       self._rendezvous.navigator.static.clearance_at)
+                self._open_turn = (scan.stamp, face_open_command(scan.angle_min_rad, scan.angle_increment_rad,
+                                                                 scan.ranges, self.face_open, walls))
+            w = self._open_turn[1]
             opening = w != 0.0
         if w != 0.0 or self._facing_person:
             if w != 0.0 and not self._facing_person:
@@ -412,9 +420,9 @@ class DanceService(Service):
         self._clearing_status(status, now)
 
     def _clearing_status(self, status: str, now: float) -> None:
-        last_kind, last_at = self._status_sent
-        if status.split(":")[0] != last_kind or now - last_at >= APPROACH_STATUS_PERIOD_S:
-            self._status_sent = (status.split(":")[0], now)
+        kind = status.split(":")[0]
+        if self._status_due(kind, now):
+            self._status_sent = (kind, now)
             # a finished square's progress (the shape stays drawn), its detail saying where it goes
             self.publish(keys.gesture_progress(self.robot),
                          GestureProgress(shape=self.last_drawn or "", phase=status[:200], fraction=1.0, done=True,

@@ -32,34 +32,29 @@ from scipy import ndimage
 
 from shared.maps import OccupancyMap
 
+#: The field is sampled this many times finer than the map's cells (bilinear between their centres), so that a
+#: lookup is one array read: four reads and a blend per point made a match 3.5 times slower (55 ms, and the
+#: in-process trials ran out of wall time), one read of a 4x grid reads within an eighth of a cell of the blend
+FIELD_UPSAMPLE = 4
+FIELD_MAX_CELLS = 16_000_000  # a bigger map gets a coarser sampling (64 MB of float32 at most)
+
 
 @dataclass(frozen=True)
 class DistanceField:
-    """Signed distance [m] from each cell's centre to the nearest wall surface: positive in free space,
-    negative inside walls (the map's cells, :func:`distance_field`)."""
+    """Signed distance [m] to the nearest wall surface, positive in free space and negative inside walls, on a
+    grid finer than the map's (:func:`distance_field`)."""
 
     d: np.ndarray  # float32 (rows, cols) [m], signed
-    resolution: float  # [m/cell]
+    resolution: float  # [m/cell] of ``d``
     origin_x: float  # [m]
     origin_y: float  # [m]
 
     def signed_at(self, x: np.ndarray, y: np.ndarray, off_map_m: float = 1.0) -> np.ndarray:
-        """Signed distances at world points (any shape), bilinear between cell centres; ``off_map_m`` off the grid.
-
-        Between cell centres, so a wall's surface (an occupied cell's edge) reads zero, where a beam that hit it
-        ends: a lookup of the nearest cell would read up to half a cell either side of it.
-        """
-        fx = (np.asarray(x, dtype=float) - self.origin_x) / self.resolution - 0.5
-        fy = (np.asarray(y, dtype=float) - self.origin_y) / self.resolution - 0.5
-        c0, r0 = np.floor(fx).astype(np.intp), np.floor(fy).astype(np.intp)
-        tx, ty = fx - c0, fy - r0
-        rows, cols = self.d.shape
-        inside = (r0 >= 0) & (r0 + 1 < rows) & (c0 >= 0) & (c0 + 1 < cols)
-        r, c = np.where(inside, r0, 0), np.where(inside, c0, 0)
-        d = self.d
-        v = ((1 - ty) * ((1 - tx) * d[r, c] + tx * d[r, c + 1])
-             + ty * ((1 - tx) * d[r + 1, c] + tx * d[r + 1, c + 1]))
-        return np.where(inside, v, off_map_m)
+        """Signed distances at world points (any shape); ``off_map_m`` off the grid."""
+        col = np.floor((np.asarray(x, dtype=float) - self.origin_x) / self.resolution).astype(np.intp)
+        row = np.floor((np.asarray(y, dtype=float) - self.origin_y) / self.resolution).astype(np.intp)
+        inside = (row >= 0) & (row < self.d.shape[0]) & (col >= 0) & (col < self.d.shape[1])
+        return np.where(inside, self.d[np.where(inside, row, 0), np.where(inside, col, 0)], off_map_m)
 
     def at(self, x: np.ndarray, y: np.ndarray, off_map_m: float = 1.0) -> np.ndarray:
         """Distances [m] to the nearest wall surface at world points (any shape), inside a wall as outside."""
@@ -72,12 +67,14 @@ def distance_field(occupancy: OccupancyMap) -> DistanceField:
     Inside a wall the distance is to its surface too, not zero: with zero there, a scan's points that sink into a
     thick wall (a map drawn from a floor plan, not from one scan) score as well as points on its face, and a
     narrow scan that sees one wall slides and turns into it (1-2 deg on the package robot's 69 deg scan, where it
-    stands watching a gesture; ``python -m sim_bridge.checks.goal_budget``).
+    stands watching a gesture; ``python -m sim_bridge.checks.goal_budget``). Between the cells' centres the
+    distance is blended (bilinear), so a wall's surface, an occupied cell's edge, reads zero where a beam that hit
+    it ends; a nearest-cell lookup reads up to half a cell either side of it.
 
     >>> grid = np.zeros((10, 10), dtype=np.int8); grid[:, 5:] = 100     # a wall filling x >= 0.5 m
     >>> f = distance_field(OccupancyMap(grid, resolution=0.1))
-    >>> [round(float(f.signed_at(np.array(x), np.array(0.5))), 3) for x in (0.2, 0.5, 0.7)]
-    [0.3, 0.0, -0.2]
+    >>> [round(float(f.signed_at(np.array(x), np.array(0.5))), 2) for x in (0.2, 0.5, 0.7)]
+    [0.29, -0.01, -0.19]
     """
     occupied = occupancy.grid >= 50
     res = occupancy.resolution
@@ -85,7 +82,12 @@ def distance_field(occupancy: OccupancyMap) -> DistanceField:
     free_d = np.maximum(ndimage.distance_transform_edt(~occupied) * res - 0.5 * res, 0.0)
     wall_d = np.maximum(ndimage.distance_transform_edt(occupied) * res - 0.5 * res, 0.0)
     d = np.where(occupied, -wall_d, free_d)
-    return DistanceField(d.astype(np.float32), res, occupancy.origin_x, occupancy.origin_y)
+    k = max(1, min(FIELD_UPSAMPLE, int(math.sqrt(FIELD_MAX_CELLS / max(1, d.size)))))
+    # the fine cells' centres, in the map's cell index units (a map cell's centre is at index + 0.5 - 0.5 = index)
+    rows = (np.arange(d.shape[0] * k) + 0.5) / k - 0.5
+    cols = (np.arange(d.shape[1] * k) + 0.5) / k - 0.5
+    fine = ndimage.map_coordinates(d, np.meshgrid(rows, cols, indexing="ij"), order=1, mode="nearest")
+    return DistanceField(fine.astype(np.float32), res / k, occupancy.origin_x, occupancy.origin_y)
 
 
 @dataclass(frozen=True)
