@@ -22,6 +22,7 @@ shared.messages.MessageError: CmdVel: payload is not a msgpack map
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -502,7 +503,9 @@ def encode(msg: Message) -> bytes:
     return msgpack.packb(body, use_bin_type=True)
 
 
+@functools.cache
 def _hints(cls: type) -> dict[str, Any]:
+    # once per message class: resolving the annotations took a quarter of an in-process mission's time
     return typing.get_type_hints(cls)
 
 
