@@ -183,16 +183,17 @@ def localize_section(docs: Path) -> list[str]:
             "prior error (5 cm, 5 cm, 1 deg standard deviations). No setting was chosen on these places. Made by "
             "`python -m sim_bridge.checks.scan_match --map testbed|../shared/maps/depot.yaml --robot "
             "package|messenger --json docs/localize/scan_match_<map>_<robot>.json`.", "",
-            "| map | robot's scanner | scans matched | position RMS (p90) [m] | heading RMS (p90) [deg] | machine |",
-            "|---|---|---|---|---|---|"]
+            "| map | robot's scanner | scans matched | position RMS (p90) [m] | heading RMS (p90) [deg] | "
+            "time per match [ms] | machine |",
+            "|---|---|---|---|---|---|---|"]
     for name, command in SCAN_MATCH_FILES:
         doc = _load(docs / name)
         if doc is None:
-            out.append(f"| missing: `docs/{name}` (`{command}`) | | | | | |")
+            out.append(f"| missing: `docs/{name}` (`{command}`) | | | | | | |")
             continue
         out.append(f"| {doc['map']} | {doc['robot']} | {doc['matched']} of {doc['scans']} | "
                    f"{doc['pos_rms_m']:.3f} ({doc['pos_p90_m']:.3f}) | {doc['yaw_rms_deg']:.2f} "
-                   f"({doc['yaw_p90_deg']:.2f}) | {_machine(doc)} |")
+                   f"({doc['yaw_p90_deg']:.2f}) | {doc.get('ms_per_match', 'not measured')} | {_machine(doc)} |")
     out.append("")
     return out
 

@@ -33,8 +33,9 @@ from scipy import ndimage
 from shared.maps import OccupancyMap
 
 #: The field is sampled this many times finer than the map's cells (bilinear between their centres), so that a
-#: lookup is one array read: four reads and a blend per point made a match 3.5 times slower (55 ms, and the
-#: in-process trials ran out of wall time), one read of a 4x grid reads within an eighth of a cell of the blend
+#: lookup is one array read: four reads and a blend per point made a match several times slower (in-process
+#: trial missions ran out of wall time); one read of a 4x grid reads within an eighth of a cell of the blend.
+#: ``python -m sim_bridge.checks.scan_match`` prints the time per match.
 FIELD_UPSAMPLE = 4
 FIELD_MAX_CELLS = 16_000_000  # a bigger map gets a coarser sampling (64 MB of float32 at most)
 

@@ -8,8 +8,8 @@ simulator raycasts the robot's own scanner (:data:`sim_bridge.scan.SCANNERS`: th
 depth-camera scan, the messenger's 360 deg lidar) four times; each scan is matched
 (:func:`services.localize.matcher.match_scan`) from the true pose plus a random prior error (5 cm in x and y, 1
 deg in heading, standard deviations: odometry's drift between matches). Prints the share of scans matched and
-the position [m] and heading [deg] errors of the matches (RMS and 90th percentile). Ground truth is this
-script's only.
+the position [m] and heading [deg] errors of the matches (RMS and 90th percentile), and the mean time one
+match takes on this machine [ms]. Ground truth is this script's only.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import time
 
 import numpy as np
 
@@ -37,7 +38,7 @@ def measure(map_arg: str, robot: str, places: int, seed: int) -> dict:
     ctx = MapContext(map_reference(map_arg))
     field = distance_field(load_any_map(map_arg))
     rng = np.random.default_rng(seed)
-    errors, matched, scans = [], 0, 0
+    errors, matched, scans, match_s = [], 0, 0, 0.0  # match_s: [s] spent in match_scan
     far = 1000.0  # [m] where the other bodies stand: off the map, out of every scan
     for _ in range(places):
         xy = None
@@ -50,7 +51,9 @@ def measure(map_arg: str, robot: str, places: int, seed: int) -> dict:
             scan = raycast_scan(world, robot, SCANNERS[robot], k)
             points = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, 80)
             off = rng.normal(0.0, PRIOR_STD)
+            t0 = time.perf_counter()
             m = match_scan(field, points, (pose[0] + off[0], pose[1] + off[1], pose[2] + off[2]))
+            match_s += time.perf_counter() - t0
             scans += 1
             if m.ok:
                 matched += 1
@@ -61,7 +64,8 @@ def measure(map_arg: str, robot: str, places: int, seed: int) -> dict:
             "pos_rms_m": round(float(np.sqrt(np.mean(e[:, 0] ** 2))), 4),
             "pos_p90_m": round(float(np.percentile(e[:, 0], 90)), 4),
             "yaw_rms_deg": round(float(np.sqrt(np.mean(e[:, 1] ** 2))), 3),
-            "yaw_p90_deg": round(float(np.percentile(e[:, 1], 90)), 3)}
+            "yaw_p90_deg": round(float(np.percentile(e[:, 1], 90)), 3),
+            "ms_per_match": round(1000.0 * match_s / max(1, scans), 2)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -79,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     out = measure(args.map, args.robot, args.places, args.seed)
     print(f"{args.robot} on {args.map}: {out['matched']} of {out['scans']} scans matched; position RMS "
           f"{out['pos_rms_m']:.3f} m (p90 {out['pos_p90_m']:.3f}), heading RMS {out['yaw_rms_deg']:.2f} deg "
-          f"(p90 {out['yaw_p90_deg']:.2f})")
+          f"(p90 {out['yaw_p90_deg']:.2f}); {out['ms_per_match']:.1f} ms per match")
     if args.json:
         out["command"] = "python -m sim_bridge.checks.scan_match " + " ".join(sys.argv[1:] if argv is None else argv)
         out["machine"] = machine_info()
