@@ -131,3 +131,12 @@ def test_the_report_carries_the_decoded_triangle_against_truth():
     rep = build_report(r, None, Mission(), None, 1.0)
     assert rep["decode"]["theta_needed_deg"] == 12.0 and rep["decode"]["goal_error_m"] == 0.2
     assert build_report(runner(lambda: None), None, Mission(), None, 1.0)["decode"] is None
+
+
+def test_a_spent_wall_budget_says_how_far_the_sim_got_and_how_to_give_it_longer():
+    r = runner(lambda: None, wall_left_s=-1.0)  # the budget is already spent
+    with pytest.raises(DemoError) as err:
+        r.wait("circle", "the messenger to draw a circle", lambda: False, sim_timeout_s=100.0)
+    seen = err.value.seen
+    assert seen.startswith("the demo's wall-time budget ran out (")
+    assert " s of sim time in " in seen and "--wall-timeout" in seen

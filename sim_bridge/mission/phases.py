@@ -67,6 +67,7 @@ class MissionRunner(HumanWalker):
         self.m = mission
         self.static = static
         self.wall_deadline = wall_deadline
+        self._wall_start = time.monotonic()  # [s] when the runner was made (the budget's message says the pace)
         self.check_processes = check_processes
         self.phases: list[PhaseResult] = []
         self.intended = mission.destination
@@ -91,7 +92,10 @@ class MissionRunner(HumanWalker):
                                 f"{self.m.package}: {self.judge.state(self.m.package)}, "
                                 f"{self.m.messenger}: {self.judge.state(self.m.messenger)}; {self.where()}")
             if time.monotonic() > self.wall_deadline:
-                raise DemoError(phase, what, "the demo's wall-time budget ran out")
+                # with the pace: a slow machine, not a stuck mission, is told apart at a glance
+                raise DemoError(phase, what, f"the demo's wall-time budget ran out ({now:.0f} s of sim time in "
+                                f"{time.monotonic() - self._wall_start:.0f} s of wall time; --wall-timeout gives "
+                                "a slower machine longer)")
             problem = self.check_processes()
             if problem:
                 raise DemoError(phase, what, problem)
