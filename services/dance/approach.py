@@ -27,6 +27,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from services.plan.scan_obstacles import beam_ends
 from shared.bodies import BODIES
 from shared.messages import CmdVel
 
@@ -242,8 +243,6 @@ def beams_near(bearing_rad: float, half_width_rad: float, angle_min_rad: float, 
 def _ends_on_map(ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], clearance_at,
                  clear_m: float) -> np.ndarray:
     """Whether each beam (range [m], angle [rad] from the heading) ends within ``clear_m`` of the map's walls."""
-    from services.plan.scan_obstacles import beam_ends
-
     return (np.asarray(clearance_at(*beam_ends(pose, ranges, angles))) < clear_m) & (ranges > 0)
 
 

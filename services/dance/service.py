@@ -190,7 +190,7 @@ class DanceService(Service):
         x, y, yaw = self.frame.to_map(odom.x, odom.y, odom.yaw)
         out = self.approacher.step((x, y, yaw, odom.linear, odom.angular), bearing, rng, now,
                                    people=self._people_on_map((x, y, yaw), now),
-                                   lidar_ranged=bearing is not None and self.lidar_ranged)
+                                   lidar_ranged=self.lidar_ranged)
         self._send(out.cmd)
         kind = self.approacher.mode
         if self._status_due(kind, now):
@@ -270,6 +270,7 @@ class DanceService(Service):
         self._facing_person = w != 0.0
 
     def _target_bearing_range(self, now: float) -> tuple[float | None, float | None]:
+        self.lidar_ranged = False  # set below only when the lidar ranges the box it returns
         det, cam = self.last_detections, self.camera_info
         if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
             return None, None
@@ -277,7 +278,6 @@ class DanceService(Service):
         # a box that mostly covers a person's box is the person read as a robot, not the package robot
         boxes = [b for b in det.boxes if b.label == self.settings.target_label
                  and not any(_overlap(b, h) > PERSON_OVERLAP and h.score >= b.score for h in people)]
-        self.lidar_ranged = False
         if not boxes:
             return None, None
         b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
