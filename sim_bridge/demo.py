@@ -65,7 +65,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=1.5, help="sim real-time factor (default 1.5: faster than real time)")
     p.add_argument("--out", default="demo_out", help="folder for report.json, topview.png and logs (default demo_out)")
     p.add_argument("--base-port", type=int, default=0, help="first zenoh port (default: a free block)")
-    p.add_argument("--wall-timeout", type=float, default=175.0, help="give up after this many wall seconds")
+    p.add_argument("--wall-timeout", type=float, default=600.0,
+                   help="give up after this many wall seconds (default 600; a simulator whose clock stands "
+                        "still for 30 s ends the demo sooner)")
     p.add_argument("--seed", type=int, help="override the scenario's seed")
     p.add_argument("--log-level", default=os.environ.get("WAGGLE_LOG_LEVEL", "WARNING"))
     return p

@@ -140,3 +140,33 @@ def test_a_spent_wall_budget_says_how_far_the_sim_got_and_how_to_give_it_longer(
     seen = err.value.seen
     assert seen.startswith("the demo's wall-time budget ran out (")
     assert " s of sim time in " in seen and "--wall-timeout" in seen
+
+
+class StoppedClockJudge(FakeJudge):
+    """A judge whose simulator's clock advances for three reads, then stands still."""
+
+    def now(self) -> float:
+        if self.t < 0.3:
+            self.t = round(self.t + 0.1, 1)
+        return self.t
+
+
+def test_a_clock_that_stands_still_ends_the_wait_long_before_the_wall_budget():
+    import time
+
+    r = MissionRunner(StoppedClockJudge(), Mission(), static=None, wall_deadline=time.monotonic() + 60.0,
+                      check_processes=lambda: None, pump=lambda: time.sleep(0.01), stall_wall_s=0.2)
+    start = time.monotonic()
+    with pytest.raises(DemoError) as err:
+        r.wait("circle", "the messenger to draw a circle", lambda: False, sim_timeout_s=100.0)
+    assert err.value.seen.startswith("the simulator's clock stood still at 0.3 s of sim time for ")
+    assert time.monotonic() - start < 5.0  # the feature: it is told well before the 60 s budget
+
+
+def test_a_clock_that_keeps_moving_is_never_called_stalled():
+    import time
+
+    r = MissionRunner(FakeJudge(), Mission(), static=None, wall_deadline=time.monotonic() + 60.0,
+                      check_processes=lambda: None, pump=lambda: time.sleep(0.01), stall_wall_s=0.05)
+    with pytest.raises(DemoError, match=r"nothing within 2 s of sim time"):
+        r.wait("stop", "every robot to halt", lambda: False, sim_timeout_s=2.0)

@@ -72,10 +72,10 @@ def negative_mission(folder: Path) -> Path:
 def test_the_demo_mission_runs_where_every_coordinate_is_negative(tmp_path):
     scenario, out = negative_mission(tmp_path), tmp_path / "demo"
     proc = subprocess.run([sys.executable, "-m", "shared.cli", "demo", "--scenario", str(scenario), "--out", str(out)],
-                          cwd=REPO, capture_output=True, text=True, timeout=360)
+                          cwd=REPO, capture_output=True, text=True, timeout=720)
     report_path = out / "report.json"
     assert report_path.is_file(), proc.stdout[-3000:] + proc.stderr[-3000:]
     report = json.loads(report_path.read_text())
-    assert proc.returncode == 0 and report["success"] is True, (proc.stdout[-4000:], proc.stderr[-2000:])
+    assert proc.returncode == 0 and report["success"] is True, report.get("failure")
     assert report["goal"]["error_m"] < 0.5 and report["goal"]["reached"]
     assert all(v < 0 for v in report["goal"]["intended"][:2])

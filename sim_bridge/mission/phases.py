@@ -50,6 +50,9 @@ class MissionRunner(HumanWalker):
         The static world (where the human can walk).
     wall_deadline : float
         ``time.monotonic()`` [s] past which every wait fails (the demo's wall-time budget).
+    stall_wall_s : float
+        Wall time [s] the simulator's clock may stand still before a wait fails: a stopped simulator is told
+        at once from a slow machine, on which the clock only runs slower.
     check_processes : callable
         Called at every poll of every wait: keeps the processes running (steps their supervisors) and
         returns a line naming a problem that must end the demo (a service that cannot start), else None.
@@ -60,7 +63,8 @@ class MissionRunner(HumanWalker):
     """
 
     def __init__(self, judge: Judge, mission: Mission, static, wall_deadline: float,
-                 check_processes: Callable[[], str | None], pump: Callable[[], None] | None = None) -> None:
+                 check_processes: Callable[[], str | None], pump: Callable[[], None] | None = None,
+                 stall_wall_s: float = 30.0) -> None:
         self.pump = pump or (lambda: time.sleep(0.05))
         self.say: Callable[[str], None] = lambda line: print(line, flush=True)  # one line per phase
         self.judge = judge
@@ -69,6 +73,8 @@ class MissionRunner(HumanWalker):
         self.wall_deadline = wall_deadline
         self._wall_start = time.monotonic()  # [s] when the runner was made (the budget's message says the pace)
         self.check_processes = check_processes
+        self.stall_wall_s = stall_wall_s
+        self._clock_seen: tuple[float, float] | None = None  # (sim time [s], wall time [s] it was first seen)
         self.phases: list[PhaseResult] = []
         self.intended = mission.destination
         self.arm = walks.PointingArm()  # her pointing arm: its direction relative to her heading and its shoulder
@@ -96,10 +102,21 @@ class MissionRunner(HumanWalker):
                 raise DemoError(phase, what, f"the demo's wall-time budget ran out ({now:.0f} s of sim time in "
                                 f"{time.monotonic() - self._wall_start:.0f} s of wall time; --wall-timeout gives "
                                 "a slower machine longer)")
+            self._check_clock(phase, what, now)
             problem = self.check_processes()
             if problem:
                 raise DemoError(phase, what, problem)
             self.pump()
+
+    def _check_clock(self, phase: str, what: str, now: float) -> None:
+        """Fail the wait when the simulator's clock has stood still for ``stall_wall_s`` of wall time."""
+        wall = time.monotonic()
+        if self._clock_seen is None or now != self._clock_seen[0]:
+            self._clock_seen = (now, wall)
+        elif wall - self._clock_seen[1] > self.stall_wall_s:
+            raise DemoError(phase, what, f"the simulator's clock stood still at {now:.1f} s of sim time for "
+                            f"{wall - self._clock_seen[1]:.0f} s of wall time (has the sim process stopped? "
+                            "see logs/sim/)")
 
     def hold(self, seconds: float) -> None:
         """Let ``seconds`` of sim time pass."""
