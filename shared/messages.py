@@ -24,8 +24,8 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import types
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, TypeVar
 
@@ -208,8 +208,10 @@ class LaserScan(Message):
                  "LaserScan", "beams must span at most one turn with a positive increment")
         _require(abs(self.angle_min_rad) <= 2 * math.pi, "LaserScan", "angle_min out of range")
         _require(0.0 <= self.range_min_m < self.range_max_m <= 100.0, "LaserScan", "range limits out of order")
-        _require(all(isinstance(r, (int, float)) and math.isfinite(r) and 0.0 <= r <= 1.5 * self.range_max_m
-                     for r in self.ranges), "LaserScan", "ranges must be finite, >= 0 and within range_max")
+        r = np.asarray(self.ranges)  # numbers give a numeric 1-D array; a string or a nested list does not
+        _require(r.ndim == 1 and r.dtype.kind in "biuf" and bool(np.isfinite(r).all())
+                 and bool(((r >= 0.0) & (r <= 1.5 * self.range_max_m)).all()),
+                 "LaserScan", "ranges must be finite, >= 0 and within range_max")
 
 
 @message
@@ -482,10 +484,15 @@ class ServiceStatus(Message):
 # --------------------------------------------------------------------------
 
 
+_PLAIN_TYPES = frozenset({float, int, str, bool, bytes, type(None)})  # msgpack packs these as they are
+
+
 def _to_plain(value: Any) -> Any:
     if isinstance(value, Message):
         return {f.name: _to_plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if isinstance(value, (list, tuple)):
+        if _PLAIN_TYPES.issuperset(map(type, value)):  # a scan's ranges, a trace: no recursion per item
+            return list(value)
         return [_to_plain(v) for v in value]
     if isinstance(value, dict):
         return {k: _to_plain(v) for k, v in value.items()}
@@ -503,69 +510,153 @@ def encode(msg: Message) -> bytes:
     return msgpack.packb(body, use_bin_type=True)
 
 
-@functools.cache
-def _hints(cls: type) -> dict[str, Any]:
-    # once per message class: resolving the annotations took a quarter of an in-process mission's time
-    return typing.get_type_hints(cls)
+class _Misfit(Exception):
+    """A decoded value that does not fit its field's type: what is wrong, and the path to it (``.boxes``, ``[2]``,
+    ``.score``, innermost first), added on the way out so that a message that fits builds no path strings."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__(text)
+        self.text = text
+        self.path: list[str] = []
 
 
-def _coerce(value: Any, hint: Any, where: str, nan_ok: bool) -> Any:
-    origin = typing.get_origin(hint)
-    if hint is float:
+Coercer = Callable[[Any], Any]
+_FLOAT_ONLY = frozenset({float})
+
+
+def _float_coercer(nan_ok: bool) -> Coercer:
+    def coerce(value: Any) -> float:
+        if type(value) is float and value - value == 0.0:  # the common case: a finite float (inf - inf is NaN)
+            return value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise MessageError(f"{where}: expected a number, got {type(value).__name__}")
+            raise _Misfit(f"expected a number, got {type(value).__name__}")
         value = float(value)
         if not math.isfinite(value) and not (nan_ok and math.isnan(value)):
-            raise MessageError(f"{where}: not finite")
+            raise _Misfit("not finite")
         return value
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise MessageError(f"{where}: expected an integer, got {type(value).__name__}")
-        if abs(value) > 2**62:
-            raise MessageError(f"{where}: integer out of range")
-        return value
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise MessageError(f"{where}: expected a bool")
-        return value
-    if hint is str:
-        if not isinstance(value, str) or len(value) > 4096:
-            raise MessageError(f"{where}: expected a string")
-        return value
-    if hint is bytes:
-        if not isinstance(value, bytes):
-            raise MessageError(f"{where}: expected bytes")
-        return value
+
+    return coerce
+
+
+def _int(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise _Misfit(f"expected an integer, got {type(value).__name__}")
+    if abs(value) > 2**62:
+        raise _Misfit("integer out of range")
+    return value
+
+
+def _bool(value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise _Misfit("expected a bool")
+    return value
+
+
+def _str(value: Any) -> str:
+    if not isinstance(value, str) or len(value) > 4096:
+        raise _Misfit("expected a string")
+    return value
+
+
+def _bytes(value: Any) -> bytes:
+    if not isinstance(value, bytes):
+        raise _Misfit("expected bytes")
+    return value
+
+
+def _list_coercer(item: Coercer, floats: bool) -> Coercer:
+    def coerce(value: Any) -> list:
+        if not isinstance(value, list) or len(value) > MAX_LIST_LEN:
+            raise _Misfit("expected a list")
+        # a list of finite floats (a scan's ranges) in one pass: a NaN or an infinity anywhere makes the sum
+        # non-finite (as does an overflow, rare, which the item-by-item path below then lets through)
+        if floats and _FLOAT_ONLY.issuperset(map(type, value)) and math.isfinite(sum(value)):
+            return value
+        try:
+            return [item(v) for v in value]
+        except _Misfit:
+            for i, v in enumerate(value):  # only on the way out: which item
+                try:
+                    item(v)
+                except _Misfit as misfit:
+                    misfit.path.append(f"[{i}]")
+                    raise
+            raise  # pragma: no cover - an item that misfits once misfits again
+
+    return coerce
+
+
+def _dict_coercer(key: Coercer, val: Coercer) -> Coercer:
+    def coerce(value: Any) -> dict:
+        if not isinstance(value, dict) or len(value) > 1000:
+            raise _Misfit("expected a map")
+        out = {}
+        for k, v in value.items():
+            k = key(k)
+            try:
+                out[k] = val(v)
+            except _Misfit as misfit:
+                misfit.path.append(f".{k}")
+                raise
+        return out
+
+    return coerce
+
+
+@functools.cache
+def _coercer(hint: Any, nan_ok: bool) -> Coercer:
+    """The function that checks and converts a decoded value for a field of type ``hint``: built once per type,
+    so decoding walks no type hints (resolving them took a quarter of an in-process mission's time)."""
+    origin = typing.get_origin(hint)
+    if hint is float:
+        return _float_coercer(nan_ok)
+    simple = {int: _int, bool: _bool, str: _str, bytes: _bytes}.get(hint)
+    if simple is not None:
+        return simple
     if origin is list:
         (item_hint,) = typing.get_args(hint)
-        if not isinstance(value, list) or len(value) > MAX_LIST_LEN:
-            raise MessageError(f"{where}: expected a list")
-        return [_coerce(v, item_hint, f"{where}[{i}]", nan_ok) for i, v in enumerate(value)]
+        return _list_coercer(_coercer(item_hint, nan_ok), floats=item_hint is float and not nan_ok)
     if origin is dict:
         key_hint, val_hint = typing.get_args(hint)
-        if not isinstance(value, dict) or len(value) > 1000:
-            raise MessageError(f"{where}: expected a map")
-        return {_coerce(k, key_hint, where, False): _coerce(v, val_hint, f"{where}.{k}", nan_ok)
-                for k, v in value.items()}
+        return _dict_coercer(_coercer(key_hint, False), _coercer(val_hint, nan_ok))
     if isinstance(hint, type) and issubclass(hint, Message):
-        return _from_plain(value, hint, where)
-    if isinstance(hint, types.UnionType):  # pragma: no cover - not used by current types
-        raise MessageError(f"{where}: unsupported union")
-    raise MessageError(f"{where}: unsupported field type {hint}")  # pragma: no cover
+        return _message_coercer(hint)
+
+    def unsupported(value: Any) -> Any:  # pragma: no cover - not used by current types
+        raise _Misfit(f"unsupported field type {hint}")
+
+    return unsupported
+
+
+@functools.cache
+def _message_coercer(cls: type[T]) -> Callable[[Any], T]:
+    hints = typing.get_type_hints(cls)
+    fields = [(f.name, _coercer(hints[f.name], f.name in cls.nan_ok)) for f in dataclasses.fields(cls)]
+
+    def coerce(body: Any) -> T:
+        if not isinstance(body, dict):
+            raise _Misfit("expected a map")
+        kwargs = {}
+        for name, field_coercer in fields:
+            if name not in body:
+                raise _Misfit(f"missing field {name!r}")
+            try:
+                kwargs[name] = field_coercer(body[name])
+            except _Misfit as misfit:
+                misfit.path.append(f".{name}")
+                raise
+        msg = cls(**kwargs)
+        msg.validate()
+        return msg
+
+    return coerce
 
 
 def _from_plain(body: Any, cls: type[T], where: str) -> T:
-    if not isinstance(body, dict):
-        raise MessageError(f"{where}: expected a map")
-    hints = _hints(cls)
-    kwargs = {}
-    for f in dataclasses.fields(cls):
-        if f.name not in body:
-            raise MessageError(f"{where}: missing field {f.name!r}")
-        kwargs[f.name] = _coerce(body[f.name], hints[f.name], f"{where}.{f.name}", f.name in cls.nan_ok)
-    msg = cls(**kwargs)
-    msg.validate()
-    return msg
+    try:
+        return _message_coercer(cls)(body)
+    except _Misfit as misfit:
+        raise MessageError(f"{where}{''.join(reversed(misfit.path))}: {misfit.text}") from None
 
 
 def decode(payload: bytes | bytearray | memoryview, cls: type[T]) -> T:

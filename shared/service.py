@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import collections
 import contextlib
+import functools
 import logging
 import math
 import os
@@ -136,7 +137,10 @@ class ZenohTransport:
         self._publishers.clear()
 
 
+@functools.lru_cache(maxsize=65536)
 def _intersects(pattern: str, key: str) -> bool:
+    # a robot has a few hundred (pattern, key) pairs; zenoh's KeyExpr parses both every time (a tenth of an
+    # in-process mission's time went here)
     return keys.matches(pattern, key)
 
 

@@ -20,6 +20,8 @@ of :func:`sim_bridge.humans.skeleton_body`, with per-person shirt/trouser colour
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from shared.bodies import MESSENGER, PACKAGE_ROBOT
@@ -80,6 +82,20 @@ def human_faces(pose: str | PoseAngles | dict, x: float, y: float, heading: floa
                 dims: BodyDims | None = None) -> FaceSet:
     """Map-frame faces of a person in ``pose`` at (x, y) facing ``heading`` [rad]."""
     dims = dims or BodyDims()
+    colours = (tuple(shirt), tuple(trousers), tuple(skin))
+    if isinstance(pose, dict):
+        body = _human_body_faces(pose, obj, colours, dims)
+    else:  # a walking person keeps her pose for many frames: her body-frame faces are built once per pose
+        body = _cached_human_body_faces(pose, obj, colours, dims)
+    verts = body_to_map(body.verts.reshape(-1, 3), x, y, heading).reshape(body.verts.shape)
+    c, s = np.cos(heading), np.sin(heading)
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return FaceSet(verts, body.colours, body.obj, body.normals @ rot.T)
+
+
+def _human_body_faces(pose: str | PoseAngles | dict, obj: int, colours: tuple, dims: BodyDims) -> FaceSet:
+    """Body-frame faces of a person in ``pose`` (at the origin, facing +x)."""
+    shirt, trousers, skin = colours
     j = skeleton_body(pose, dims)
     fwd = np.array([1.0, 0.0, 0.0])
     parts = []
@@ -106,11 +122,10 @@ def human_faces(pose: str | PoseAngles | dict, x: float, y: float, heading: floa
         else:
             colour = trousers
         parts.append(segment_box(j[a], j[b], w, d, fwd, colour, obj))
-    body = concat(parts)
-    verts = body_to_map(body.verts.reshape(-1, 3), x, y, heading).reshape(body.verts.shape)
-    c, s = np.cos(heading), np.sin(heading)
-    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return FaceSet(verts, body.colours, body.obj, body.normals @ rot.T)
+    return concat(parts)
+
+
+_cached_human_body_faces = functools.lru_cache(maxsize=256)(_human_body_faces)
 
 
 def shadow_faces(x: float, y: float, radius: float, colour=(85, 84, 80)) -> FaceSet:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy import ndimage
@@ -60,6 +61,12 @@ class DistanceField:
     def at(self, x: np.ndarray, y: np.ndarray, off_map_m: float = 1.0) -> np.ndarray:
         """Distances [m] to the nearest wall surface at world points (any shape), inside a wall as outside."""
         return np.abs(self.signed_at(x, y, off_map_m))
+
+    @cached_property
+    def unsigned_padded(self) -> np.ndarray:
+        """``|d|`` flattened, with a border of one cell reading 1 m (off the map) all round: a clipped index into it
+        reads the off-map distance without a mask (:func:`_scores`)."""
+        return np.pad(np.abs(self.d), 1, constant_values=1.0).ravel()
 
 
 def distance_field(occupancy: OccupancyMap) -> DistanceField:
@@ -139,15 +146,23 @@ def scan_points(angle_min: float, increment: float, ranges, max_points: int = 10
 
 
 def _scores(field: DistanceField, points: np.ndarray, xs, ys, yaws, sigma: float) -> np.ndarray:
-    """Mean likelihood of the points for every (x, y, yaw) combination: array (len(yaws), len(ys), len(xs))."""
+    """Mean likelihood of the points for every (x, y, yaw) combination: array (len(yaws), len(ys), len(xs)).
+
+    A point's column depends on (yaw, x) only and its row on (yaw, y) only, so both are worked out on those
+    small grids and only the flat index and the read span the whole (yaw, y, x, point) grid: the same reads as
+    :meth:`DistanceField.at`, several times faster (the match is the localize service's whole cost).
+    """
     c, s = np.cos(yaws)[:, None], np.sin(yaws)[:, None]
     px = c * points[:, 0] - s * points[:, 1]  # (Y, N): rotated points
     py = s * points[:, 0] + c * points[:, 1]
-    wx = px[:, None, None, :] + xs[None, None, :, None]  # (Y, 1, X, N)
-    wy = py[:, None, None, :] + ys[None, :, None, None]  # (Y, Ys, 1, N)
-    wx, wy = np.broadcast_arrays(wx, wy)
-    d = field.at(wx, wy)
-    return np.exp(-0.5 * (d / sigma) ** 2).mean(axis=-1)
+    rows, cols = field.d.shape
+    res = field.resolution
+    # +1: the padded field's border (off the map) is index 0 and rows + 1 / cols + 1
+    col = np.clip(np.floor((px[:, None, :] + xs[None, :, None] - field.origin_x) / res), -1, cols) + 1  # (Y, X, N)
+    row = np.clip(np.floor((py[:, None, :] + ys[None, :, None] - field.origin_y) / res), -1, rows) + 1  # (Y, Ys, N)
+    flat = (row.astype(np.intp) * (cols + 2))[:, :, None, :] + col.astype(np.intp)[:, None, :, :]  # (Y, Ys, X, N)
+    d = field.unsigned_padded[flat]
+    return np.exp(-0.5 / sigma ** 2 * d * d).mean(axis=-1)
 
 
 def match_scan(field: DistanceField, points: np.ndarray, prior: tuple[float, float, float],
