@@ -21,6 +21,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "track": ("services.track.bench", "frame-in to track-estimate-out latency through zenoh"),
     "plan": ("services.plan.bench", "A* corner to corner on depot.yaml, one DWA step"),
     "pose": ("services.pose.bench", "MediaPipe pose frames/s (640x480)"),
+    "messages": ("shared.codec_bench", "message encode/decode us (scan, odometry, detections, landmarks)"),
 }
 
 

@@ -146,3 +146,41 @@ def test_fuzz_structured_field_values(cls, field, value):
     except m.MessageError:
         return
     msg.validate()
+
+
+@pytest.mark.parametrize("payload, cls, text", [
+    # the path to a misfit is built on the way out; it must read as it always did
+    (lambda: _raw(m.Detections, boxes=[m._to_plain(m.Box()), {**m._to_plain(m.Box()), "score": "high"}]),
+     m.Detections, "Detections.boxes[1].score: expected a number, got str"),
+    (lambda: _raw(m.LaserScan, ranges=[1.0, 2.0, float("inf")]), m.LaserScan, "LaserScan.ranges[2]: not finite"),
+    (lambda: _raw(m.LaserScan, ranges=[1.0, True]), m.LaserScan, "LaserScan.ranges[1]: expected a number, got bool"),
+    (lambda: _raw(m.SimPoses, poses=[7]), m.SimPoses, "SimPoses.poses[0]: expected a map"),
+    (lambda: _raw(m.ServiceStatus, rejected={"bad": "many"}), m.ServiceStatus,
+     "ServiceStatus.rejected.bad: expected an integer, got str"),
+    (lambda: _raw(m.PoseLandmarks, points=[[0.5, 0.5, 0.0, float("nan")]] * 33), m.PoseLandmarks,
+     "PoseLandmarks.points[0][3]: not finite"),
+])
+def test_a_misfit_names_its_path(payload, cls, text):
+    with pytest.raises(m.MessageError) as err:
+        m.decode(payload(), cls)
+    assert str(err.value) == text
+
+
+def test_float_lists_take_ints_and_keep_values_and_a_scan_validates_its_ranges():
+    scan = m.LaserScan(angle_min_rad=-1.0, angle_increment_rad=0.01, range_min_m=0.1, range_max_m=6.0,
+                       ranges=[0.0, 1.25, 3])
+    out = m.decode(m.encode(scan), m.LaserScan)
+    assert out.ranges == [0.0, 1.25, 3.0] and all(type(r) is float for r in out.ranges)
+    for bad in ([1.0, "2.0"], [1.0, -0.5], [1.0, 9.5], [[1.0], [2.0]]):
+        with pytest.raises(m.MessageError, match="ranges must be finite"):
+            m.LaserScan(angle_min_rad=-1.0, angle_increment_rad=0.01, range_min_m=0.1, range_max_m=6.0,
+                        ranges=bad).validate()
+
+
+def test_the_codec_benchmark_round_trips_its_examples(capsys):
+    from shared import codec_bench
+
+    for msg in codec_bench.examples():
+        assert m.decode(m.encode(msg), type(msg)) == msg
+    assert codec_bench.main(["--runs", "2"]) == 0
+    assert "LaserScan" in capsys.readouterr().out
