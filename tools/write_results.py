@@ -163,7 +163,9 @@ def localize_section(docs: Path) -> list[str]:
         if doc is None:
             out += [f"- missing: `docs/{name}` (`{command}`)", ""]
             continue
-        out += [f"`{command}`; {doc['seconds']:.0f} s per drive; {_machine(doc)}.", "",
+        drift = {True: "learning odometry's heading drift", False: "without learning odometry's heading drift"}.get(
+            doc.get("learn_drift"), "before the heading-drift fit existed")
+        out += [f"`{command}`; {doc['seconds']:.0f} s per drive; localised {drift}; {_machine(doc)}.", "",
                 "| seed | robot | dead reckoning: position RMS (max) [m] | heading RMS (max) [deg] | "
                 "localised: position RMS (max) [m] | heading RMS (max) [deg] | scans matched |",
                 "|---|---|---|---|---|---|---|"]

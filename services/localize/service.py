@@ -12,6 +12,10 @@ row (odometry that jumped: a robot pushed, or wheels spinning against an obstacl
 and then four times as wide, on a grid as much coarser, before the usual fine match; after ``RELOCATE_AFTER``
 it also searches every heading within ``RELOCATE_M`` of where it believes it is, and takes only a fit that
 scores ``RELOCATE_SCORE`` or better (a scanner that sees all round only).
+
+Between matches it takes odometry's systematic heading drift off as the robot drives
+(:mod:`services.localize.drift`, fitted from the matches themselves): across open floor, where no wall is in
+range, dead reckoning then bends far less. ``--no-drift`` turns that off.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import dataclasses
 import math
 import sys
 
+from services.localize.drift import HeadingDrift
 from services.localize.matcher import MatchParams, distance_field, match_scan, scan_points
 from shared import keys
 from shared.localization import OdomOnMap, odom_frame_from
@@ -48,13 +53,17 @@ RELOCATE_SCORE = 0.75
 # [rad] and only with a scan this wide: the package robot's 69 deg depth-camera scan fitted a wrong heading
 # ~100 deg off while it stood watching (a decoded goal 12 m off in the first try of this session's report runs)
 RELOCATE_MIN_SPAN_RAD = math.radians(300.0)
+# [rad] of drift taken off the frame since it was last sent that make it go out before the next match: a
+# consumer composing its odometry with an old frame would miss the correction
+DRIFT_SEND_RAD = math.radians(0.05)
 
 
 class LocalizeService(Service):
     """Thin wrapper: odometry and scans in, the matcher's correction out."""
 
     def __init__(self, transport: Transport, robot: str, occupancy, start: tuple[float, float, float],
-                 rate_hz: float = 5.0, params: MatchParams | None = None, worker: str | None = None) -> None:
+                 rate_hz: float = 5.0, params: MatchParams | None = None, worker: str | None = None,
+                 learn_drift: bool = True) -> None:
         super().__init__(transport, robot, NAME, worker)
         self.field = distance_field(occupancy)
         self.params = params or MatchParams()
@@ -62,25 +71,30 @@ class LocalizeService(Service):
         self.period_s = 1.0 / rate_hz
         self.odom_in = self.queue(keys.odom(robot), Odometry, maxlen=64, drives_clock=True)
         self.scan_in = self.latest(keys.scan(robot), LaserScan)
-        self.history: collections.deque[Odometry] = collections.deque(maxlen=ODOM_HISTORY)
+        # (odometry, odometry's signed travel [m] since start) for the scans' stamps
+        self.history: collections.deque[tuple[Odometry, float]] = collections.deque(maxlen=ODOM_HISTORY)
+        self.travel_m = 0.0  # odometry's signed travel [m]
+        self.drift = HeadingDrift() if learn_drift else None  # None: odometry's heading as it is between matches
+        self._drift_unsent = 0.0  # [rad] taken off since the frame was last sent
         self.counts = {"matched": 0, "no fit": 0, "no odometry": 0}
         self.misses = 0  # in a row
         self.last_why = ""
         self._matched_at = -math.inf
         self._sent_at = -math.inf
 
-    def _odom_at(self, stamp: float) -> Odometry | None:
+    def _odom_at(self, stamp: float) -> tuple[Odometry, float] | None:
         if not self.history:
             return None
-        best = min(self.history, key=lambda o: abs(o.stamp - stamp))
-        return best if abs(best.stamp - stamp) <= 0.1 else None
+        best = min(self.history, key=lambda entry: abs(entry[0].stamp - stamp))
+        return best if abs(best[0].stamp - stamp) <= 0.1 else None
 
     def handle_scan(self, scan: LaserScan) -> bool:
         """Match one scan; True if the frame was corrected."""
-        odom = self._odom_at(scan.stamp)
-        if odom is None:
+        found = self._odom_at(scan.stamp)
+        if found is None:
             self.counts["no odometry"] += 1
             return False
+        odom, travel = found
         points = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, self.params.max_points)
         prior = self.frame.to_map(odom.x, odom.y, odom.yaw)
         widen = min(MAX_WIDEN, 2 ** (self.misses // LOST_AFTER)) if self.misses >= LOST_AFTER else 1
@@ -110,6 +124,10 @@ class LocalizeService(Service):
             return False
         found_again = self.misses >= LOST_AFTER
         self.misses = 0
+        if self.drift is not None:
+            if found_again:  # odometry may have jumped while it was lost: no pair across that
+                self.drift.break_chain()
+            self.drift.add_match(match.pose[2], odom.yaw, travel)
         x, y, yaw = odom_frame_from(match.pose, (odom.x, odom.y, odom.yaw))
         ox, oy, oyaw = self.frame.origin
         # the first match, and the first after being lost: all the way
@@ -125,9 +143,13 @@ class LocalizeService(Service):
             if not all(math.isfinite(v) for v in (odom.x, odom.y, odom.yaw)):
                 self.reject("bad Odometry", "non-finite pose")
                 continue
-            if self.history and odom.stamp < self.history[-1].stamp:
+            if self.history and odom.stamp < self.history[-1][0].stamp:
                 self.history.clear()  # time went back (a restarted simulator): start again
-            self.history.append(odom)
+                if self.drift is not None:
+                    self.drift.break_chain()
+            if self.history:
+                self._advance(self.history[-1][0], odom)
+            self.history.append((odom, self.travel_m))
         now = self.clock.now()
         if now - self._matched_at >= self.period_s:
             scan = self.scan_in.take()
@@ -135,13 +157,32 @@ class LocalizeService(Service):
                 self._matched_at = now
                 if self.handle_scan(scan):
                     self._send(now)
-        if now - self._sent_at >= REPUBLISH_S:
+        if now - self._sent_at >= REPUBLISH_S or abs(self._drift_unsent) >= DRIFT_SEND_RAD:
             self._send(now)
+
+    def _advance(self, before: Odometry, after: Odometry) -> None:
+        """Count odometry's signed travel from ``before`` to ``after`` and take the drift over it off the frame."""
+        dx, dy = after.x - before.x, after.y - before.y
+        ds = dx * math.cos(before.yaw) + dy * math.sin(before.yaw)  # [m] along the heading: backwards is negative
+        self.travel_m += ds
+        rate = self.drift.rate if self.drift is not None else 0.0
+        if rate == 0.0 or ds == 0.0:
+            return
+        # odometry turned rate * ds more than the robot did: turn the frame back by that about the robot's map
+        # position, so that the robot stays where it is on the map and drives on along the corrected heading
+        turn = -rate * ds
+        px, py, _ = self.frame.to_map(after.x, after.y, after.yaw)
+        ox, oy, oyaw = self.frame.origin
+        c, s = math.cos(turn), math.sin(turn)
+        self.frame.update(Pose2D(x=px + c * (ox - px) - s * (oy - py), y=py + s * (ox - px) + c * (oy - py),
+                                 yaw=oyaw + turn))
+        self._drift_unsent += turn
 
     def _send(self, now: float) -> None:
         x, y, yaw = self.frame.origin
         self.publish(keys.map_to_odom(self.robot), Pose2D(x=x, y=y, yaw=yaw, name=self.robot, stamp=max(0.0, now)))
         self._sent_at = now
+        self._drift_unsent = 0.0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -150,6 +191,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--map", default=None, help="map_server YAML or 'testbed' (required)")
     parser.add_argument("--pose", type=pose_arg, default="0,0,0", help="start pose on the map X,Y,YAW [m, m, rad]")
     parser.add_argument("--rate", type=float, default=5.0, help="matches per second at most (default 5)")
+    parser.add_argument("--no-drift", action="store_true",
+                        help="do not learn and take off odometry's heading drift between matches")
     return parser
 
 
@@ -166,7 +209,8 @@ def build(transport: Transport, args: argparse.Namespace) -> LocalizeService:
     except (MapError, OSError) as exc:
         raise ValueError(str(exc)) from None
     start = args.pose if isinstance(args.pose, tuple) else parse_pose(args.pose)
-    return LocalizeService(transport, args.robot, occupancy, start, rate_hz=args.rate, worker=args.worker)
+    return LocalizeService(transport, args.robot, occupancy, start, rate_hz=args.rate, worker=args.worker,
+                           learn_drift=not args.no_drift)
 
 
 def main(argv: list[str] | None = None) -> int:

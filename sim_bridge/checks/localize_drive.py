@@ -23,7 +23,7 @@ import numpy as np
 from shared.args import ArgumentParser
 
 
-def drive(scenario: str, seed: int, seconds: float) -> dict:
+def drive(scenario: str, seed: int, seconds: float, learn_drift: bool = True) -> dict:
     """Every robot of ``scenario``, each alone in its world: the errors of both methods (see the module)."""
     import yaml
 
@@ -32,11 +32,11 @@ def drive(scenario: str, seed: int, seconds: float) -> dict:
     out = {}
     for entry in data.get("robots", []):
         alone = {k: v for k, v in data.items() if k not in ("robots", "humans", "mission")}
-        out.update(drive_world(dict(alone, robots=[entry]), seed, seconds))
+        out.update(drive_world(dict(alone, robots=[entry]), seed, seconds, learn_drift))
     return out
 
 
-def drive_world(scenario, seed: int, seconds: float) -> dict:
+def drive_world(scenario, seed: int, seconds: float, learn_drift: bool = True) -> dict:
     from services.localize.service import LocalizeService
     from services.plan.dwa import DWAState, RobotLimits
     from services.plan.navigate import Navigator, NavParams
@@ -58,7 +58,8 @@ def drive_world(scenario, seed: int, seconds: float) -> dict:
     for name in world.robot_names:
         spec = world.robot_spec(name)
         start = world.true_pose(name)
-        svc = LocalizeService(bus.transport(), name, occupancy, start, worker=f"{name}-loc")
+        svc = LocalizeService(bus.transport(), name, occupancy, start, worker=f"{name}-loc",
+                              learn_drift=learn_drift)
         probe = Service(bus.transport(), name, "probe", worker=f"{name}-probe")
         frame = OdomOnMap(start, probe.latest(keys.map_to_odom(name), Pose2D))
         limits = RobotLimits(max_linear_m_s=min(0.5, spec.max_linear_mps), radius_m=max(spec.radius_m, 0.12))
@@ -110,13 +111,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=100, help="first seed (default 100)")
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--json", metavar="OUT")
+    parser.add_argument("--no-drift", action="store_true", help="localize without learning odometry's heading drift")
     args = parser.parse_args(argv)
     from shared.machine import load_avg, machine_info
 
     machine = machine_info()
     runs = []
     for seed in range(args.seed, args.seed + args.seeds):
-        res = drive(args.scenario, seed, args.seconds)
+        res = drive(args.scenario, seed, args.seconds, learn_drift=not args.no_drift)
         runs.append({"seed": seed, **res})
         for robot, r in res.items():
             line = "; ".join(f"{m}: position RMS {v['pos_rms_m']:.3f} m (max {v['pos_max_m']:.3f}), heading RMS "
@@ -125,8 +127,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"seed {seed} {robot}: {line}; scans {r['matched']}", flush=True)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump({"scenario": args.scenario, "seconds": args.seconds, "runs": runs,
-                       "machine": dict(machine, load_avg_end=load_avg())}, fh, indent=1)
+            json.dump({"scenario": args.scenario, "seconds": args.seconds, "learn_drift": not args.no_drift,
+                       "runs": runs, "machine": dict(machine, load_avg_end=load_avg())}, fh, indent=1)
     return 0
 
 
