@@ -202,3 +202,13 @@ def test_depot_corner_to_corner(depot):
         assert result.length_m >= math.dist(result.path_xy[0], result.path_xy[-1]) - 1e-9
         ref = dijkstra_cost_grid(cm.blocked, start, goal) * cm.resolution
         assert result.length_m == pytest.approx(ref, rel=0.01)
+
+
+def test_numpy_cells_on_a_large_grid_still_find_the_path():
+    # the heap keys pack f, h and the cell into one int: with numpy's int64 cells they overflowed on a
+    # 1000 x 1700 grid and the search found nothing
+    blocked = np.zeros((1000, 1700), dtype=bool)
+    start, goal = np.array([0, 0]), np.array([999, 1699])
+    found = astar_grid(blocked, tuple(start), tuple(goal))
+    assert found.cells[0] == (0, 0) and found.cells[-1] == (999, 1699)
+    assert found.cost_cells == pytest.approx(999 * math.sqrt(2) + 700)

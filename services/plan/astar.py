@@ -113,6 +113,8 @@ def astar_grid(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int
     """
     blocked = np.asarray(blocked, dtype=bool)
     rows, cols = blocked.shape
+    # plain ints: numpy's fixed-width ones overflow in the packed heap keys on a large map (no path found)
+    start, goal = (int(start[0]), int(start[1])), (int(goal[0]), int(goal[1]))
     for name, (r, c) in (("start", start), ("goal", goal)):
         if not (0 <= r < rows and 0 <= c < cols) or blocked[r, c]:
             raise ValueError(f"{name} cell {(r, c)} is off the grid or blocked")
