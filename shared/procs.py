@@ -8,6 +8,7 @@ same handling of a child that ignores SIGTERM or has already exited.
 from __future__ import annotations
 
 import logging
+import os
 import signal
 import subprocess
 
@@ -57,4 +58,24 @@ def stop_process(proc: subprocess.Popen, grace_s: float = 5.0, signum: int | Non
         return proc.wait(timeout=kill_wait_s)
     except subprocess.TimeoutExpired:
         log.error("%s is still running %.1f s after SIGKILL", name or f"pid {proc.pid}", kill_wait_s)
+        return None
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time [s] a running process has used so far, from ``/proc/<pid>/stat`` (Linux); None
+    where that cannot be read (another OS, a process that has gone).
+
+    >>> import os
+    >>> used = cpu_seconds(os.getpid())
+    >>> used is None or used >= 0.0
+    True
+    """
+    try:
+        with open(f"/proc/{int(pid)}/stat", encoding="ascii", errors="replace") as fh:
+            text = fh.read()
+        # the command name (field 2) is in parentheses and may hold spaces: the fields after its last ')' start
+        # with field 3 (state), so utime and stime (fields 14 and 15) are the 12th and 13th of them
+        fields = text[text.rindex(")") + 2:].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
         return None

@@ -173,6 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         wall_s = time.monotonic() - wall_start
         report = build_report(runner, judge, mission, failure, wall_s)
+        report["cpu_s"] = cpu_report(specs, supervisors)
         if judge is not None:
             write_judged_views(out_dir, static, judge, report)
             judge.close()
@@ -183,10 +184,32 @@ def main(argv: list[str] | None = None) -> int:
         print(f"waggle demo: FAILED in phase {failure.phase!r}: expected {failure.expected}; saw {failure.seen}",
               file=sys.stderr)
         print(f"waggle demo: report {out_dir / 'report.json'}, logs {out_dir / 'logs'}", file=sys.stderr)
+        print(f"waggle demo: {cpu_line(report['cpu_s'])}", file=sys.stderr)
         return 1
     print(f"waggle demo: SUCCESS in {wall_s:.0f} s wall; goal error {report['goal']['error_m']:.2f} m; "
           f"report {out_dir / 'report.json'}, top view {out_dir / 'topview.png'}")
+    print(f"waggle demo: {cpu_line(report['cpu_s'])}")
     return 0
+
+
+def cpu_report(specs: dict, supervisors: list) -> dict:
+    """CPU seconds each process used (``<stack>/<service>-<n>``, the demo itself as ``demo``), their total, and the
+    machine's cores: where a slow run spent itself, measured by the run."""
+    import resource
+
+    per = {}
+    for stack, sup in zip(specs, supervisors, strict=True):
+        per.update({f"{stack}/{name}": used for name, used in sup.cpu_seconds().items()})
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    per["demo"] = round(own.ru_utime + own.ru_stime, 2)
+    return {"processes": dict(sorted(per.items(), key=lambda kv: -kv[1])), "total": round(sum(per.values()), 1),
+            "cores": os.cpu_count()}
+
+
+def cpu_line(cpu: dict) -> str:
+    """``CPU 444 s on 2 cores: sim/sim-1 176, package/detect-1 73, ...`` (the five largest)."""
+    top = ", ".join(f"{name} {used:.0f}" for name, used in list(cpu["processes"].items())[:5])
+    return f"CPU {cpu['total']:.0f} s on {cpu['cores']} cores: {top}"
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -14,6 +14,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from sim_bridge.mission.judge import isolation_breaches, key_owner
 
 REPO = Path(__file__).resolve().parent.parent
@@ -54,3 +56,7 @@ def test_waggle_demo_runs_the_whole_mission(tmp_path):
     assert {"triangle", "circle", "square"} <= {g["shape"] for g in gestures}
     assert all(len(g["trace"]["t"]) == len(g["trace"]["x"]) > 20 for g in gestures if g["shape"] != "unknown")
     assert "SUCCESS" in proc.stdout and "[sim" in proc.stdout  # one progress line per phase
+    cpu = report["cpu_s"]  # what each process cost: the simulator and every service of both stacks
+    assert {"sim/sim-1", "package/detect-1", "messenger/dance-1", "demo"} <= set(cpu["processes"])
+    assert all(v >= 0 for v in cpu["processes"].values()) and cpu["processes"]["sim/sim-1"] > 1.0
+    assert cpu["total"] == pytest.approx(sum(cpu["processes"].values()), abs=0.1) and "CPU " in proc.stdout

@@ -72,3 +72,23 @@ def test_an_exited_child_is_reaped_with_its_exit_code():
     proc = subprocess.Popen([sys.executable, "-c", "raise SystemExit(3)"])
     os.waitid(os.P_PID, proc.pid, os.WEXITED | os.WNOWAIT)  # until it has exited, leaving it to be reaped
     assert stop_process(proc, grace_s=0.0) == 3
+
+
+def test_cpu_seconds_reads_what_a_busy_child_has_used():
+    from shared.procs import cpu_seconds
+
+    busy = subprocess.Popen([sys.executable, "-c", "import time\nt = time.process_time()\n"
+                             "while time.process_time() - t < 0.6: pass\ntime.sleep(30)"])
+    try:
+        used = None
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline:
+            used = cpu_seconds(busy.pid)
+            if used is not None and used >= 0.6:
+                break
+            time.sleep(0.1)
+        assert used is not None and 0.6 <= used < 5.0
+    finally:
+        busy.kill()
+        busy.wait()
+    assert cpu_seconds(busy.pid) is None  # gone

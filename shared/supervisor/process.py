@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
-from shared.procs import stop_process
+from shared.procs import cpu_seconds, stop_process
 from shared.supervisor.compose_file import ServiceSpec
 
 log = logging.getLogger("waggle.up")
@@ -297,6 +297,17 @@ class Supervisor:
         return self.failure
 
     @property
+    def cpu_seconds(self) -> dict[str, float]:
+        """CPU time [s] each running process has used so far (``<service>-<n>``; Linux only, else empty): which
+        service a slow machine spends itself on. A process restarted counts from its restart."""
+        out = {}
+        for worker in self.workers:
+            proc = worker.proc
+            used = cpu_seconds(proc.pid) if proc is not None and proc.poll() is None else None
+            if used is not None:
+                out[worker.name] = round(used, 2)
+        return out
+
     def finished(self) -> bool:
         """True when no worker runs or waits to be restarted."""
         return all(w.done for w in self.workers)
