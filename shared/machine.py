@@ -4,7 +4,7 @@ Every figure the project publishes (eval, bench, trials) carries this next to it
 says on what hardware and under what load it was taken.
 
 >>> info = machine_info()
->>> sorted(info) == ["cores", "cpu", "load_avg", "memory_gib", "platform", "python", "utc"]
+>>> sorted(info) == ["code", "cores", "cpu", "load_avg", "memory_gib", "platform", "python", "utc"]
 True
 >>> len(info["load_avg"]) == 3 and info["cores"] >= 1
 True
@@ -44,9 +44,26 @@ def load_avg() -> list[float]:
         return [float("nan")] * 3
 
 
+def code_version() -> str | None:
+    """The repository's commit (``git describe --always --dirty``: short hash, ``-dirty`` with uncommitted changes),
+    or None outside a git checkout: which code a figure was measured on."""
+    import subprocess
+    from pathlib import Path
+
+    try:
+        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=Path(__file__).resolve().parent,
+                             capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if out.returncode != 0:
+        return None
+    return out.stdout.strip() or None
+
+
 def machine_info() -> dict:
-    """CPU model, cores, memory, load averages, Python and the UTC time, as a JSON-able dict."""
+    """CPU model, cores, memory, load averages, Python, the UTC time and the code's commit, as a JSON-able dict."""
     return {
+        "code": code_version(),
         "cpu": _cpu_model(),
         "cores": os.cpu_count() or 1,
         "memory_gib": _memory_gib(),

@@ -71,7 +71,9 @@ def _machine(doc: dict) -> str:
         return "machine not recorded"
     la, end = m.get("load_avg") or [None] * 3, m.get("load_avg_end")
     load = f"load average {la[0]} at the start" + (f", {end[0]} at the end" if end else "")
-    return f"{m.get('cores')} cores ({m.get('cpu')}), {m.get('memory_gib')} GiB; {load} (1-min); {m.get('utc')} UTC"
+    code = f"; code {m['code']}" if m.get("code") else ""
+    return (f"{m.get('cores')} cores ({m.get('cpu')}), {m.get('memory_gib')} GiB; {load} (1-min); {m.get('utc')} UTC"
+            f"{code}")
 
 
 def _f(v, nd: int = 3) -> str:
