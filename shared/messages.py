@@ -22,24 +22,20 @@ shared.messages.MessageError: CmdVel: payload is not a msgpack map
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
-import typing
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, TypeVar
 
 import msgpack
 import numpy as np
 
+from shared.message_checks import Misfit, message_checker
 from shared.vocabulary import CLASSIFIER_OUTPUTS, HUMAN_COMMANDS
 
 SCHEMA_VERSION = 1
 
 #: Largest image we accept: 4K RGB. Anything bigger is a bug or an attack.
 MAX_IMAGE_BYTES = 3840 * 2160 * 3
-#: Longest list in any message (trace points, detections, landmarks...).
-MAX_LIST_LEN = 100_000
 #: Physical sanity bound on positions [m]; no robot works 10 km from its origin.
 MAX_ABS_POSITION_M = 10_000.0
 
@@ -510,152 +506,10 @@ def encode(msg: Message) -> bytes:
     return msgpack.packb(body, use_bin_type=True)
 
 
-class _Misfit(Exception):
-    """A decoded value that does not fit its field's type: what is wrong, and the path to it (``.boxes``, ``[2]``,
-    ``.score``, innermost first), added on the way out so that a message that fits builds no path strings."""
-
-    def __init__(self, text: str) -> None:
-        super().__init__(text)
-        self.text = text
-        self.path: list[str] = []
-
-
-Coercer = Callable[[Any], Any]
-_FLOAT_ONLY = frozenset({float})
-
-
-def _float_coercer(nan_ok: bool) -> Coercer:
-    def coerce(value: Any) -> float:
-        if type(value) is float and value - value == 0.0:  # the common case: a finite float (inf - inf is NaN)
-            return value
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise _Misfit(f"expected a number, got {type(value).__name__}")
-        value = float(value)
-        if not math.isfinite(value) and not (nan_ok and math.isnan(value)):
-            raise _Misfit("not finite")
-        return value
-
-    return coerce
-
-
-def _int(value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise _Misfit(f"expected an integer, got {type(value).__name__}")
-    if abs(value) > 2**62:
-        raise _Misfit("integer out of range")
-    return value
-
-
-def _bool(value: Any) -> bool:
-    if not isinstance(value, bool):
-        raise _Misfit("expected a bool")
-    return value
-
-
-def _str(value: Any) -> str:
-    if not isinstance(value, str) or len(value) > 4096:
-        raise _Misfit("expected a string")
-    return value
-
-
-def _bytes(value: Any) -> bytes:
-    if not isinstance(value, bytes):
-        raise _Misfit("expected bytes")
-    return value
-
-
-def _list_coercer(item: Coercer, floats: bool) -> Coercer:
-    def coerce(value: Any) -> list:
-        if not isinstance(value, list) or len(value) > MAX_LIST_LEN:
-            raise _Misfit("expected a list")
-        # a list of finite floats (a scan's ranges) in one pass: a NaN or an infinity anywhere makes the sum
-        # non-finite (as does an overflow, rare, which the item-by-item path below then lets through)
-        if floats and _FLOAT_ONLY.issuperset(map(type, value)) and math.isfinite(sum(value)):
-            return value
-        try:
-            return [item(v) for v in value]
-        except _Misfit:
-            for i, v in enumerate(value):  # only on the way out: which item
-                try:
-                    item(v)
-                except _Misfit as misfit:
-                    misfit.path.append(f"[{i}]")
-                    raise
-            raise  # pragma: no cover - an item that misfits once misfits again
-
-    return coerce
-
-
-def _dict_coercer(key: Coercer, val: Coercer) -> Coercer:
-    def coerce(value: Any) -> dict:
-        if not isinstance(value, dict) or len(value) > 1000:
-            raise _Misfit("expected a map")
-        out = {}
-        for k, v in value.items():
-            k = key(k)
-            try:
-                out[k] = val(v)
-            except _Misfit as misfit:
-                misfit.path.append(f".{k}")
-                raise
-        return out
-
-    return coerce
-
-
-@functools.cache
-def _coercer(hint: Any, nan_ok: bool) -> Coercer:
-    """The function that checks and converts a decoded value for a field of type ``hint``: built once per type,
-    so decoding walks no type hints (resolving them took a quarter of an in-process mission's time)."""
-    origin = typing.get_origin(hint)
-    if hint is float:
-        return _float_coercer(nan_ok)
-    simple = {int: _int, bool: _bool, str: _str, bytes: _bytes}.get(hint)
-    if simple is not None:
-        return simple
-    if origin is list:
-        (item_hint,) = typing.get_args(hint)
-        return _list_coercer(_coercer(item_hint, nan_ok), floats=item_hint is float and not nan_ok)
-    if origin is dict:
-        key_hint, val_hint = typing.get_args(hint)
-        return _dict_coercer(_coercer(key_hint, False), _coercer(val_hint, nan_ok))
-    if isinstance(hint, type) and issubclass(hint, Message):
-        return _message_coercer(hint)
-
-    def unsupported(value: Any) -> Any:  # pragma: no cover - not used by current types
-        raise _Misfit(f"unsupported field type {hint}")
-
-    return unsupported
-
-
-@functools.cache
-def _message_coercer(cls: type[T]) -> Callable[[Any], T]:
-    hints = typing.get_type_hints(cls)
-    fields = [(f.name, _coercer(hints[f.name], f.name in cls.nan_ok)) for f in dataclasses.fields(cls)]
-
-    def coerce(body: Any) -> T:
-        if not isinstance(body, dict):
-            raise _Misfit("expected a map")
-        kwargs = {}
-        for name, field_coercer in fields:
-            if name not in body:
-                raise _Misfit(f"missing field {name!r}")
-            try:
-                kwargs[name] = field_coercer(body[name])
-            except _Misfit as misfit:
-                misfit.path.append(f".{name}")
-                raise
-        msg = cls(**kwargs)
-        msg.validate()
-        return msg
-
-    return coerce
-
-
 def _from_plain(body: Any, cls: type[T], where: str) -> T:
     try:
-        return _message_coercer(cls)(body)
-    except _Misfit as misfit:
+        return message_checker(cls)(body)
+    except Misfit as misfit:
         raise MessageError(f"{where}{''.join(reversed(misfit.path))}: {misfit.text}") from None
 
 
