@@ -199,7 +199,8 @@ def cpu_report(specs: dict, supervisors: list) -> dict:
 
     per = {}
     for stack, sup in zip(specs, supervisors, strict=True):
-        per.update({f"{stack}/{name}": used for name, used in sup.cpu_seconds().items()})
+        read = getattr(sup, "cpu_seconds", None)  # a launcher of containers (tests/test_compose.py) has none
+        per.update({f"{stack}/{name}": used for name, used in (read() if read else {}).items()})
     own = resource.getrusage(resource.RUSAGE_SELF)
     per["demo"] = round(own.ru_utime + own.ru_stime, 2)
     return {"processes": dict(sorted(per.items(), key=lambda kv: -kv[1])), "total": round(sum(per.values()), 1),

@@ -248,9 +248,9 @@ def test_demo_through_docker_compose(docker, tmp_path, monkeypatch):
     monkeypatch.setenv("WAGGLE_IMAGE", IMAGE)
     try:
         # Containers start slower than processes and share the CI machine's two cores with
-        # dockerd; this test is about the stacks running in containers, so it allows more wall
-        # time than the demo's own budget (the demo's speed is measured without compose).
-        code = demo.main(["--out", str(out), "--wall-timeout", "360"])
+        # dockerd; the demo's wall budget is only a guard (a stopped simulator ends it sooner), and
+        # this test is about the stacks running in containers, not their speed.
+        code = demo.main(["--out", str(out), "--wall-timeout", "900"])
     finally:
         for launcher in launchers:
             launcher.stop()

@@ -170,3 +170,17 @@ def test_a_clock_that_keeps_moving_is_never_called_stalled():
                       check_processes=lambda: None, pump=lambda: time.sleep(0.01), stall_wall_s=0.05)
     with pytest.raises(DemoError, match=r"nothing within 2 s of sim time"):
         r.wait("stop", "every robot to halt", lambda: False, sim_timeout_s=2.0)
+
+
+def test_the_cpu_report_names_each_process_and_skips_a_launcher_that_cannot_say():
+    from sim_bridge.demo import cpu_line, cpu_report
+
+    class Measured(FakeSupervisor):
+        def cpu_seconds(self):
+            return {"detect-1": 73.2, "plan-1": 15.0}
+
+    cpu = cpu_report({"package": [], "messenger": []}, [Measured(), FakeSupervisor()])
+    assert list(cpu["processes"])[:2] == ["package/detect-1", "package/plan-1"]
+    assert "messenger/detect-1" not in cpu["processes"] and cpu["processes"]["demo"] >= 0.0
+    assert cpu["total"] == pytest.approx(88.2 + cpu["processes"]["demo"], abs=0.1)
+    assert cpu_line(cpu).startswith(f"CPU {cpu['total']:.0f} s on {cpu['cores']} cores: package/detect-1 73")
