@@ -171,14 +171,16 @@ def main(argv: list[str] | None = None) -> int:
         failure = DemoError("error", "the demo to run", f"{type(exc).__name__}: {exc}")
         raise
     finally:
-        wall_s = time.monotonic() - wall_start
-        report = build_report(runner, judge, mission, failure, wall_s)
-        report["cpu_s"] = cpu_report(specs, supervisors)
-        if judge is not None:
-            write_judged_views(out_dir, static, judge, report)
-            judge.close()
-        for sup in supervisors:
-            sup.stop()
+        try:
+            wall_s = time.monotonic() - wall_start
+            report = build_report(runner, judge, mission, failure, wall_s)
+            report["cpu_s"] = cpu_report(specs, supervisors)
+            if judge is not None:
+                write_judged_views(out_dir, static, judge, report)
+                judge.close()
+        finally:  # whatever went wrong above, the 14 processes stop (left running, they keep the demo alive)
+            for sup in supervisors:
+                sup.stop()
         (out_dir / "report.json").write_text(json.dumps(report, indent=2))
     if failure is not None:
         print(f"waggle demo: FAILED in phase {failure.phase!r}: expected {failure.expected}; saw {failure.seen}",

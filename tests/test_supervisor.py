@@ -494,3 +494,24 @@ def test_compose_launcher_from_specs_runs_the_same_stacks(tmp_path):
     assert launcher.compose_path == COMPOSE
     cmd = launcher.command(pkg, "up", "-d")
     assert cmd[:6] == ["docker", "compose", "-p", "t-package", "--env-file", str(REPO / "deploy" / "package.env")]
+
+
+def test_cpu_seconds_names_each_running_worker_and_finished_stays_a_property():
+    from shared.supervisor.compose_file import ServiceSpec
+
+    spec = ServiceSpec(name="busy", entrypoint=("python", "-c"),
+                       command=("import time\nt = time.process_time()\n"
+                                "while time.process_time() - t < 0.3: pass\ntime.sleep(30)",))
+    sup = Supervisor([spec], stream=io.BytesIO())
+    sup.start()
+    try:
+        assert sup.finished is False  # a property: a bound method would always be truthy
+        deadline = time.monotonic() + 20.0
+        used = {}
+        while time.monotonic() < deadline and used.get("busy-1", 0.0) < 0.3:
+            used = sup.cpu_seconds()
+            time.sleep(0.1)
+        assert set(used) == {"busy-1"} and 0.3 <= used["busy-1"] < 5.0
+    finally:
+        sup.stop(grace_s=2.0)
+    assert sup.finished is True and sup.cpu_seconds() == {}

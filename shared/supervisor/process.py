@@ -296,7 +296,6 @@ class Supervisor:
         self.step()
         return self.failure
 
-    @property
     def cpu_seconds(self) -> dict[str, float]:
         """CPU time [s] each running process has used so far (``<service>-<n>``; Linux only, else empty): which
         service a slow machine spends itself on. A process restarted counts from its restart."""
@@ -308,6 +307,7 @@ class Supervisor:
                 out[worker.name] = round(used, 2)
         return out
 
+    @property
     def finished(self) -> bool:
         """True when no worker runs or waits to be restarted."""
         return all(w.done for w in self.workers)
