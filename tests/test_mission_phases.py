@@ -180,7 +180,10 @@ def test_the_cpu_report_names_each_process_and_skips_a_launcher_that_cannot_say(
             return {"detect-1": 73.2, "plan-1": 15.0}
 
     cpu = cpu_report({"package": [], "messenger": []}, [Measured(), FakeSupervisor()])
-    assert list(cpu["processes"])[:2] == ["package/detect-1", "package/plan-1"]
+    # "demo" is this (pytest) process, whose CPU can be anything: largest first, wherever it falls
+    assert [n for n in cpu["processes"] if n != "demo"] == ["package/detect-1", "package/plan-1"]
     assert "messenger/detect-1" not in cpu["processes"] and cpu["processes"]["demo"] >= 0.0
     assert cpu["total"] == pytest.approx(88.2 + cpu["processes"]["demo"], abs=0.1)
-    assert cpu_line(cpu).startswith(f"CPU {cpu['total']:.0f} s on {cpu['cores']} cores: package/detect-1 73")
+    assert list(cpu["processes"].values()) == sorted(cpu["processes"].values(), reverse=True)
+    line = cpu_line(cpu)
+    assert line.startswith(f"CPU {cpu['total']:.0f} s on {cpu['cores']} cores: ") and "package/detect-1 73" in line
