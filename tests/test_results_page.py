@@ -39,3 +39,15 @@ def test_missing_files_are_listed_and_trials_figures_come_from_their_json(tmp_pa
     assert "1 of 2 missions succeeded (rate 0.50)" in page and "p50 0.12 m" in page and "max 0.46 m" in page
     assert "| triangle | 1 | 1 |" in page and "seed 7 in triangle" in page and "command 0.41 s" in page
     assert "## Not measured yet" in page and "docs/eval/report.json" in page  # no eval JSON in tmp_path
+
+
+def test_a_stopped_trials_batch_is_shown_as_partial(tmp_path):
+    wr = _write_results()
+    (tmp_path / "trials").mkdir()
+    doc = {"command": "waggle trials --n 20", "missions": 3, "succeeded": 3, "success_rate": 1.0, "by_phase": {},
+           "failures": [], "goal_error_m": None, "wall_s": 5.0, "seeds": [1, 20], "complete": False}
+    (tmp_path / "trials" / "depot.json").write_text(json.dumps(doc))
+    assert "Partial: the batch was stopped after 3 of its 20 missions" in wr.render(tmp_path)
+    doc["complete"] = True
+    (tmp_path / "trials" / "depot.json").write_text(json.dumps(doc))
+    assert "Partial" not in wr.render(tmp_path)

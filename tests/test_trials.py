@@ -93,3 +93,29 @@ def test_the_demo_mission_in_lock_step_succeeds(tmp_path):
     assert report["stop"]["package"]["heard"] and report["stop"]["package"]["zero_s"] <= 0.1
     written = json.loads((tmp_path / "report.json").read_text())
     assert written["success"] and (tmp_path / "topview.png").stat().st_size > 1000
+
+
+def test_the_json_is_rewritten_after_each_mission_and_a_stopped_batch_keeps_its_missions(tmp_path, monkeypatch):
+    from sim_bridge.trials import cli
+
+    monkeypatch.setattr(cli, "_init", lambda map_ref: None)  # no map context: the missions are stand-ins
+    out = tmp_path / "t.json"
+    seen_before = []
+
+    def run(job):
+        seed = job[0]
+        if out.is_file():  # what a reader finds on disk while this mission runs
+            seen_before.append(json.loads(out.read_text()))
+        if seed == 7:
+            raise KeyboardInterrupt  # the user stops the batch during its third mission
+        return {"seed": seed, "success": seed == 5, "phase": None if seed == 5 else "decode",
+                "reason": "" if seed == 5 else "0.8 m off", "phases": [], "wall_s": 1.0}
+
+    monkeypatch.setattr(cli, "_run", run)
+    assert cli.main(["--map", "testbed", "--n", "4", "--seed", "5", "--json", str(out)]) == 130
+    assert [len(d["records"]) for d in seen_before] == [1, 2]
+    assert all(d["complete"] is False for d in seen_before)
+    doc = json.loads(out.read_text())
+    assert doc["complete"] is False and doc["missions"] == 2 and doc["succeeded"] == 1
+    assert [r["seed"] for r in doc["records"]] == [5, 6]
+    assert not (tmp_path / "t.json.part").exists()

@@ -236,7 +236,11 @@ def bench_section(doc: dict) -> list[str]:
 
 
 def trials_section(path: Path, doc: dict) -> list[str]:
-    out = [f"### `{path.name}`", "", f"`{doc.get('command', 'waggle trials')}`; {_machine(doc)}.", "",
+    seeds = doc.get("seeds") or [None, None]
+    partial = ([f"**Partial: the batch was stopped after {doc['missions']} of its "
+                f"{seeds[1] - seeds[0] + 1} missions** (the seeds it finished are below).", ""]
+               if doc.get("complete") is False and None not in seeds else [])
+    out = [f"### `{path.name}`", "", f"`{doc.get('command', 'waggle trials')}`; {_machine(doc)}.", "", *partial,
            f"{doc['succeeded']} of {doc['missions']} missions succeeded (rate {doc['success_rate']:.2f}); "
            f"goal error p50 {_f((doc.get('goal_error_m') or {}).get('p50'), 2)} m, "
            f"max {_f((doc.get('goal_error_m') or {}).get('max'), 2)} m; {doc.get('wall_s', 0):.0f} s wall.", "",

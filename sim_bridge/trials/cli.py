@@ -7,6 +7,9 @@ and the simulator's noise all come from it, so a mission is reproduced by its se
 mission as it ends and a per-phase tally with the failure reasons; ``--json`` writes the summary
 (:func:`sim_bridge.trials.runner.tally`) with every mission's record; ``--png`` copies the top view of each
 failed mission there.
+
+The JSON is written again after every mission, with ``"complete": false`` until the last one ends: a long
+batch that is stopped (Ctrl-C, a lost machine) keeps the missions it finished, and its partial file says so.
 """
 
 from __future__ import annotations
@@ -92,6 +95,17 @@ def main(argv: list[str] | None = None) -> int:
     wall0 = time.monotonic()
     records = []
 
+    def summarise(complete: bool) -> dict:
+        ordered = sorted(records, key=lambda r: r["seed"])
+        summary = tally(ordered)
+        summary.update(command="waggle trials " + shlex.join(sys.argv[1:] if argv is None else argv), map=args.map,
+                       mode=mode, seeds=[args.seed, args.seed + args.n - 1], workers=args.workers,
+                       wall_s=round(time.monotonic() - wall0, 1), complete=complete,
+                       machine=dict(machine, load_avg_end=machine_info()["load_avg"]))
+        if args.json:
+            _write_json(Path(args.json), dict(summary, records=ordered))
+        return summary
+
     def report(rec: dict) -> None:
         records.append(rec)
         verdict = "ok  " if rec["success"] else "FAIL"
@@ -99,20 +113,25 @@ def main(argv: list[str] | None = None) -> int:
         why = "" if rec["success"] else f" at {rec['phase']}: {rec['reason'][:240]}"
         print(f"[{len(records):>3}/{args.n}] seed {rec['seed']:>5} {verdict} {rec.get('wall_s', 0):6.0f} s wall "
               f"order {','.join(rec.get('order', []))} {what}{why}", flush=True)
+        if len(records) < args.n:
+            summarise(complete=False)
 
-    if args.workers == 1:
-        for job in jobs:
-            report(_run(job))
-    else:
-        with multiprocessing.get_context("spawn").Pool(args.workers, initializer=_init, initargs=(map_ref,)) as pool:
-            for rec in pool.imap_unordered(_run, jobs):
-                report(rec)
+    try:
+        if args.workers == 1:
+            for job in jobs:
+                report(_run(job))
+        else:
+            with multiprocessing.get_context("spawn").Pool(args.workers, initializer=_init,
+                                                           initargs=(map_ref,)) as pool:
+                for rec in pool.imap_unordered(_run, jobs):
+                    report(rec)
+    except KeyboardInterrupt:
+        summarise(complete=False)
+        print(f"\nwaggle trials: stopped after {len(records)} of {args.n} missions"
+              + (f"; {args.json} has them (complete: false)" if args.json else ""), file=sys.stderr)
+        return 130
     records.sort(key=lambda r: r["seed"])
-    summary = tally(records)
-    summary.update(command="waggle trials " + shlex.join(sys.argv[1:] if argv is None else argv), map=args.map,
-                   mode=mode, seeds=[args.seed, args.seed + args.n - 1], workers=args.workers,
-                   wall_s=round(time.monotonic() - wall0, 1), machine=dict(machine, load_avg_end=machine_info()
-                                                                            ["load_avg"]))
+    summary = summarise(complete=True)
     print(f"waggle trials: {summary['succeeded']}/{summary['missions']} missions succeeded "
           f"({summary['success_rate']:.0%}) in {summary['wall_s']:.0f} s wall")
     for phase, c in summary["by_phase"].items():
@@ -125,10 +144,15 @@ def main(argv: list[str] | None = None) -> int:
         for r in records:
             if not r["success"] and r.get("topview") and Path(r["topview"]).is_file():
                 shutil.copy(r["topview"], png_dir / f"mission_{r['seed']}.png")
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(dict(summary, records=records), indent=2) + "\n")
     return 0
+
+
+def _write_json(path: Path, doc: dict) -> None:
+    """Write ``doc`` to ``path`` whole or not at all (a reader never sees half a file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(json.dumps(doc, indent=2) + "\n")
+    tmp.replace(path)
 
 
 if __name__ == "__main__":  # pragma: no cover
