@@ -111,3 +111,17 @@ services:
     profiles: [package, messenger]
     command: [plan, --robot, "${WAGGLE_ROBOT:-}", --map, "${WAGGLE_MAP:-testbed}", --pose, "${WAGGLE_POSE:-0,0,0}"]
     environment: *waggle-env
+
+  # ---------------------------------------------------------------- recording (opt-in)
+  # One robot's domain into a rosbag2 MCAP file that Foxglove opens (README, "Recording and replay"):
+  #   docker compose --env-file deploy/package.env --profile record up record
+  record:
+    <<: *waggle
+    profiles: [record]
+    restart: "no"  # a finished recording is not started again over its own file
+    command: [record, --robot, "${WAGGLE_ROBOT:-}", --out, "${WAGGLE_RECORD_OUT:-/recordings/record.mcap}",
+              --compress, "${WAGGLE_RECORD_COMPRESS:-jpeg}", --image-hz, "${WAGGLE_RECORD_IMAGE_HZ:-2}",
+              --depth-hz, "${WAGGLE_RECORD_DEPTH_HZ:-0.5}"]
+    volumes:
+      - ${WAGGLE_RECORD_DIR:-./recordings}:/recordings
+    environment: *waggle-env

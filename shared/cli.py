@@ -25,6 +25,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
              "service: behaviour state machine, A* + DWA; also `plan --map FILE --from X,Y --to X,Y`"),
     "dance": ("services.dance.service", "service (messenger): approach the package robot and draw gesture shapes"),
     "localize": ("services.localize.service", "service: the robot's odometry frame on the map, from its scans"),
+    "camera": ("services.camera.service", "driver: an Intel RealSense as the robot's camera (`camera realsense`)"),
+    "record": ("services.record.service", "record a robot's domain into a rosbag2 MCAP file (Foxglove, rosbags)"),
+    "replay": ("services.replay.service", "publish a recording back onto zenoh (debug a field run offline)"),
     # tools
     "status": ("shared.status", "list live services of each robot with their reject counters"),
     "sim": ("sim_bridge.cli", "run the pymunk simulator bridge for a scenario"),

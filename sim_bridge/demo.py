@@ -69,6 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="give up after this many wall seconds (default 600; a simulator whose clock stands "
                         "still for 30 s ends the demo sooner)")
     p.add_argument("--seed", type=int, help="override the scenario's seed")
+    p.add_argument("--record", action="store_true",
+                   help="also record each robot's domain and the ground truth into <out>/record/*.mcap "
+                        "(rosbag2 MCAP: Foxglove, rosbags; see waggle record)")
     p.add_argument("--log-level", default=os.environ.get("WAGGLE_LOG_LEVEL", "WARNING"))
     return p
 
@@ -144,7 +147,8 @@ def main(argv: list[str] | None = None) -> int:
         env["WAGGLE_SEED"] = str(args.seed)
     specs = {"sim": list(load_stack(None, profile="sim", environ=env).services)}
     stacks = stack_names(mission)
-    specs.update(robot_specs(mission, data, starts, stations, out_dir / "config", env, endpoints))
+    specs.update(robot_specs(mission, data, starts, stations, out_dir / "config", env, endpoints,
+                             record_dir=out_dir / "record" if args.record else None))
     print(f"waggle demo: scenario {source.name}, map {map_arg}, rate {args.rate}x, "
           f"{sum(len(v) for v in specs.values())} processes, logs in {out_dir / 'logs'}/<robot>/", flush=True)
 

@@ -38,7 +38,7 @@ SERVICE_MODULES: dict[str, str] = {
     "pose": "services.pose.service", "detect": "services.detect.service", "track": "services.track.service",
     "classify": "services.classify.service", "decode": "services.decode.service",
     "plan": "services.plan.service", "dance": "services.dance.service",
-    "localize": "services.localize.service",
+    "localize": "services.localize.service", "record": "services.record.service",
 }
 
 

@@ -33,7 +33,7 @@ def test_isolation_check_names_the_other_robots_keys():
 
 def test_waggle_demo_runs_the_whole_mission(tmp_path):
     out = tmp_path / "demo"
-    proc = subprocess.run([sys.executable, "-m", "shared.cli", "demo", "--out", str(out)], cwd=REPO,
+    proc = subprocess.run([sys.executable, "-m", "shared.cli", "demo", "--out", str(out), "--record"], cwd=REPO,
                           capture_output=True, text=True, timeout=720)
     report_path = out / "report.json"
     assert report_path.is_file(), proc.stdout[-3000:] + proc.stderr[-3000:]
@@ -60,3 +60,30 @@ def test_waggle_demo_runs_the_whole_mission(tmp_path):
     assert {"sim/sim-1", "package/detect-1", "messenger/dance-1", "demo"} <= set(cpu["processes"])
     assert all(v >= 0 for v in cpu["processes"].values()) and cpu["processes"]["sim/sim-1"] > 1.0
     assert cpu["total"] == pytest.approx(sum(cpu["processes"].values()), abs=0.1) and "CPU " in proc.stdout
+    _check_recordings(out / "record")
+
+
+def _check_recordings(folder: Path) -> None:
+    """--record's files: one per robot and the truth, read back by two readers, the whole demo under 100 MB."""
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+
+    from shared.ros.types import typestore
+
+    files = sorted(folder.glob("*.mcap"))
+    assert [f.name for f in files] == ["messenger.mcap", "package.mcap", "truth.mcap"]
+    assert sum(f.stat().st_size for f in files) < 100e6, [(f.name, f.stat().st_size) for f in files]
+    with (folder / "package.mcap").open("rb") as fh:
+        summary = make_reader(fh).get_summary()
+        counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+    expected = {"/package/camera/color/image_raw/compressed": 50, "/package/camera/depth/image_rect_raw/compressed": 10,
+                "/package/odom": 1000, "/package/cmd_vel": 100, "/package/detect/detections": 100,
+                "/package/plan/state": 10, "/tf": 1000}
+    assert all(counts.get(t, 0) >= n for t, n in expected.items()), {t: counts.get(t) for t in expected}
+    with AnyReader([folder / "messenger.mcap"], default_typestore=typestore()) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        states = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages()
+                  if c.topic == "/messenger/dance/progress"]
+    assert types["/messenger/cmd_vel"] == "geometry_msgs/msg/TwistStamped" and states
+    assert types["/messenger/camera/color/image_raw/compressed"] == "sensor_msgs/msg/CompressedImage"
+

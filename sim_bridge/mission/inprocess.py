@@ -26,7 +26,8 @@ POLL_S = 0.05  # [s of sim time] the simulator advances between two polls of the
 
 
 def run_mission(scenario: str | Path | None, out_dir: Path, seed: int | None = None, map_file: str | None = None,
-                wall_timeout_s: float = math.inf, echo: bool = False, log_level: int = logging.WARNING) -> dict:
+                wall_timeout_s: float = math.inf, echo: bool = False, log_level: int = logging.WARNING,
+                record: bool = False) -> dict:
     """Run one mission in-process and return its report (also written to ``out_dir/report.json``).
 
     Parameters
@@ -45,6 +46,10 @@ def run_mission(scenario: str | Path | None, out_dir: Path, seed: int | None = N
         Print the demo's line per phase.
     log_level : int
         Level of the services' logs, written to ``out_dir/log.txt``.
+    record : bool
+        Also record each robot's domain and the ground truth into ``out_dir/record/*.mcap`` (``waggle demo
+        --record``'s files, from the same ``record`` service; every camera frame, lossless PNG: a replay of
+        them reproduces the run).
 
     Raises
     ------
@@ -53,7 +58,7 @@ def run_mission(scenario: str | Path | None, out_dir: Path, seed: int | None = N
     """
     import json
 
-    from sim_bridge.bridge import SimCore
+    from sim_bridge.bridge import TRUTH_DOMAIN, SimCore
     from sim_bridge.lockstep import LockStep
     from sim_bridge.scenario import ScenarioError
     from sim_bridge.world import World
@@ -75,8 +80,13 @@ def run_mission(scenario: str | Path | None, out_dir: Path, seed: int | None = N
     if mission.human not in world.human_names:
         raise ValueError(f"{source}: no human {mission.human!r}")
     map_arg = "testbed" if sc.map.startswith("builtin:") else sc.map
+    record_env = ({"WAGGLE_RECORD_COMPRESS": "png", "WAGGLE_RECORD_IMAGE_HZ": "0", "WAGGLE_RECORD_DEPTH_HZ": "0"}
+                  if record else {})
     specs = robot_specs(mission, data, starts, dict(world.stations), out_dir / "config",
-                        {"WAGGLE_MAP": map_arg, "WAGGLE_LOG_LEVEL": logging.getLevelName(log_level)})
+                        {"WAGGLE_MAP": map_arg, "WAGGLE_LOG_LEVEL": logging.getLevelName(log_level), **record_env},
+                        record_dir=out_dir / "record" if record else None)
+    if "truth" in specs:  # the recorder of the ground truth listens on the truth domain's bus
+        specs[TRUTH_DOMAIN] = specs.pop("truth")
     handler = logging.FileHandler(out_dir / "log.txt", mode="w")
     handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
     waggle_log = logging.getLogger("waggle")

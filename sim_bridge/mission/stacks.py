@@ -6,6 +6,7 @@ the lock-step runner (:mod:`sim_bridge.lockstep`) builds the very same services 
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from sim_bridge.mission.scenario import Mission, write_robot_config
@@ -21,7 +22,7 @@ def stack_names(mission: Mission) -> dict[str, tuple[str, ...]]:
 
 
 def robot_specs(mission: Mission, data: dict, starts: dict, stations: dict, config_dir: Path, env: dict,
-                endpoints: dict[str, str] | None = None) -> dict[str, list]:
+                endpoints: dict[str, str] | None = None, record_dir: Path | None = None) -> dict[str, list]:
     """robot -> its ServiceSpecs from compose.yaml, with its config file written to ``config_dir``.
 
     Parameters
@@ -38,6 +39,10 @@ def robot_specs(mission: Mission, data: dict, starts: dict, stations: dict, conf
         The environment compose interpolates (``WAGGLE_MAP``, ``WAGGLE_LOG_LEVEL``, ...).
     endpoints : dict, optional
         robot -> its zenoh domain's endpoint (process mode); omitted in-process.
+    record_dir : Path, optional
+        Also record each robot's domain into ``<record_dir>/<robot>.mcap`` (compose's ``record`` service, last
+        in each stack) and the simulator's ground truth into ``truth.mcap`` (under the key ``truth``: the
+        ``sim`` endpoint in process mode, the truth bus in-process).
     """
     from shared.supervisor import load_stack
 
@@ -50,4 +55,20 @@ def robot_specs(mission: Mission, data: dict, starts: dict, stations: dict, conf
         if endpoints is not None:
             robot_env["WAGGLE_CONNECT"] = endpoints[robot]
         specs[robot] = list(load_stack(None, robot=robot, names=names, environ=robot_env).services)
+        if record_dir is not None:
+            specs[robot] += _record_specs(robot, robot_env, Path(record_dir) / f"{robot}.mcap")
+    if record_dir is not None:
+        truth_env = {**env, "WAGGLE_RECORD_OUT": str(Path(record_dir) / "truth.mcap")}
+        if endpoints is not None:
+            truth_env["WAGGLE_CONNECT"] = endpoints["sim"]
+        truth = _record_specs(mission.package, truth_env, Path(record_dir) / "truth.mcap")
+        specs["truth"] = [dataclasses.replace(s, name="record-truth", command=(*s.command, "--truth")) for s in truth]
     return specs
+
+
+def _record_specs(robot: str, env: dict, out: Path) -> list:
+    from shared.supervisor import load_stack
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    renv = {**env, "WAGGLE_RECORD_OUT": str(out.resolve())}
+    return list(load_stack(None, robot=robot, names=("record",), profile="record", environ=renv).services)
