@@ -258,3 +258,37 @@ def test_a_recorded_mission_replayed_into_fresh_services_decodes_the_same_goal(t
     assert goals, "the replay decoded no goal"
     replayed = decode(goals[0], Goal)
     assert math.dist((replayed.x, replayed.y), recorded) <= 0.05, (replayed, recorded)
+
+
+def test_waggle_replay_publishes_the_inputs_over_zenoh_with_their_order(tmp_path, free_port):
+    import threading
+    import time
+
+    from shared.service import open_session
+    from shared.zenoh_config import ZenohSettings
+
+    rec = BagRecorder(tmp_path / "r.mcap", compress="png")
+    for key, msg in MESSAGES:
+        rec.add(key, msg)
+    rec.close()
+    endpoint = f"tcp/127.0.0.1:{free_port}"
+    got: list[str] = []
+    lock = threading.Lock()
+    with open_session(ZenohSettings(listen=[endpoint], multicast=False)) as session:
+        def on_sample(sample):
+            with lock:
+                got.append(str(sample.key_expr))
+
+        sub = session.declare_subscriber("waggle/**", on_sample)
+        proc = subprocess.run([sys.executable, "-m", "shared.cli", "replay", str(tmp_path / "r.mcap"), "--rate", "0",
+                               "--robot", "robot2", "--connect", endpoint, "--no-multicast"], cwd=REPO,
+                              capture_output=True, text=True, timeout=60)
+        deadline = time.monotonic() + 5.0
+        want = [k.replace("/package/", "/robot2/") for k, _ in MESSAGES if "/".join(k.split("/")[2:4]) in INPUTS
+                and not k.endswith("cmd_vel")]
+        while time.monotonic() < deadline and len(got) < len(want):
+            time.sleep(0.05)
+        sub.undeclare()
+    assert proc.returncode == 0, proc.stderr
+    assert f"published {len(want)} messages" in proc.stdout
+    assert got == want  # the robot's inputs, renamed, in the order recorded; no cmd_vel, no service outputs

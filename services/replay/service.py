@@ -24,6 +24,9 @@ from shared.zenoh_config import add_zenoh_arguments, settings_from_args
 
 log = logging.getLogger("waggle.replay")
 LOOP_GAP_S = 0.1  # [s] of stamps between the end of one round and the start of the next
+# [s] of wall time between opening the session and the first message: zenoh's routes to the subscribers
+# already running are set up in that time (published before, the first messages would go nowhere)
+ROUTES_S = 1.0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -96,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
 
     with open_session(settings) as session:
         transport = ZenohTransport(session)
+        time.sleep(ROUTES_S)
         try:
             sent = play(transport.publish, items, args.rate, rounds=None if args.loop else 1)
         except KeyboardInterrupt:
