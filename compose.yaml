@@ -112,6 +112,21 @@ services:
     command: [plan, --robot, "${WAGGLE_ROBOT:-}", --map, "${WAGGLE_MAP:-testbed}", --pose, "${WAGGLE_POSE:-0,0,0}"]
     environment: *waggle-env
 
+  # ---------------------------------------------------------------- a ROS 2 robot (opt-in)
+  # A ROS 2 robot running rmw_zenoh (Jazzy or later) as this robot's camera, odometry and base, instead of the
+  # simulator: docker compose --env-file deploy/ros2.env up (README, "On a real robot").
+  ros2:
+    <<: *waggle
+    profiles: [ros2]
+    command: [ros2, --robot, "${WAGGLE_ROBOT:-}", --router, "${WAGGLE_ROS2_ROUTER:-tcp/127.0.0.1:7447}",
+              --ros-domain, "${ROS_DOMAIN_ID:-0}"]
+    environment:
+      <<: *waggle-env
+      WAGGLE_ROS2_TOPICS:
+      WAGGLE_CAMERA_HEIGHT:
+      WAGGLE_CAMERA_TILT_DEG:
+      WAGGLE_CAMERA_X:
+
   # ---------------------------------------------------------------- recording (opt-in)
   # One robot's domain into a rosbag2 MCAP file that Foxglove opens (README, "Recording and replay"):
   #   docker compose --env-file deploy/package.env --profile record up record

@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "dance": ("services.dance.service", "service (messenger): approach the package robot and draw gesture shapes"),
     "localize": ("services.localize.service", "service: the robot's odometry frame on the map, from its scans"),
     "camera": ("services.camera.service", "driver: an Intel RealSense as the robot's camera (`camera realsense`)"),
+    "ros2": ("services.ros2.service", "bridge: a ROS 2 robot over rmw_zenoh as this robot's camera, odometry, base"),
     "record": ("services.record.service", "record a robot's domain into a rosbag2 MCAP file (Foxglove, rosbags)"),
     "replay": ("services.replay.service", "publish a recording back onto zenoh (debug a field run offline)"),
     # tools

@@ -368,9 +368,7 @@ class FromRos:
     def _image(self, robot, rest, msgtype, ros, stamp, key_of) -> list[tuple[str, Message]]:
         depth = rest.startswith("camera/depth")
         if msgtype == "sensor_msgs/msg/Image":
-            dtype, channels = (np.uint16, 1) if depth else (np.uint8, 3)
-            array = np.frombuffer(np.asarray(ros.data, np.uint8).tobytes(), dtype).reshape(
-                (int(ros.height), int(ros.width)) + (() if channels == 1 else (3,)))
+            array = raw_image(ros, depth)
         else:
             import cv2
 
@@ -396,3 +394,38 @@ class FromRos:
                 out.append((keys.map_to_odom(robot), Pose2D(x=float(t.x), y=float(t.y), yaw=_yaw(q), name=robot,
                                                             stamp=stamp_of(tf.header.stamp))))
         return out
+
+
+#: raw sensor_msgs/Image encodings read back: colour as rgb8, depth as millimetres (a ROS driver's float
+#: metres, 32FC1, too; NaN and 0 are "no reading")
+COLOUR_ENCODINGS = ("rgb8", "bgr8")
+DEPTH_ENCODINGS = ("16UC1", "mono16", "32FC1")
+
+
+def raw_image(ros, depth: bool) -> np.ndarray:
+    """A raw ``sensor_msgs/Image`` as waggle's array: (H, W, 3) uint8 RGB, or (H, W) uint16 millimetres.
+
+    >>> from shared.ros.types import header, typestore
+    >>> Img = typestore().types["sensor_msgs/msg/Image"]
+    >>> m = Img(header=header(0, ""), height=1, width=2, encoding="32FC1", is_bigendian=0, step=8,
+    ...         data=np.frombuffer(np.array([1.2345, np.nan], np.float32).tobytes(), np.uint8))
+    >>> raw_image(m, depth=True).tolist()
+    [[1234, 0]]
+    """
+    h, w, enc = int(ros.height), int(ros.width), str(ros.encoding)
+    buf = np.asarray(ros.data, np.uint8).tobytes()
+    big = bool(ros.is_bigendian)
+    if depth:
+        if enc not in DEPTH_ENCODINGS:
+            raise ValueError(f"depth image encoding {enc!r}: expected one of {', '.join(DEPTH_ENCODINGS)}")
+        if enc == "32FC1":
+            metres = np.frombuffer(buf, ">f4" if big else "<f4", count=h * w).reshape(h, w)
+            mm = np.nan_to_num(metres * 1000.0, nan=0.0, posinf=0.0, neginf=0.0)
+            return np.clip(np.rint(mm), 0, 65535).astype(np.uint16)
+        return np.frombuffer(buf, ">u2" if big else "<u2", count=h * w).reshape(h, w).astype(np.uint16)
+    if enc not in COLOUR_ENCODINGS:
+        raise ValueError(f"colour image encoding {enc!r}: expected one of {', '.join(COLOUR_ENCODINGS)}")
+    step = int(ros.step) or w * 3
+    rows = np.frombuffer(buf, np.uint8, count=h * step).reshape(h, step)[:, :w * 3].reshape(h, w, 3)
+    return np.ascontiguousarray(rows[..., ::-1] if enc == "bgr8" else rows)
+

@@ -1,10 +1,10 @@
-"""The ROS 2 message types waggle speaks, from ``rosbags``' bundled Humble type store.
+"""The ROS 2 message types waggle speaks, from ``rosbags``' bundled Jazzy type store (rmw_zenoh's first distribution).
 
 ``rosbags`` (a maintained pure-Python ROS 2 CDR and rosbag2 library) ships the core interface packages
 (``std_msgs``, ``sensor_msgs``, ``geometry_msgs``, ``nav_msgs``, ``tf2_msgs``, ``visualization_msgs``, ...).
 Two packages waggle needs are not among them and are registered here from their interface definitions:
 
-* ``vision_msgs`` (4.x, as in Humble and later): ``Detection2DArray`` and what it is made of, the standard
+* ``vision_msgs`` (4.x, as in Humble, Jazzy and later): ``Detection2DArray`` and what it is made of, the standard
   ROS 2 type for a detector's boxes;
 * ``foxglove_msgs``: ``ImageAnnotations``, which Foxglove's image panel draws over the camera image (the
   boxes, labelled).
@@ -57,10 +57,10 @@ EXTRA_DEFINITIONS: dict[str, str] = {
 
 @cache
 def typestore():
-    """rosbags' ROS 2 Humble type store with :data:`EXTRA_DEFINITIONS` registered (built once)."""
+    """rosbags' ROS 2 Jazzy type store with :data:`EXTRA_DEFINITIONS` registered (built once)."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-    store = get_typestore(Stores.ROS2_HUMBLE)
+    store = get_typestore(Stores.ROS2_JAZZY)
     types: dict = {}
     for name, text in EXTRA_DEFINITIONS.items():
         types.update(get_types_from_msg(text, name))
