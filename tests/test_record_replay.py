@@ -292,3 +292,16 @@ def test_waggle_replay_publishes_the_inputs_over_zenoh_with_their_order(tmp_path
     assert proc.returncode == 0, proc.stderr
     assert f"published {len(want)} messages" in proc.stdout
     assert got == want  # the robot's inputs, renamed, in the order recorded; no cmd_vel, no service outputs
+
+
+def test_the_foxglove_layouts_are_current_and_name_topics_the_recorder_writes(tmp_path):
+    proc = subprocess.run([sys.executable, str(REPO / "tools" / "foxglove_layout.py"), "--check"], cwd=REPO,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    layout = json.loads((REPO / "docs" / "foxglove" / "package.json").read_text())
+    image = layout["content"]["items"][0]["content"]["config"]["imageMode"]
+    rec = BagRecorder(tmp_path / "p.mcap")
+    for key, msg in MESSAGES:
+        rec.add(key, msg)
+    rec.close()
+    assert {image["imageTopic"], *image["annotations"]} <= set(rec.topics)
