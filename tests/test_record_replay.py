@@ -305,3 +305,20 @@ def test_the_foxglove_layouts_are_current_and_name_topics_the_recorder_writes(tm
         rec.add(key, msg)
     rec.close()
     assert {image["imageTopic"], *image["annotations"]} <= set(rec.topics)
+
+
+def test_the_record_service_stops_after_its_duration_of_robot_time(tmp_path):
+    from services.record.service import RecordService
+    from shared.service import InProcessBus
+
+    bus = InProcessBus()
+    svc = RecordService(bus.transport(), "package", BagRecorder(tmp_path / "d.mcap"), ["waggle/package/**"],
+                        duration_s=1.0)
+    pub = bus.transport()
+    for i in range(40):  # 4 s of odometry at 10 Hz
+        pub.publish(keys.odom("package"), encode(Odometry(x=0.01 * i, stamp=10.0 + 0.1 * i)))
+        svc.step()
+    assert svc.stopping
+    svc.close()
+    stamps = [t for t, _, _ in read_recording(tmp_path / "d.mcap")]
+    assert stamps[0] == pytest.approx(10.0) and stamps[-1] == pytest.approx(11.0)
