@@ -14,7 +14,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +24,7 @@ from shared.messages import CmdVel, Image, Odometry, decode, encode
 from shared.ros import rmw_zenoh
 from shared.ros.types import typestore
 from tests.conftest import pick_free_port
+from tests.test_integration_zenoh import wait_for as _wait
 
 REPO = Path(__file__).resolve().parent.parent
 TYPES = ("std_msgs/msg/Header", "builtin_interfaces/msg/Time", "sensor_msgs/msg/Image", "nav_msgs/msg/Odometry",
@@ -53,16 +53,6 @@ def _open(mode: str, listen: str | None = None, connect: str | None = None):
         c.insert_json5("connect/endpoints", f'["{connect}"]')
     c.insert_json5("scouting/multicast/enabled", "false")
     return zenoh.open(c)
-
-
-def _wait(predicate, timeout_s: float, what: str):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.1)
-    pytest.fail(f"timed out after {timeout_s} s waiting for {what}")
 
 
 def test_rmw_zenoh_shapes_match_what_ros_2_expects():

@@ -50,6 +50,29 @@ class Mount:
     x_m: float = 0.0  # [m] ahead of the robot's centre
 
 
+def add_mount_arguments(parser) -> None:
+    """The camera's mounting flags (env ``WAGGLE_CAMERA_*``), the same for every camera source: a RealSense read
+    directly (``waggle camera realsense``) or through ROS 2 (``waggle ros2``); :func:`mount_from_args` reads them."""
+    import os
+
+    env = os.environ.get  # string defaults: argparse converts them, and a bad env value gets its usage line
+    parser.add_argument("--mount-height", type=float, default=env("WAGGLE_CAMERA_HEIGHT", "0.9"),
+                        help="[m] optical centre above the floor (env WAGGLE_CAMERA_HEIGHT; default 0.9)")
+    parser.add_argument("--tilt-down", type=float, default=env("WAGGLE_CAMERA_TILT_DEG", "15"),
+                        help="[deg] below horizontal (env WAGGLE_CAMERA_TILT_DEG; default 15)")
+    parser.add_argument("--mount-x", type=float, default=env("WAGGLE_CAMERA_X", "0.1"),
+                        help="[m] ahead of the robot's centre (env WAGGLE_CAMERA_X; default 0.1)")
+
+
+def mount_from_args(args) -> Mount:
+    """The :class:`Mount` the flags of :func:`add_mount_arguments` give; ValueError naming them when out of range."""
+    import math
+
+    if not (0.0 < args.mount_height < 5.0 and -90.0 < args.tilt_down < 90.0 and math.isfinite(args.mount_x)):
+        raise ValueError("--mount-height must be in (0, 5) m and --tilt-down in (-90, 90) deg")
+    return Mount(args.mount_height, math.radians(args.tilt_down), args.mount_x)
+
+
 @dataclass(frozen=True)
 class CameraMessages:
     rgb: Image

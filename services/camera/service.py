@@ -13,11 +13,9 @@ Without the library, or with no camera plugged in, it exits 2 with one line sayi
 from __future__ import annotations
 
 import argparse
-import math
-import os
 import sys
 
-from services.camera.frames import Intrinsics, Mount, to_messages
+from services.camera.frames import Intrinsics, Mount, add_mount_arguments, mount_from_args, to_messages
 from shared import keys
 from shared.service import Service, Transport, run_service, service_parser
 
@@ -91,25 +89,17 @@ class CameraService(Service):
 
 def build_parser() -> argparse.ArgumentParser:
     p = service_parser("camera realsense", "an Intel RealSense as the robot's camera/rgb, camera/depth, camera/info")
-    env = os.environ.get
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--fps", type=int, default=15, help="frames per second (default 15, as the simulator's)")
     p.add_argument("--serial", default=None, help="the device's serial number (default: the first found)")
-    p.add_argument("--mount-height", type=float, default=float(env("WAGGLE_CAMERA_HEIGHT", "0.9")),
-                   help="[m] optical centre above the floor (env WAGGLE_CAMERA_HEIGHT; default 0.9)")
-    p.add_argument("--tilt-down", type=float, default=float(env("WAGGLE_CAMERA_TILT_DEG", "15")),
-                   help="[deg] below horizontal (env WAGGLE_CAMERA_TILT_DEG; default 15)")
-    p.add_argument("--mount-x", type=float, default=float(env("WAGGLE_CAMERA_X", "0.1")),
-                   help="[m] ahead of the robot's centre (env WAGGLE_CAMERA_X; default 0.1)")
+    add_mount_arguments(p)
     return p
 
 
 def _check(args: argparse.Namespace) -> None:
     if not (16 <= args.width <= 4096 and 16 <= args.height <= 4096 and 1 <= args.fps <= 120):
         raise ValueError(f"--width {args.width} --height {args.height} --fps {args.fps}: out of range")
-    if not (0.0 < args.mount_height < 5.0 and -90.0 < args.tilt_down < 90.0 and math.isfinite(args.mount_x)):
-        raise ValueError("--mount-height must be in (0, 5) m and --tilt-down in (-90, 90) deg")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -122,11 +112,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv[1:])
     try:
         _check(args)
+        mount = mount_from_args(args)
         device = open_realsense(args.width, args.height, args.fps, args.serial)
     except (ValueError, RealSenseUnavailable) as exc:
         print(f"waggle camera realsense: {exc}", file=sys.stderr)
         return 2
-    mount = Mount(args.mount_height, math.radians(args.tilt_down), args.mount_x)
     return run_service(argv[1:], parser, lambda t, a: CameraService(t, a.robot, *device, mount, a.worker))
 
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import math
 import os
 import sys
 import threading
@@ -31,6 +30,7 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
+from services.camera.frames import add_mount_arguments, mount_from_args
 from shared import keys
 from shared.messages import CmdVel
 from shared.ros import rmw_zenoh
@@ -189,12 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ROS_DOMAIN_ID of the robot (default env ROS_DOMAIN_ID or 0)")
     p.add_argument("--topics", default=env("WAGGLE_ROS2_TOPICS"), metavar="FILE",
                    help="YAML of the robot's topic names and twist type (default: a RealSense on a TurtleBot)")
-    p.add_argument("--mount-height", type=float, default=float(env("WAGGLE_CAMERA_HEIGHT", "0.9")),
-                   help="[m] camera above the floor (env WAGGLE_CAMERA_HEIGHT)")
-    p.add_argument("--tilt-down", type=float, default=float(env("WAGGLE_CAMERA_TILT_DEG", "15")),
-                   help="[deg] camera below horizontal (env WAGGLE_CAMERA_TILT_DEG)")
-    p.add_argument("--mount-x", type=float, default=float(env("WAGGLE_CAMERA_X", "0.1")),
-                   help="[m] camera ahead of the robot's centre (env WAGGLE_CAMERA_X)")
+    add_mount_arguments(p)
     return p
 
 
@@ -214,11 +209,10 @@ def build(transport: Transport, args: argparse.Namespace) -> Ros2Bridge:
     topics = Topics.load(args.topics) if args.topics else Topics()
     if not 0 <= args.ros_domain <= 232:
         raise ValueError(f"--ros-domain {args.ros_domain}: expected 0-232")
-    if not (0.0 < args.mount_height < 5.0 and -90.0 < args.tilt_down < 90.0 and math.isfinite(args.mount_x)):
-        raise ValueError("--mount-height must be in (0, 5) m and --tilt-down in (-90, 90) deg")
+    mount = mount_from_args(args)
     ros = open_ros_session(args.router)
     return Ros2Bridge(transport, args.robot, ros, topics, args.ros_domain,
-                      (args.mount_x, args.mount_height, math.radians(args.tilt_down)), worker=args.worker)
+                      (mount.x_m, mount.height_m, mount.tilt_down_rad), worker=args.worker)
 
 
 def main(argv: list[str] | None = None) -> int:
