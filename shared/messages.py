@@ -513,17 +513,37 @@ def _from_plain(body: Any, cls: type[T], where: str) -> T:
         raise MessageError(f"{where}{''.join(reversed(misfit.path))}: {misfit.text}") from None
 
 
-def decode(payload: bytes | bytearray | memoryview, cls: type[T]) -> T:
-    """Parse and validate a payload as ``cls``; raise only MessageError."""
-    name = cls.__name__
+def _unpack(payload: bytes | bytearray | memoryview, name: str) -> dict:
     try:
         body = msgpack.unpackb(bytes(payload), raw=False, strict_map_key=True)
     except Exception as exc:  # msgpack raises several unrelated types
         raise MessageError(f"{name}: payload is not a msgpack map") from exc
     if not isinstance(body, dict):
         raise MessageError(f"{name}: payload is not a msgpack map")
+    return body
+
+
+def decode(payload: bytes | bytearray | memoryview, cls: type[T]) -> T:
+    """Parse and validate a payload as ``cls``; raise only MessageError."""
+    name = cls.__name__
+    body = _unpack(payload, name)
     if body.get("_t") != name:
         raise MessageError(f"{name}: payload is a {body.get('_t')!r}")
+    return _checked(body, cls)
+
+
+def decode_any(payload: bytes | bytearray | memoryview) -> Message:
+    """Parse and validate a payload as whatever message type it names (its ``_t``), unpacking it once
+    (a recorder takes every key of a domain); raise only MessageError."""
+    body = _unpack(payload, "message")
+    cls = _REGISTRY.get(body.get("_t"))
+    if cls is None:
+        raise MessageError(f"payload names no known message type ({body.get('_t')!r})")
+    return _checked(body, cls)
+
+
+def _checked(body: dict, cls: type[T]) -> T:
+    name = cls.__name__
     if body.get("_v") != SCHEMA_VERSION:
         raise MessageError(f"{name}: schema version {body.get('_v')!r}, expected {SCHEMA_VERSION}")
     try:

@@ -24,11 +24,9 @@ import sys
 import threading
 import time
 
-import msgpack
-
 from services.record.recorder import BagRecorder
 from shared import keys
-from shared.messages import MessageError, decode, message_types
+from shared.messages import MessageError, decode_any
 from shared.service import Service, Transport, run_service, service_parser
 
 NAME = "record"
@@ -36,19 +34,6 @@ QUEUE = 512  # payloads waiting to be written
 PROGRESS_S = 10.0  # [s] of wall time between progress lines
 DEFAULT_IMAGE_HZ = 2.0  # [Hz] colour frames kept
 DEFAULT_DEPTH_HZ = 0.5  # [Hz] depth frames kept (a simulated one is ~330 KB, noise to a compressor)
-
-
-def decode_any(payload: bytes) -> object:
-    """Decode a payload as whatever message type it says it is (its ``_t``); MessageError if it is not one."""
-    try:
-        head = msgpack.unpackb(bytes(payload), raw=False, strict_map_key=True)
-    except Exception as exc:  # msgpack raises several unrelated types
-        raise MessageError("payload is not a msgpack map") from exc
-    cls = message_types().get(head.get("_t")) if isinstance(head, dict) else None
-    if cls is None:
-        named = head.get("_t") if isinstance(head, dict) else None
-        raise MessageError(f"payload names no known message type ({named!r})")
-    return decode(payload, cls)
 
 
 class RecordService(Service):

@@ -130,7 +130,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\nwaggle trials: stopped after {len(records)} of {args.n} missions"
               + (f"; {args.json} has them (complete: false)" if args.json else ""), file=sys.stderr)
         return 130
-    records.sort(key=lambda r: r["seed"])
     summary = summarise(complete=True)
     print(f"waggle trials: {summary['succeeded']}/{summary['missions']} missions succeeded "
           f"({summary['success_rate']:.0%}) in {summary['wall_s']:.0f} s wall")
