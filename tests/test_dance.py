@@ -320,6 +320,37 @@ def test_a_package_robot_box_the_lidar_sees_through_is_not_followed():
     svc.close()
 
 
+def test_a_package_robot_nearer_than_its_box_reads_is_ranged_by_the_lidar():
+    """The detector draws the box of a robot 0.7-2 m away as if it stood ~2 m off (it never marks the box cut by
+    the image's edge; ``dance_ranging_bench --near``): the lidar's nearer face at its bearing is believed then,
+    and only then (a box that reads the stand-off keeps the lidar's gate)."""
+    from shared.camera import intrinsics_from_fov
+    from shared.messages import Box, Detections, LaserScan
+
+    bus = InProcessBus()
+    svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(), dance_service.DanceServiceParams(),
+                                     worker="w0")
+    info = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22, tilt_down_rad=math.radians(-12), mount_x_m=0.05)
+    sim = Unicycle(UnicycleParams(), seed=0, yaw=0.0)
+    svc.camera_info = info
+    face_m = 0.6  # [m] its face, 0.78 m centre to centre
+    svc.last_scan = LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
+                              range_max_m=3.5, ranges=[face_m if abs(i - 180) <= 20 else 0.0 for i in range(360)],
+                              stamp=1.0)
+    ranged = {}
+    for reads_m in (2.0, 2.6):
+        box = _box_of(sim, (sim.x + reads_m, sim.y), info)
+        svc.last_detections = Detections(frame_seq=1, frame_stamp=1.0, width=640, height=480,
+                                         boxes=[Box(label="package_robot", score=0.9, x1=box[0], y1=box[1],
+                                                    x2=box[2], y2=box[3])])
+        ranged[reads_m] = svc._target_bearing_range(1.0)[1]
+    assert svc.approach_params.near_box_m < 2.5
+    assert ranged[2.0] == pytest.approx(face_m + 0.177, abs=0.01)
+    # beyond near_box_m the gate holds: a return 1.8 m nearer than the box is something else, the box's range stands
+    assert ranged[2.6] > svc.approach_params.near_box_m
+    svc.close()
+
+
 def _messenger_seeing_a_box_on_a_map(grid: np.ndarray, box_ahead_m: float, score: float):
     """A dance service on an 8 x 5 m map (``grid`` at 0.05 m) with the messenger at (1, 2.5) facing +x, and a
     package robot's box as one ``box_ahead_m`` straight ahead would look (lidar scans: the test's)."""

@@ -187,3 +187,107 @@ def test_the_cpu_report_names_each_process_and_skips_a_launcher_that_cannot_say(
     assert list(cpu["processes"].values()) == sorted(cpu["processes"].values(), reverse=True)
     line = cpu_line(cpu)
     assert line.startswith(f"CPU {cpu['total']:.0f} s on {cpu['cores']} cores: ") and "package/detect-1 73" in line
+
+
+class TimedJudge(FakeJudge):
+    """A judge whose world changes at set sim times (``events``: (t, fn)); the human's orders are recorded."""
+
+    def __init__(self, events) -> None:
+        super().__init__()
+        self.events = sorted(events, key=lambda e: e[0])
+        self.orders: list[dict] = []
+
+    def now(self) -> float:
+        t = super().now()
+        while self.events and self.events[0][0] <= t:
+            self.events.pop(0)[1](self.seen)
+        return t
+
+    def human(self, **kw) -> None:
+        self.orders.append(kw)
+
+
+def test_with_no_room_in_front_of_the_package_robot_she_steps_in_once_the_messenger_draws(monkeypatch):
+    from shared.messages import BehaviourState, Classification, GestureProgress, HumanCommand
+    from sim_bridge.mission import human_walks
+
+    judge = TimedJudge([
+        (1.0, lambda s: s.commands.setdefault("messenger", []).append(HumanCommand(command="follow_me", stamp=1.0))),
+        (3.0, lambda s: s.progress.append(GestureProgress(shape="square", phase="approach: driving", stamp=3.0))),
+        (6.0, lambda s: s.progress.append(GestureProgress(shape="square", phase="side 1", stamp=6.0))),
+        (9.0, lambda s: s.progress.append(GestureProgress(shape="square", phase="done", done=True, stamp=9.0))),
+        (9.5, lambda s: s.shapes.append(Classification(shape="square", confidence=0.9, stamp=9.5))),
+        (10.0, lambda s: s.states.__setitem__("package", BehaviourState(state="following_human", stamp=10.0))),
+    ])
+    import time
+
+    r = MissionRunner(judge, Mission(), static=None, wall_deadline=time.monotonic() + 60.0,
+                      check_processes=lambda: None)
+    walks_tried = []
+
+    def walk_in_front_of_package(phase, robot, distances, offsets, face_away=False,
+                                 room_wait_s=human_walks.ROOM_WAIT_S):
+        drawing = r._drawing("square", 0.0)
+        walks_tried.append((robot, room_wait_s, drawing, face_away))
+        return drawing  # a spot in front of it only once it has squared up to the messenger drawing
+
+    monkeypatch.setattr(r, "human_walks_in_front_of_messenger", lambda phase: None)
+    monkeypatch.setattr(r, "human_walks_in_front_of", walk_in_front_of_package)
+    line = r.order("square", "follow_me", "follow_me", "square", "following_human")
+    package = r.m.package
+    assert walks_tried == [(package, None, False, True), (package, human_walks.ROOM_WAIT_S, True, True)]
+    assert "package robot read square" in line
+    assert judge.orders[0] == {"body": "follow_me"}
+
+
+def test_the_human_gives_up_on_a_robot_facing_a_wall_or_says_so_at_once(monkeypatch):
+    from sim_bridge.mission import human_walks, walks
+
+    r = runner(lambda: None)
+    r._clearance = object()  # the walk itself is stood in for
+    r.judge.pose = lambda name: (0.0, 0.0, 0.0)
+    monkeypatch.setattr(walks, "walk_in_front_of", lambda *a, **k: None)  # no room in front of it, ever
+    assert r.human_walks_in_front_of("square", r.m.package, (3.2,), (22,), room_wait_s=None) is False
+    start = r.judge.t
+    with pytest.raises(DemoError, match=r"a spot in front of the .* none in 20 s"):
+        r.human_walks_in_front_of("square", r.m.package, (3.2,), (22,))
+    assert r.judge.t - start >= human_walks.ROOM_WAIT_S
+
+
+def test_the_judge_keeps_what_a_robot_believed_of_its_pose_from_its_own_keys():
+    """Diagnostics: map -> odom (its localize service) composed with its odometry, ~10 Hz, looked up by stamp."""
+    from shared import keys
+    from shared.messages import Odometry, Pose2D, encode
+    from shared.service import InProcessBus
+    from sim_bridge.mission.judge import Judge
+
+    buses = {d: InProcessBus() for d in ("sim", "package", "messenger")}
+    judge = Judge({d: b.transport() for d, b in buses.items()}, Mission())
+    robot = buses["messenger"].transport()
+    robot.publish(keys.odom("messenger"), encode(Odometry(x=1.0, stamp=0.5)))  # no map frame yet: no belief
+    robot.publish(keys.map_to_odom("messenger"), encode(Pose2D(x=-3.0, y=2.0, yaw=math.pi / 2, stamp=0.9)))
+    for k in range(21):  # 32 Hz odometry, 1.0-1.625 s, driving along odom's x
+        robot.publish(keys.odom("messenger"), encode(Odometry(x=0.1 * k, yaw=0.1, stamp=1.0 + k / 32)))
+    assert judge.belief_at("messenger", 0.95) is None
+    x, y, yaw = judge.belief_at("messenger", 1.45)
+    # kept every 0.1 s or more (every 4th, 0.125 s apart): the one at 1.375 s (odom x 1.2) -> map (-3, 2 + 1.2),
+    # facing +y and 0.1 rad more
+    assert (x, y, yaw) == pytest.approx((-3.0, 3.2, math.pi / 2 + 0.1))
+    assert len(judge.seen.beliefs["messenger"]) == 6 and judge.belief_at("package", 2.0) is None
+
+
+def test_the_judge_counts_what_each_robot_touched():
+    from shared import keys
+    from shared.messages import Collision, encode
+    from shared.service import InProcessBus
+    from sim_bridge.mission.judge import Judge
+
+    buses = {d: InProcessBus() for d in ("sim", "package", "messenger")}
+    judge = Judge({d: b.transport() for d, b in buses.items()}, Mission())
+    pkg = buses["package"].transport()
+    for t, other in ((3.0, "messenger"), (3.5, "messenger"), (9.0, "map")):
+        pkg.publish(keys.collisions("package"), encode(Collision(a="package", b=other, impulse=0.4, stamp=t)))
+    pkg.publish(keys.collisions("package"), b"not a message")
+    found = judge.contacts()
+    assert found["counts"] == {"package": {"messenger": 2, "map": 1}} and judge.seen.bad == 1
+    assert found["first"][0] == {"t": 3.0, "robot": "package", "touched": "messenger", "impulse": 0.4}

@@ -479,20 +479,49 @@ def test_following_a_human_who_stopped_it_turns_to_a_messenger_that_came_up_to_g
     assert loop.b.state == "watching" and "came up to gesture" in loop.b.detail
 
 
-def _scan_of_disc(robot: DWAState, cx: float, cy: float, radius: float, t: float):
-    """360 beams from ``robot`` (range 3.5 m) that hit only a disc at (cx, cy)."""
+def _scan_of_disc(robot: DWAState, cx: float, cy: float, radius: float, t: float, fov_deg: float = 360.0,
+                  range_min_m: float = 0.12):
+    """Beams every degree over ``fov_deg`` from ``robot`` (range 3.5 m) that hit only a disc at (cx, cy)
+    (360 deg: a lidar's; 69 deg from 0.3 m: the package robot's depth camera's)."""
     from shared.messages import LaserScan
 
+    n = int(round(fov_deg))
+    first = robot.yaw - math.radians(fov_deg) / 2 if n < 360 else robot.yaw - math.pi
     ranges = []
-    for i in range(360):
-        a = robot.yaw - math.pi + i * 2 * math.pi / 360
+    for i in range(n):
+        a = first + math.radians(i)
         dx, dy = cx - robot.x, cy - robot.y
         along = dx * math.cos(a) + dy * math.sin(a)
         miss2 = dx * dx + dy * dy - along * along
         r = along - math.sqrt(radius * radius - miss2) if along > 0 and miss2 <= radius * radius else 0.0
-        ranges.append(r if 0 < r <= 3.5 else 0.0)
-    return LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
-                     range_max_m=3.5, ranges=ranges, stamp=t)
+        ranges.append(r if range_min_m <= r <= 3.5 else 0.0)
+    return LaserScan(angle_min_rad=first - robot.yaw, angle_increment_rad=math.radians(1.0),
+                     range_min_m=range_min_m, range_max_m=3.5, ranges=ranges, stamp=t)
+
+
+@pytest.mark.parametrize("with_scan", [True, False])
+def test_following_a_human_it_does_not_drive_into_a_robot_only_its_scan_sees(with_scan):
+    """It follows her; the messenger stands in the way, in no camera track (too low and near for the camera,
+    development seed 7's repeat: the package robot pushed it round while following her). Its depth camera's scan
+    (69 deg, from 0.3 m) sees it, and remembers it once it is beside it, out of that view."""
+    start = DWAState(2.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start)
+    loop.step([("person", 6.8, 5.0, 0.0, 0.0)])
+    loop.b.on_classification(Classification(shape="square", confidence=0.9), loop.t)
+    assert loop.b.state == "following_human"
+    messenger, radius = (3.3, 5.1), 0.12
+    nearest = math.inf
+    for _ in range(int(30.0 / loop.dt)):
+        if with_scan:
+            loop.b.on_scan(_scan_of_disc(loop.robot, *messenger, radius, loop.t, fov_deg=69.0, range_min_m=0.3),
+                           loop.t)
+        loop.step([("person", 6.8, 5.0, 0.0, 0.0)])
+        nearest = min(nearest, math.hypot(loop.robot.x - messenger[0], loop.robot.y - messenger[1]) - radius)
+    robot_radius = loop.b.params.nav.limits.radius_m
+    if with_scan:
+        assert nearest > robot_radius
+    else:
+        assert nearest < robot_radius  # it drives through it: what the scan is for
 
 
 @pytest.mark.parametrize("with_scan", [True, False])
@@ -519,3 +548,31 @@ def test_going_to_a_goal_it_steers_round_what_only_its_lidar_sees(with_scan):
         assert nearest > robot_radius and math.hypot(loop.robot.x - 8.0, loop.robot.y - 5.0) < 0.2
     else:
         assert nearest < robot_radius
+
+
+def test_a_robot_that_left_its_camera_scan_s_view_is_remembered_a_while_and_one_still_in_view_is_not():
+    start = DWAState(2.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start)
+    loop.step()
+    messenger = (2.8, 5.0)
+    loop.b.on_scan(_scan_of_disc(loop.robot, *messenger, 0.12, loop.t, fov_deg=69.0, range_min_m=0.3), loop.t)
+    seen_ahead = loop.b._with_scan(loop.t, np.zeros((0, 5)), [])[0]
+    assert len(seen_ahead) and np.hypot(*(seen_ahead[:, :2] - messenger).T).max() < 0.15
+    loop.robot = DWAState(2.0, 5.0, math.pi / 2)  # it turned left: the messenger is now beside it, out of view
+    loop.t += 1.0
+    loop.step()
+    loop.b.on_scan(_scan_of_disc(loop.robot, *messenger, 0.12, loop.t, fov_deg=69.0, range_min_m=0.3), loop.t)
+    beside = loop.b._with_scan(loop.t, np.zeros((0, 5)), [])[0]
+    assert len(beside) == len(seen_ahead)
+    loop.robot = DWAState(2.0, 5.0, 0.0)  # facing it again, and it has gone: the scan in view clears it
+    loop.t += 1.0
+    loop.step()
+    loop.b.on_scan(_scan_of_disc(loop.robot, 9.0, 9.0, 0.12, loop.t, fov_deg=69.0, range_min_m=0.3), loop.t)
+    assert len(loop.b._with_scan(loop.t, np.zeros((0, 5)), [])[0]) == 0
+    loop.b.on_scan(_scan_of_disc(loop.robot, *messenger, 0.12, loop.t, fov_deg=69.0, range_min_m=0.3), loop.t)
+    assert len(loop.b._with_scan(loop.t, np.zeros((0, 5)), [])[0])  # back, in view
+    loop.robot = DWAState(2.0, 5.0, math.pi / 2)
+    loop.t += loop.b.params.scan_obstacles.memory_s + 1.0
+    loop.step()
+    loop.b.on_scan(_scan_of_disc(loop.robot, *messenger, 0.12, loop.t, fov_deg=69.0, range_min_m=0.3), loop.t)
+    assert len(loop.b._with_scan(loop.t, np.zeros((0, 5)), [])[0]) == 0  # out of view too long: forgotten

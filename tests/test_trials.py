@@ -65,14 +65,18 @@ def test_a_map_without_room_says_which_rule_failed(testbed):
 
 def test_tally_counts_phases_failures_and_goal_errors():
     recs = [{"seed": 1, "success": True, "phase": None, "reason": "", "goal_error_m": 0.2,
-             "phases": [{"name": "point", "ok": True}], "stop": {}},
+             "phases": [{"name": "point", "ok": True}], "stop": {},
+             "contacts": {"package": {"messenger": 2, "map": 1}, "messenger": {"package": 2}}},
+            {"seed": 4, "success": True, "phase": None, "reason": "", "goal_error_m": 0.4,
+             "phases": [], "stop": {}, "contacts": {"messenger": {"map": 3, "boundary": 1}}},
             {"seed": 2, "success": False, "phase": "point", "reason": "expected a; saw b", "goal_error_m": None,
              "phases": [{"name": "point", "ok": False}], "stop": {}},
             {"seed": 3, "success": False, "phase": "placement", "reason": "no room", "wall_s": 0.0}]
     t = tally(recs)
-    assert (t["missions"], t["succeeded"], t["success_rate"]) == (3, 1, 0.333)
+    assert (t["missions"], t["succeeded"], t["success_rate"]) == (4, 2, 0.5)
     assert t["by_phase"] == {"point": {"ok": 1, "failed": 1}, "placement": {"ok": 0, "failed": 1}}
-    assert [f["seed"] for f in t["failures"]] == [2, 3] and t["goal_error_m"] == {"p50": 0.2, "max": 0.2}
+    assert [f["seed"] for f in t["failures"]] == [2, 3] and t["goal_error_m"] == {"p50": 0.3, "max": 0.4}
+    assert t["robot_or_person_contact_seeds"] == [1]  # a robot touching a wall is not counted
 
 
 def test_bad_options_exit_2_with_one_line(tmp_path):

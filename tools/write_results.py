@@ -257,6 +257,10 @@ def trials_section(path: Path, doc: dict) -> list[str]:
     if doc.get("failures"):
         out += ["", "Failures: " + "; ".join(f"seed {f['seed']} in {f['phase']}: {f['reason']}"
                                                for f in doc["failures"]) + "."]
+    if "robot_or_person_contact_seeds" in doc:  # (batches run before contacts were recorded have no such field)
+        touched = doc["robot_or_person_contact_seeds"]
+        out += ["", "Missions where a robot touched the other robot or the human (the simulator's contacts): "
+                + (", ".join(f"seed {s}" for s in touched) if touched else "none") + "."]
     return out + [""]
 
 

@@ -79,6 +79,11 @@ class GestureApproachParams:
     # do not back away (a following package robot would follow it forever).
     accept_min_m: float = 2.0  # [m] (nearer, the package robot sees too little of the gesture: it backs off)
     accept_max_m: float = 2.6  # [m]
+    # [m] a box ranged this near may hide a robot nearer still: the detector never marks the box of a robot
+    # nearer than ~2 m as cut by the image's edge, so its box keeps reading ~2 m (the table of
+    # `python -m sim_bridge.checks.dance_ranging_bench --near`, on the testbed); the lidar's nearer returns at its
+    # bearing are believed then (:func:`range_from_scan`'s ``near_box_m``)
+    near_box_m: float = 2.35
 
 
 def target_from_box(x1: float, y1: float, x2: float, y2: float, info, target_height_m: float,
@@ -248,11 +253,13 @@ def _ends_on_map(ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, floa
 
 def range_from_scan(bearing_rad: float, box_range_m: float | None, angle_min_rad: float, increment_rad: float,
                     ranges, near_surface_m: float = _PACKAGE_ROBOT.near_surface_m, half_width_rad: float = 0.035,
-                    gate_m: float = 0.8, min_beams: int = 2) -> float | None:
+                    gate_m: float = 0.8, min_beams: int = 2, near_box_m: float = 0.0) -> float | None:
     """Centre range [m] of the robot seen at ``bearing_rad``, from the lidar beams that hit it; None if none do.
 
     The beams within ``half_width_rad`` of the box's bearing that returned, and (when the box gave a range)
     within ``gate_m`` of it, are the robot's near face; their median plus ``near_surface_m`` is its centre.
+    A box that ranged ``near_box_m`` or nearer may stand for a robot nearer still (a detector's box does not
+    say that the image's edge cuts it): then returns nearer than the box by any amount count too.
     A lidar ranges to about a centimetre where the box's height gives ten (``sim_bridge.checks``), so this
     replaces the box's range whenever the robot stands within the lidar's reach.
 
@@ -264,6 +271,11 @@ def range_from_scan(bearing_rad: float, box_range_m: float | None, angle_min_rad
     2.507
     >>> range_from_scan(0.5, 2.6, -math.pi, 2 * math.pi / 360, ranges) is None    # nothing at that bearing
     True
+    >>> for i in range(176, 185): ranges[i] = 0.6      # 0.9 m away, where the box keeps reading 2 m
+    >>> range_from_scan(0.0, 2.0, -math.pi, 2 * math.pi / 360, ranges) is None
+    True
+    >>> round(range_from_scan(0.0, 2.0, -math.pi, 2 * math.pi / 360, ranges, near_box_m=2.35), 3)
+    0.777
     """
     n = len(ranges)
     if n == 0 or not math.isfinite(bearing_rad):
@@ -271,7 +283,8 @@ def range_from_scan(bearing_rad: float, box_range_m: float | None, angle_min_rad
     hits = []
     for j in beams_near(bearing_rad, half_width_rad, angle_min_rad, increment_rad, n):
         r = ranges[j]
-        if r > 0 and (box_range_m is None or abs(r + near_surface_m - box_range_m) <= gate_m):
+        if r > 0 and (box_range_m is None or abs(r + near_surface_m - box_range_m) <= gate_m
+                      or box_range_m <= near_box_m and r + near_surface_m < box_range_m):
             hits.append(r)
     if len(hits) < min_beams:
         return None

@@ -293,7 +293,7 @@ class DanceService(Service):
                                              self._rendezvous.navigator.static.clearance_at, bearing)
             # the camera sits mount_x ahead of the lidar at the centre: the same bearing within a degree at 2.5 m
             lidar = range_from_scan(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad, ranges,
-                                    self.approach_params.target_radius_m)
+                                    self.approach_params.target_radius_m, near_box_m=self.approach_params.near_box_m)
             if lidar is not None:
                 self.lidar_ranged = True
                 return bearing, lidar

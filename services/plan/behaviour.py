@@ -107,7 +107,7 @@ from .follow import BoxRange, box_range_bearing
 from .following import Following
 from .look_round import LookRound
 from .navigate import Navigator
-from .scan_obstacles import unmapped_returns
+from .scan_obstacles import remember, unmapped_returns
 from .square_up import SquareUp
 
 
@@ -140,7 +140,8 @@ class Behaviour(Following):
         self.entered_at = 0.0
         self._odom: Odometry | None = None
         self._odom_received = -math.inf
-        self._scan_points = np.zeros((0, 2))  # [m] map points of its lidar's returns off the map's walls
+        # [m, m, s] map points of its scan's returns off the map's walls, with those it can no longer see
+        self._scan_points = np.zeros((0, 3))
         self._scan_received = -math.inf
         self._tracks: dict[str, list[_Track]] = {}  # per label: several people or robots may be tracked
         self._boxes: dict[str, _BoxTarget] = {}  # per label: the best box of the latest frame (no-depth fallback)
@@ -199,9 +200,12 @@ class Behaviour(Following):
         pose = self.pose(now)
         if pose is None or self.navigator is None:
             return True
-        self._scan_points = unmapped_returns(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges,
-                                             (pose.x, pose.y, pose.yaw), self.navigator.static.clearance_at,
-                                             self.params.scan_obstacles)
+        sp = self.params.scan_obstacles
+        new = unmapped_returns(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges,
+                               (pose.x, pose.y, pose.yaw), self.navigator.static.clearance_at, sp)
+        angle_max = scan.angle_min_rad + scan.angle_increment_rad * max(len(scan.ranges) - 1, 0)
+        self._scan_points = remember(self._scan_points, new, now, (pose.x, pose.y, pose.yaw), scan.angle_min_rad,
+                                     angle_max, scan.range_min_m, sp)
         self._scan_received = now
         return True
 
@@ -391,6 +395,20 @@ class Behaviour(Following):
             discs.append(Disc(t.msg.map_x, t.msg.map_y, r))
         return (np.array(rows) if rows else np.zeros((0, 5))), discs
 
+    def _with_scan(self, now: float, dynamic: np.ndarray, discs: list[Disc],
+                   target_xy: tuple[float, float] | None = None) -> tuple[np.ndarray, list[Disc]]:
+        """The obstacles with what its scan shows off the map (a robot it does not track: the messenger that just
+        drew, or one that came up beside it, out of its camera's view), less the returns by ``target_xy`` [m]
+        (the target it follows); nothing of a scan older than ``max_age_s``."""
+        sp = self.params.scan_obstacles
+        pts = self._scan_points[:, :2]
+        if target_xy is not None and len(pts):
+            pts = pts[np.hypot(pts[:, 0] - target_xy[0], pts[:, 1] - target_xy[1]) > sp.target_clear_m]
+        if not len(pts) or now - self._scan_received > sp.max_age_s:
+            return dynamic, discs
+        dynamic = np.vstack([dynamic, np.column_stack([pts, np.full(len(pts), sp.radius_m), np.zeros((len(pts), 2))])])
+        return dynamic, discs + [Disc(float(x), float(y), sp.radius_m) for x, y in pts]  # replans go round them
+
     def _discs(self, now: float) -> list[Disc]:
         return self._obstacles(now)[1]
 
@@ -447,14 +465,7 @@ class Behaviour(Following):
         if pose is None or self.navigator is None:
             self.detail = "going to goal: no fresh odometry, holding still"
             return 0.0, 0.0, False
-        dynamic, discs = self._obstacles(now)
-        sp = self.params.scan_obstacles
-        if len(self._scan_points) and now - self._scan_received <= sp.max_age_s:
-            # what its lidar shows off the map: a robot it does not track (the messenger that just drew)
-            pts = self._scan_points
-            dynamic = np.vstack([dynamic, np.column_stack([pts, np.full(len(pts), sp.radius_m),
-                                                           np.zeros((len(pts), 2))])])
-            discs = discs + [Disc(float(x), float(y), sp.radius_m) for x, y in pts]  # replans go round them
+        dynamic, discs = self._with_scan(now, *self._obstacles(now))
         out = self.navigator.step(pose, now, dynamic, discs)
         if out.status == "arrived":
             face = self.params.face_messenger and self._messenger_seen_at is not None

@@ -93,7 +93,10 @@ class Following:
         if pose is None:
             self.detail = f"following the {who}: no fresh odometry, holding still"
             return 0.0, 0.0, False
-        dynamic, _ = self._obstacles(now, exclude=labels)
+        # its scan too: a robot beside it, or too near and low for its camera (the messenger it drove up to while
+        # following her), is in no track; the returns where it sees the target are the target
+        aim_at = (pose.x + rng * math.cos(pose.yaw + bearing), pose.y + rng * math.sin(pose.yaw + bearing))
+        dynamic, _ = self._with_scan(now, *self._obstacles(now, exclude=labels), target_xy=aim_at)
         costmap = self.navigator.static if self.navigator is not None else None
         v, w, ok = safe_command(pose, v, w, costmap, dynamic, p.nav.limits, p.nav.dwa)
         how = "" if ok else "; obstacle ahead, slowed"

@@ -33,6 +33,12 @@ class ScanObstacleParams:
     radius_m: float = 0.05  # [m] each return's disc (the robot's own radius is added by the check)
     max_points: int = 48  # nearest first: DWA checks every sample against every disc
     max_age_s: float = 0.5  # [s] an older scan is not used
+    # [s] a return that has left the scan's view (beside the robot, or nearer than the scan's minimum range) is
+    # remembered this long: a camera's scan is blind there, and the robot it saw come up beside it is still
+    # there (Nav2's obstacle layer keeps marks until a later scan clears them, for the same reason)
+    memory_s: float = 8.0
+    memory_cell_m: float = 0.05  # [m] remembered returns closer than this to a newer one are the same
+    target_clear_m: float = 0.6  # [m] while following, returns this near where it sees the target are the target
 
 
 def beam_ends(pose: tuple[float, float, float], ranges: np.ndarray, angles_rad: np.ndarray
@@ -66,3 +72,47 @@ def unmapped_returns(angle_min_rad: float, increment_rad: float, ranges, pose: t
     off_map = np.asarray(clearance_at(x, y), dtype=float) >= params.clear_m
     order = np.argsort(r[off_map], kind="stable")[: params.max_points]
     return np.column_stack([x[off_map][order], y[off_map][order]])
+
+
+def unseen_by(points: np.ndarray, pose: tuple[float, float, float], angle_min_rad: float, angle_max_rad: float,
+              range_min_m: float) -> np.ndarray:
+    """Which of ``points`` (N, 2 map [m]) a scan taken at ``pose`` (x [m], y [m], yaw [rad]) could not see: off its
+    angular span [``angle_min_rad``, ``angle_max_rad``] (from the heading), or nearer than ``range_min_m``.
+
+    >>> pts = np.array([[2.0, 0.0], [0.0, 2.0], [0.2, 0.0]])     # ahead, to the left, right in front
+    >>> unseen_by(pts, (0.0, 0.0, 0.0), -0.6, 0.6, 0.3).tolist()
+    [False, True, True]
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    dx, dy = pts[:, 0] - pose[0], pts[:, 1] - pose[1]
+    bearing = np.remainder(np.arctan2(dy, dx) - pose[2] - angle_min_rad, 2 * math.pi)
+    return (bearing > angle_max_rad - angle_min_rad) | (np.hypot(dx, dy) < range_min_m)
+
+
+def remember(memory: np.ndarray, new: np.ndarray, now: float, pose: tuple[float, float, float], angle_min_rad: float,
+             angle_max_rad: float, range_min_m: float, params: ScanObstacleParams = ScanObstacleParams()
+             ) -> np.ndarray:
+    """The obstacle memory (M, 3: x [m], y [m], stamp [s]) after a scan at ``now`` whose off-map returns are ``new``
+    (N, 2): this scan's returns, and the remembered ones it could not see (:func:`unseen_by`) for at most
+    ``memory_s``, none within ``memory_cell_m`` of a newer one; the ``max_points`` nearest ``pose``.
+
+    >>> p = ScanObstacleParams()
+    >>> m = remember(np.zeros((0, 3)), np.array([[1.0, 0.0]]), 0.0, (0.0, 0.0, 0.0), -0.6, 0.6, 0.3, p)
+    >>> m = remember(m, np.zeros((0, 2)), 1.0, (0.0, 0.0, math.pi / 2), -0.6, 0.6, 0.3, p)  # turned away: kept
+    >>> m[:, :2].tolist()
+    [[1.0, 0.0]]
+    >>> remember(m, np.zeros((0, 2)), 1.0, (0.0, 0.0, 0.0), -0.6, 0.6, 0.3, p).shape   # in view, not seen: gone
+    (0, 3)
+    >>> remember(m, np.zeros((0, 2)), 9.5, (0.0, 0.0, math.pi / 2), -0.6, 0.6, 0.3, p).shape  # forgotten
+    (0, 3)
+    """
+    memory = np.asarray(memory, dtype=float).reshape(-1, 3)
+    new = np.asarray(new, dtype=float).reshape(-1, 2)
+    old = memory[(now - memory[:, 2] <= params.memory_s)
+                 & unseen_by(memory[:, :2], pose, angle_min_rad, angle_max_rad, range_min_m)]
+    if len(old) and len(new):
+        near_new = np.min(np.hypot(old[:, None, 0] - new[None, :, 0], old[:, None, 1] - new[None, :, 1]), axis=1)
+        old = old[near_new >= params.memory_cell_m]
+    merged = np.vstack([np.column_stack([new, np.full(len(new), float(now))]), old])
+    order = np.argsort(np.hypot(merged[:, 0] - pose[0], merged[:, 1] - pose[1]), kind="stable")
+    return merged[order[: params.max_points]]

@@ -17,6 +17,12 @@ distance:
   as the median over ``--frames`` frames at one spot (the approach takes the median once settled).
 
 Prints bias and RMSE [m] per method, and the ratio of detected to true box height that the scale comes from.
+
+``--near`` instead places the messenger 0.7-2.2 m from the package robot (it came up behind the messenger, or
+the messenger came out of a turn beside it) and prints what the messenger's ranging
+(:func:`services.dance.approach.range_package_robot`) reads there: the detector never marks a box that near as
+cut by the image's edge, so the box reads the robot farther than it is, and how near a box may read before the
+lidar's nearer returns are believed (``GestureApproachParams.near_box_m``) comes from this table.
 """
 
 from __future__ import annotations
@@ -33,7 +39,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description="messenger-to-package-robot ranging from detection boxes")
     parser.add_argument("--frames", type=int, default=5, help="frames per spot (the median is also scored)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--near", action="store_true", help="near spots: what the box reads at 0.7-2.2 m")
     args = parser.parse_args(argv)
+    if args.near:
+        return near_table(args.frames, args.seed)
     from services.dance.approach import GestureApproachParams, target_from_box
     from services.detect.backends import BuiltinDetector
     from shared.box_ranging import box_range_bearing
@@ -91,6 +100,49 @@ def main(argv: list[str] | None = None) -> int:
         print(f"detector box height / true box height: median {np.median(ratios):.3f} "
               f"(IQR {np.percentile(ratios, 25):.3f}-{np.percentile(ratios, 75):.3f}); "
               f"GestureApproachParams.box_height_scale is {scale}")
+    return 0
+
+
+def near_table(frames: int, seed: int) -> int:
+    """The messenger's box range of a package robot 0.7-2.2 m away (see the module's ``--near``)."""
+    from services.dance.approach import GestureApproachParams, range_package_robot
+    from services.detect.backends import BuiltinDetector
+    from sim_bridge.world import World
+
+    detector = BuiltinDetector(threads=1)
+    rng = np.random.default_rng(seed)
+    params = GestureApproachParams()
+    print(f"true range [m] -> the messenger's box range [m] (median, min-max over offsets, headings and {frames} "
+          f"frames; 'cut' = the box gave no range; GestureApproachParams.near_box_m is {params.near_box_m})")
+    for r in (0.7, 0.9, 1.1, 1.4, 1.7, 2.0, 2.2, 2.5):
+        read, cut, missed = [], 0, 0
+        for lateral in (-0.2, 0.0, 0.2):
+            for yaw_deg in (-30, 0, 30):
+                scenario = {"name": "ranging", "seed": int(rng.integers(1 << 30)), "map": "builtin:testbed",
+                            "robots": [{"name": "package", "kind": "package", "pose": [2.5, 3.0, yaw_deg]},
+                                       {"name": "messenger", "kind": "messenger",
+                                        "pose": [2.5 + r, 3.0 + lateral, 180.0]}]}
+                world = World.from_scenario(scenario)
+                (mx, my, _), (px, py, _) = world.true_pose("messenger"), world.true_pose("package")
+                scenario["robots"][1]["pose"][2] = math.degrees(math.atan2(py - my, px - mx))
+                world = World.from_scenario(scenario)
+                info = world.camera_info("messenger")
+                for _ in range(frames):
+                    world.step(0.1)
+                    boxes = [b for b in detector.detect(world.render_camera("messenger").rgb)
+                             if b.label == "package_robot"]
+                    if not boxes:
+                        missed += 1
+                        continue
+                    b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
+                    _, value = range_package_robot(b.x1, b.y1, b.x2, b.y2, info, params)
+                    if value is None:
+                        cut += 1
+                    else:
+                        read.append(value)
+        v = np.asarray(read)
+        where = f"{np.median(v):.2f} ({v.min():.2f}-{v.max():.2f})" if v.size else "-"
+        print(f"  {r:.1f} m -> {where}; {v.size} read, {cut} cut, {missed} not detected", flush=True)
     return 0
 
 

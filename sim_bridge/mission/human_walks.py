@@ -49,12 +49,15 @@ class HumanWalker:
         self.human_walks_in_front_of(phase, self.m.messenger, distances=(2.9, 3.2, 2.7, 3.5),
                                      offsets=(0, 8, -8, 15, -15, 22, -22, 26, -26))
 
-    def human_walks_in_front_of(self, phase: str, robot: str, distances, offsets, face_away: bool = False) -> None:
+    def human_walks_in_front_of(self, phase: str, robot: str, distances, offsets, face_away: bool = False,
+                                room_wait_s: float | None = ROOM_WAIT_S) -> bool:
         """The human walks round the robots into ``robot``'s camera view, facing it (or facing away).
 
         A robot may still be turning while she walks (it squares up, or turns to a person it sees): like a
         person, she looks again when she gets there and steps in front of it once more if it faces elsewhere
-        (at most :data:`VIEW_TRIES` walks)."""
+        (at most :data:`VIEW_TRIES` walks). With no room in front of it she waits up to ``room_wait_s`` for it
+        to turn round, then fails the phase; with ``room_wait_s`` None she does not wait and returns False
+        (the caller has her try again later). True once she has walked."""
         other = self.m.package if robot == self.m.messenger else self.m.messenger
         for _ in range(VIEW_TRIES):
             waited = 0.0
@@ -63,9 +66,11 @@ class HumanWalker:
                                                   distances, offsets, face_away=face_away)) is None:
                 # no room in front of it (it faces a wall, the other robot beside it): she waits for it to turn
                 # round, as an idle messenger facing a wall does, then looks again
-                if waited >= ROOM_WAIT_S:
+                if room_wait_s is None:
+                    return False
+                if waited >= room_wait_s:
                     raise DemoError(phase, f"a spot in front of the {robot} the human can walk to",
-                                    f"none in {ROOM_WAIT_S:.0f} s; {self.where()}")
+                                    f"none in {room_wait_s:.0f} s; {self.where()}")
                 self.hold(2.0)
                 waited += 2.0
             for wx, wy in walk.route[:-1]:
@@ -74,7 +79,8 @@ class HumanWalker:
             self._walk(phase, x, y, heading_rad=walk.heading_rad)
             self.hold(1.0)
             if self._in_view_of(robot, max(abs(o) for o in offsets) + VIEW_SLACK_DEG):
-                return
+                return True
+        return True
 
     def _in_view_of(self, robot: str, within_deg: float) -> bool:
         """Whether the human stands within ``within_deg`` of ``robot``'s heading (truth; the judge plays her)."""

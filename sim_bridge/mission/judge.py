@@ -20,17 +20,23 @@ from shared.messages import (
     BehaviourState,
     Classification,
     CmdVel,
+    Collision,
     GestureProgress,
     Goal,
     HumanCommand,
     HumanControl,
     MessageError,
+    Odometry,
+    Pose2D,
     SimPoses,
     decode,
     encode,
 )
 from sim_bridge.mission.scenario import Mission
 
+BELIEF_PERIOD_S = 0.1  # [s] a robot's belief of its pose is kept this often...
+BELIEF_HISTORY = 6000  # ...for the last 10 minutes
+MAX_CONTACTS = 1000  # contacts kept (a robot pushed along a wall reports one per first touch)
 CMD_VEL_HISTORY = 600  # velocity commands kept per robot: the last 10-20 s at the controllers' 30-60 Hz
 
 
@@ -50,6 +56,12 @@ class Seen:
     goals: list[Goal] = field(default_factory=list)
     # robot -> its latest velocity commands (stamp [s], linear [m/s], angular [rad/s]), for the stop timing
     cmd_vels: dict[str, deque] = field(default_factory=dict)
+    # robot -> its own belief of its map pose (stamp [s], x [m], y [m], yaw [rad]) at ~10 Hz: its localize
+    # service's map -> odom with its odometry; diagnostics only (how far a robot's belief was off truth)
+    beliefs: dict[str, deque] = field(default_factory=dict)
+    map_to_odom: dict[str, Pose2D] = field(default_factory=dict)
+    # every contact the simulator reported to a robot (its bumper): (stamp [s], robot, what it touched, impulse)
+    contacts: list[tuple[float, str, str, float]] = field(default_factory=list)
     bad: int = 0
     # isolation: per robot domain, key owner -> [samples, one example key] seen by the subscribers on ``**``
     owners: dict[str, dict[str, list]] = field(default_factory=dict)
@@ -107,6 +119,10 @@ class Judge:
             t.subscribe(keys.human_command(robot), self._store(robot, HumanCommand, self._on_command))
             self.seen.cmd_vels[robot] = deque(maxlen=CMD_VEL_HISTORY)
             t.subscribe(keys.cmd_vel(robot), self._store(robot, CmdVel, self._on_cmd_vel))
+            self.seen.beliefs[robot] = deque(maxlen=BELIEF_HISTORY)
+            t.subscribe(keys.map_to_odom(robot), self._store(robot, Pose2D, self._on_map_to_odom))
+            t.subscribe(keys.odom(robot), self._store(robot, Odometry, self._on_odom))
+            t.subscribe(keys.collisions(robot), self._store(robot, Collision, self._on_collision))
         self.transports[mission.messenger].subscribe(keys.gesture_progress(mission.messenger),
                                                      self._store(mission.messenger, GestureProgress, self._on_progress))
         pkg = self.transports[mission.package]
@@ -200,6 +216,38 @@ class Judge:
 
     def _on_cmd_vel(self, robot: str, msg: CmdVel) -> None:
         self.seen.cmd_vels[robot].append((msg.stamp, msg.linear, msg.angular))
+
+    def _on_collision(self, robot: str, msg: Collision) -> None:
+        if len(self.seen.contacts) < MAX_CONTACTS:
+            self.seen.contacts.append((msg.stamp, robot, msg.b, msg.impulse))
+
+    def contacts(self) -> dict:
+        """The contacts each robot had, counted by what it touched, and the first few of them."""
+        with self.seen.lock:
+            contacts = list(self.seen.contacts)
+        counts: dict[str, dict[str, int]] = {}
+        for _t, robot, other, _impulse in contacts:
+            counts.setdefault(robot, {}).setdefault(other, 0)
+            counts[robot][other] += 1
+        return {"counts": counts, "first": [{"t": round(t, 2), "robot": r, "touched": o, "impulse": round(i, 3)}
+                                            for t, r, o, i in contacts[:10]]}
+
+    def _on_map_to_odom(self, robot: str, msg: Pose2D) -> None:
+        self.seen.map_to_odom[robot] = msg
+
+    def _on_odom(self, robot: str, msg: Odometry) -> None:
+        frame, beliefs = self.seen.map_to_odom.get(robot), self.seen.beliefs[robot]
+        if frame is None or beliefs and msg.stamp - beliefs[-1][0] < BELIEF_PERIOD_S:
+            return
+        c, s_ = math.cos(frame.yaw), math.sin(frame.yaw)
+        beliefs.append((msg.stamp, frame.x + c * msg.x - s_ * msg.y, frame.y + s_ * msg.x + c * msg.y,
+                        math.remainder(frame.yaw + msg.yaw, 2 * math.pi)))
+
+    def belief_at(self, robot: str, stamp: float) -> tuple[float, float, float] | None:
+        """Where ``robot`` believed it stood at ``stamp`` [s] (its latest belief before then), or None."""
+        with self.seen.lock:
+            before = [b for b in self.seen.beliefs.get(robot, ()) if b[0] <= stamp]
+        return before[-1][1:] if before else None
 
     def _on_progress(self, _robot: str, msg: GestureProgress) -> None:
         self.seen.progress.append(msg)

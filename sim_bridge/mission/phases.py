@@ -14,10 +14,9 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
-from shared.messages import Classification, GestureProgress, Goal, HumanCommand
+from shared.messages import Classification, GestureProgress, HumanCommand
 from sim_bridge.mission import walks
+from sim_bridge.mission.decode_measure import DecodeMeasure
 from sim_bridge.mission.errors import DemoError
 from sim_bridge.mission.human_walks import FOLLOW_VIEW_DEG, HumanWalker
 from sim_bridge.mission.judge import Judge
@@ -37,7 +36,7 @@ class PhaseResult:
     detail: str
 
 
-class MissionRunner(HumanWalker):
+class MissionRunner(HumanWalker, DecodeMeasure):
     """Plays the human, waits for each phase and judges it.
 
     Parameters
@@ -165,6 +164,12 @@ class MissionRunner(HumanWalker):
                 if p.shape == shape and p.done and not p.aborted and p.stamp >= since:
                     return p
         return None
+
+    def _drawing(self, shape: str, since: float) -> bool:
+        """Whether the messenger has begun to draw ``shape`` (its approach is over) since ``since``."""
+        with self.judge.seen.lock:
+            return any(p.shape == shape and p.stamp >= since and not p.phase.startswith("approach")
+                       for p in self.judge.seen.progress)
 
     def _shape(self, shape: str, since: float) -> Classification | None:
         with self.judge.seen.lock:
@@ -307,57 +312,11 @@ class MissionRunner(HumanWalker):
             raise DemoError("decode", f"a goal within {self.m.goal_tolerance_m} m of "
                             f"({self.intended[0]:.2f}, {self.intended[1]:.2f})",
                             f"({g.x:.2f}, {g.y:.2f}), {err:.2f} m off (r={g.r_m:.2f} m, "
-                            f"theta={math.degrees(g.theta_rad):.1f} deg, T={g.duration_s:.2f} s)")
+                            f"theta={math.degrees(g.theta_rad):.1f} deg, T={g.duration_s:.2f} s; "
+                            f"{self._direction_budget(shape, g)})")
         return (f"triangle (confidence {shape.confidence:.2f}) -> goal ({g.x:.2f}, {g.y:.2f}): r={g.r_m:.2f} m, "
                 f"theta={math.degrees(g.theta_rad):.1f} deg, T={g.duration_s:.2f} s; {err:.2f} m from intended; "
                 f"{self._direction_budget(shape, g)}")
-
-    def _decode_measure(self, shape: Classification, goal: Goal) -> dict:
-        """The decoded goal against ground truth: the theta and r the intended goal needed from where the
-        package robot truly stood at the gesture's end, the theta the messenger truly drew (its true path over
-        the gesture, in the package robot's true frame, fitted as the decoder fits), the decoded ones, and the
-        goal's distance from the intended one [deg, m]. Fields it cannot compute are left out."""
-        from services.decode.decoder import DecodeError, decode_arrays
-
-        def deg(a: float) -> float:
-            return math.degrees(math.remainder(a, 2 * math.pi))
-
-        measure = {"theta_decoded_deg": deg(goal.theta_rad), "r_decoded_m": goal.r_m,
-                   "goal_error_m": math.hypot(goal.x - self.intended[0], goal.y - self.intended[1])}
-        trace = shape.trace
-        package = self._truth_at(self.m.package, trace.t_end)
-        if package is None:
-            return measure
-        px, py, pyaw = package
-        measure["theta_needed_deg"] = deg(math.atan2(self.intended[1] - py, self.intended[0] - px) - pyaw)
-        measure["r_needed_m"] = math.hypot(self.intended[0] - px, self.intended[1] - py)
-        with self.judge.seen.lock:
-            messenger = [e for e in self.judge.seen.trails.get(self.m.messenger, [])
-                         if trace.t_start <= e[0] <= trace.t_end]
-        if len(messenger) >= 20:
-            c, s_ = math.cos(pyaw), math.sin(pyaw)
-            t = np.array([e[0] for e in messenger])
-            dx, dy = np.array([e[1] - px for e in messenger]), np.array([e[2] - py for e in messenger])
-            try:
-                drawn = decode_arrays(t, c * dx + s_ * dy, -s_ * dx + c * dy, trace.t_start, trace.t_end)
-                measure["theta_drawn_deg"] = deg(drawn.theta_rad)
-            except DecodeError:
-                pass
-        return measure
-
-    def _direction_budget(self, shape: Classification, goal: Goal) -> str:
-        """Where a direction error came from (diagnostics, from ground truth; see :meth:`_decode_measure`)."""
-        m = self.decode_measure or self._decode_measure(shape, goal)
-        if "theta_drawn_deg" not in m:
-            return "direction budget unknown"
-
-        def deg(a: float) -> float:
-            return math.remainder(a, 360.0)
-
-        needed, drawn, decoded = m["theta_needed_deg"], m["theta_drawn_deg"], m["theta_decoded_deg"]
-        return (f"theta needed {needed:.1f}, drawn {drawn:.1f}, decoded {decoded:.1f} deg "
-                f"(messenger {deg(drawn - needed):+.1f}, package robot {deg(decoded - drawn):+.1f}); "
-                f"r needed {m['r_needed_m']:.2f} m")
 
     def go_to_goal(self) -> str:
         self.wait("go_to_goal", "the package robot to set off for the goal",
@@ -394,9 +353,14 @@ class MissionRunner(HumanWalker):
         self.hold(1.0)
         self.judge.human(body="neutral")
         if command == "follow_me":
-            # to be followed she steps into the package robot's view while the messenger draws
-            self.human_walks_in_front_of(phase, self.m.package, distances=(3.2, 3.6), offsets=(22, -22, 28, -28),
-                                         face_away=True)
+            # to be followed she steps into the package robot's view while the messenger draws; when it faces a
+            # wall or shelf (no spot in front of it: it stopped at a goal) she waits until the messenger has come
+            # and the package robot has squared up to it, then steps in while the square is drawn
+            in_front = dict(distances=(3.2, 3.6), offsets=(22, -22, 28, -28), face_away=True)
+            if not self.human_walks_in_front_of(phase, self.m.package, room_wait_s=None, **in_front):
+                self.wait(phase, f"the messenger to start drawing the {shape} (no room in front of the package "
+                                 "robot for her yet)", lambda: self._drawing(shape, since), 200.0)
+                self.human_walks_in_front_of(phase, self.m.package, **in_front)
         self.draw(phase, shape, since)
         c = self.wait(phase, f"the package robot to classify a {shape}", lambda: self._shape(shape, since), 30.0)
         self.wait(phase, f"the package robot to start {state}", lambda: self._state_is(self.m.package, state), 15.0)

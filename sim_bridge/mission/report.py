@@ -52,6 +52,8 @@ def build_report(runner: MissionRunner | None, judge: Judge | None, mission: Mis
         "stop": {r: t.as_dict() for r, t in runner.stop_timings.items()} if runner else {},
         "wall_s": round(wall_s, 1),
         "isolation": judge.isolation() if judge is not None and judge.sessions else None,
+        # what each robot's bumper touched (the simulator's contacts): robots, people, walls
+        "contacts": judge.contacts() if judge is not None else None,
     }
     if failure is not None:
         report["failure"] = {"phase": failure.phase, "expected": failure.expected, "seen": failure.seen}

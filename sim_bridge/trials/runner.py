@@ -140,8 +140,10 @@ def run_one(ctx: MapContext, seed: int, out_dir: Path, processes: bool, params: 
         "seed": seed, "success": bool(report.get("success")),
         "phase": failure.get("phase"), "reason": (f"expected {failure.get('expected')}; saw {failure.get('seen')}"
                                                   if failure else ""),
-        "phases": [{"name": p["name"], "ok": p["ok"]} for p in report.get("phases", [])],
+        "phases": [{"name": p["name"], "ok": p["ok"], "detail": p.get("detail", "")} for p in report.get("phases", [])],
         "goal_error_m": (report.get("goal") or {}).get("error_m"),
+        "contacts": (report.get("contacts") or {}).get("counts", {}),
+        "decode": report.get("decode"),  # the first triangle against truth, with the messenger's own pose error
         "stop": report.get("stop", {}),
         "order": places["order"], "placement": {k: [round(float(v), 3) for v in places[k]]
                                                 for k in ("package", "messenger", "human", "destination")},
@@ -172,12 +174,17 @@ def tally(records: list[dict]) -> dict:
             by_phase.setdefault("placement", {"ok": 0, "failed": 0})["failed"] += 1
     errs = [r["goal_error_m"] for r in records if r.get("goal_error_m") is not None]
     stops = [t for r in records for t in (r.get("stop") or {}).values() if t.get("heard")]
+    # missions where a robot touched the other robot or the human (walls aside)
+    bodies = {"package", "messenger", HUMAN}
+    touched = [r["seed"] for r in records
+               if any(other in bodies for per in (r.get("contacts") or {}).values() for other in per)]
     return {
         "missions": n, "succeeded": ok, "success_rate": round(ok / n, 3) if n else None,
         "by_phase": by_phase,
         "failures": [{"seed": r["seed"], "phase": r["phase"], "reason": r["reason"]} for r in records
                      if not r["success"]],
         "goal_error_m": _p50_max(errs) if errs else None,
+        "robot_or_person_contact_seeds": touched,
         "stop": ({"command_s": _p50_max(s["command_s"] for s in stops),
                   "zero_s": _p50_max(s["zero_s"] for s in stops if s["zero_s"] is not None),
                   "met": sum(bool(s["met"]) for s in stops), "robots_that_saw_it": len(stops)}
