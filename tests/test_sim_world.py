@@ -177,8 +177,12 @@ def test_robots_collide_with_each_other_and_with_people():
                                {"name": "messenger", "kind": "messenger", "pose": [4.0, 3.0, 180]}],
                        humans=[{"name": "h", "pose": [5.5, 3.0, 0]}])
     drive(world, "package", 0.5, 0.0, 5.0)  # pushes the messenger on into the person
-    names = {c.b for c in world.pop_collisions("package")}
+    events = world.pop_collisions("package")
+    names = {c.b for c in events}
     assert "messenger" in names
+    # one report per first touch: the handler runs for both orderings of two robots, each robot hears it once
+    touches = [(c.b, c.stamp) for c in events]
+    assert len(touches) == len(set(touches))
     assert {c.b for c in world.pop_collisions("messenger")} >= {"package", "h"}
 
 
