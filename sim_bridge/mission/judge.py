@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from shared import keys
+from shared.localization import OdomOnMap
 from shared.messages import (
     BehaviourState,
     Classification,
@@ -59,7 +60,7 @@ class Seen:
     # robot -> its own belief of its map pose (stamp [s], x [m], y [m], yaw [rad]) at ~10 Hz: its localize
     # service's map -> odom with its odometry; diagnostics only (how far a robot's belief was off truth)
     beliefs: dict[str, deque] = field(default_factory=dict)
-    map_to_odom: dict[str, Pose2D] = field(default_factory=dict)
+    frames: dict[str, OdomOnMap] = field(default_factory=dict)  # robot -> its odometry frame on the map, as believed
     # every contact the simulator reported to a robot (its bumper): (stamp [s], robot, what it touched, impulse)
     contacts: list[tuple[float, str, str, float]] = field(default_factory=list)
     bad: int = 0
@@ -233,15 +234,15 @@ class Judge:
                                             for t, r, o, i in contacts[:10]]}
 
     def _on_map_to_odom(self, robot: str, msg: Pose2D) -> None:
-        self.seen.map_to_odom[robot] = msg
+        frame = self.seen.frames.get(robot) or OdomOnMap((0.0, 0.0, 0.0))
+        if frame.update(msg):  # (a frame that is not finite is never taken)
+            self.seen.frames[robot] = frame
 
     def _on_odom(self, robot: str, msg: Odometry) -> None:
-        frame, beliefs = self.seen.map_to_odom.get(robot), self.seen.beliefs[robot]
+        frame, beliefs = self.seen.frames.get(robot), self.seen.beliefs[robot]
         if frame is None or beliefs and msg.stamp - beliefs[-1][0] < BELIEF_PERIOD_S:
             return
-        c, s_ = math.cos(frame.yaw), math.sin(frame.yaw)
-        beliefs.append((msg.stamp, frame.x + c * msg.x - s_ * msg.y, frame.y + s_ * msg.x + c * msg.y,
-                        math.remainder(frame.yaw + msg.yaw, 2 * math.pi)))
+        beliefs.append((msg.stamp, *frame.to_map(msg.x, msg.y, msg.yaw)))
 
     def belief_at(self, robot: str, stamp: float) -> tuple[float, float, float] | None:
         """Where ``robot`` believed it stood at ``stamp`` [s] (its latest belief before then), or None."""
