@@ -283,12 +283,13 @@ class World:
         impulse = float(arbiter.total_impulse.length)
         for me, other in ((na, nb), (nb, na)):
             robot = self.robots.get(me)
-            last = robot.collisions[-1] if robot is not None and robot.collisions else None
+            if robot is None:
+                continue
+            last = robot.collisions[-1] if robot.collisions else None
             if last is not None and last.b == other and last.stamp == self.time:
                 continue  # the handler runs once per ordering of two robots: one contact, reported once
-            if robot is not None:
-                robot.collisions.append(Collision(a=me, b=other, impulse=impulse, stamp=self.time))
-                robot.counters["collisions"] += 1
+            robot.collisions.append(Collision(a=me, b=other, impulse=impulse, stamp=self.time))
+            robot.counters["collisions"] += 1
 
     # ------------------------------------------------------------------ commands
 

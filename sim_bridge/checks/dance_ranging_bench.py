@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     from services.dance.approach import GestureApproachParams, target_from_box
     from services.detect.backends import BuiltinDetector
     from shared.box_ranging import box_range_bearing
-    from sim_bridge.world import ROBOT_KINDS, World
+    from sim_bridge.world import ROBOT_KINDS
 
     height_m = GestureApproachParams().target_height_m
     radius_m = ROBOT_KINDS["package"].radius_m  # [m] the box edges are its near surface
@@ -57,14 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     ratios: list[float] = []
     spots = [(r, lateral, yaw) for r in (2.0, 2.25, 2.5, 2.75) for lateral in (-0.3, 0.0, 0.3) for yaw in (-20, 0, 20)]
     for i, (r, lateral, yaw_deg) in enumerate(spots):
-        scenario = {"name": "ranging", "seed": int(rng.integers(1 << 30)), "map": "builtin:testbed",
-                    "robots": [{"name": "package", "kind": "package", "pose": [2.5, 3.0, yaw_deg]},
-                               {"name": "messenger", "kind": "messenger", "pose": [2.5 + r, 3.0 + lateral, 180.0]}]}
-        world = World.from_scenario(scenario)
+        world = _facing_world(rng, r, lateral, yaw_deg)
         (mx, my, _), (px, py, _) = world.true_pose("messenger"), world.true_pose("package")
-        # face it, as the approach leaves the messenger
-        scenario["robots"][1]["pose"][2] = math.degrees(math.atan2(py - my, px - mx))
-        world = World.from_scenario(scenario)
         info = world.camera_info("messenger")
         truth = math.hypot(px - mx, py - my)
         per_spot: dict[str, list[float]] = {"floor": [], "height": [], "height, scaled": []}
@@ -103,11 +97,24 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _facing_world(rng: np.random.Generator, range_m: float, lateral_m: float, package_yaw_deg: float):
+    """The testbed with the package robot at (2.5, 3) heading ``package_yaw_deg`` and the messenger ``range_m``
+    ahead along +x and ``lateral_m`` aside, facing it, as the approach leaves it (a fresh scene seed from ``rng``)."""
+    from sim_bridge.world import World
+
+    scenario = {"name": "ranging", "seed": int(rng.integers(1 << 30)), "map": "builtin:testbed",
+                "robots": [{"name": "package", "kind": "package", "pose": [2.5, 3.0, package_yaw_deg]},
+                           {"name": "messenger", "kind": "messenger", "pose": [2.5 + range_m, 3.0 + lateral_m, 180.0]}]}
+    world = World.from_scenario(scenario)
+    (mx, my, _), (px, py, _) = world.true_pose("messenger"), world.true_pose("package")
+    scenario["robots"][1]["pose"][2] = math.degrees(math.atan2(py - my, px - mx))
+    return World.from_scenario(scenario)
+
+
 def near_table(frames: int, seed: int) -> int:
     """The messenger's box range of a package robot 0.7-2.2 m away (see the module's ``--near``)."""
     from services.dance.approach import GestureApproachParams, range_package_robot
     from services.detect.backends import BuiltinDetector
-    from sim_bridge.world import World
 
     detector = BuiltinDetector(threads=1)
     rng = np.random.default_rng(seed)
@@ -118,14 +125,7 @@ def near_table(frames: int, seed: int) -> int:
         read, cut, missed = [], 0, 0
         for lateral in (-0.2, 0.0, 0.2):
             for yaw_deg in (-30, 0, 30):
-                scenario = {"name": "ranging", "seed": int(rng.integers(1 << 30)), "map": "builtin:testbed",
-                            "robots": [{"name": "package", "kind": "package", "pose": [2.5, 3.0, yaw_deg]},
-                                       {"name": "messenger", "kind": "messenger",
-                                        "pose": [2.5 + r, 3.0 + lateral, 180.0]}]}
-                world = World.from_scenario(scenario)
-                (mx, my, _), (px, py, _) = world.true_pose("messenger"), world.true_pose("package")
-                scenario["robots"][1]["pose"][2] = math.degrees(math.atan2(py - my, px - mx))
-                world = World.from_scenario(scenario)
+                world = _facing_world(rng, r, lateral, yaw_deg)
                 info = world.camera_info("messenger")
                 for _ in range(frames):
                     world.step(0.1)
