@@ -165,3 +165,85 @@ def test_a_robot_spun_by_a_collision_is_found_again_by_searching_every_heading()
     assert svc.counts.get("relocated", 0) >= 1
     assert math.dist((x, y), true[:2]) < 0.05
     assert abs(math.degrees(math.remainder(yaw - true[2], 2 * math.pi))) < 1.0
+
+
+def test_a_standing_robot_is_matched_once_and_again_only_after_it_moves():
+    """Standing still, repeated fits of one view are not averaged into its pose (they pulled a standing messenger
+    1.4 m off on development seed 443): after the first match a scan counts only once odometry has moved
+    UPDATE_MIN_D or turned UPDATE_MIN_A."""
+    import yaml
+
+    from services.localize.service import UPDATE_MIN_D
+    from sim_bridge.scan import SCANNERS, raycast_scan
+    from sim_bridge.world import World
+
+    with open("sim_bridge/scenarios/mission.yaml", encoding="utf-8") as fh:
+        data = yaml.safe_load(fh)
+
+    def scan_from(dx: float, dy: float, k: int, stamp: float):
+        """A scan of the messenger standing (dx, dy) [m] from its scenario pose."""
+        moved = dict(data, robots=[dict(r, pose=[r["pose"][0] + dx, r["pose"][1] + dy, r["pose"][2]])
+                                   if r["name"] == "messenger" else r for r in data["robots"]])
+        world = World.from_scenario(moved, seed=3)
+        scan = raycast_scan(world, "messenger", SCANNERS["messenger"], k)
+        scan.stamp = stamp
+        return world.true_pose("messenger"), scan
+
+    true, scan = scan_from(0.0, 0.0, 1, 0.0)
+    bus = InProcessBus()
+    svc = LocalizeService(bus.transport(), "messenger", load_any_map("testbed"),
+                          (true[0] + 0.1, true[1] - 0.06, true[2] + math.radians(2.0)), rate_hz=100.0, worker="w0")
+    feed = bus.transport()
+
+    def feed_one(odom_x: float, stamp: float, scan) -> None:
+        feed.publish(keys.odom("messenger"), encode(Odometry(x=odom_x, stamp=stamp)))
+        feed.publish(keys.scan("messenger"), encode(scan))
+        svc.step()
+
+    feed_one(0.0, 0.0, scan)
+    assert svc.counts["matched"] == 1
+    after_first = svc.frame.origin
+    for k in range(8):  # odometry stands still; the view says 0.1 m aside (what a wrong fit would pull it to)
+        feed_one(0.0, 0.2 * (k + 1), scan_from(0.0, 0.1, k + 2, 0.2 * (k + 1))[1])
+    assert svc.frame.origin == after_first and svc.counts["not moved"] == 8
+    # it drives on 0.3 m (more than UPDATE_MIN_D): the next scan counts
+    ahead = 0.3
+    assert ahead > UPDATE_MIN_D
+    true_ahead, scan = scan_from(ahead * math.cos(true[2]), ahead * math.sin(true[2]), 20, 2.0)
+    feed_one(ahead, 2.0, scan)
+    assert svc.counts["matched"] == 2
+    x, y, _ = svc.frame.to_map(ahead, 0.0, 0.0)
+    assert math.dist((x, y), true_ahead[:2]) < 0.05
+
+
+def test_a_scan_of_a_few_returns_is_no_sign_of_being_lost():
+    """Open floor: 20 returns (a rack end in reach) that do not fit near the prior say nothing of where the robot
+    is; only misses of scans with LOST_MIN_POINTS returns or more lead to the wide searches (a wide search of 12
+    returns jumped a messenger 0.8 m onto a wrong fit on development seed 443)."""
+    from services.localize.service import LOST_AFTER, LOST_MIN_POINTS
+    from sim_bridge.scan import SCANNERS, raycast_scan
+    from sim_bridge.world import World
+
+    world = World.from_scenario("sim_bridge/scenarios/mission.yaml", seed=4)
+    true = world.true_pose("messenger")
+    bus = InProcessBus()
+    believed = (true[0] - 0.5, true[1] + 0.3, true[2])
+    svc = LocalizeService(bus.transport(), "messenger", load_any_map("testbed"), believed, rate_hz=100.0, worker="w0")
+    feed = bus.transport()
+    for k in range(2 * LOST_AFTER):
+        scan = raycast_scan(world, "messenger", SCANNERS["messenger"], k + 1)
+        few = np.zeros(len(scan.ranges))
+        keep = np.flatnonzero(np.asarray(scan.ranges) > 0)[:20]
+        few[keep] = np.asarray(scan.ranges)[keep]
+        scan.ranges, scan.stamp = few.tolist(), 0.2 * k
+        feed.publish(keys.odom("messenger"), encode(Odometry(stamp=0.2 * k)))
+        feed.publish(keys.scan("messenger"), encode(scan))
+        svc.step()
+    assert 20 < LOST_MIN_POINTS and svc.counts["no fit"] == 2 * LOST_AFTER and svc.misses == 0
+    for k in range(2 * LOST_AFTER, 3 * LOST_AFTER):  # the whole scan: it fits nowhere near, and counts
+        scan = raycast_scan(world, "messenger", SCANNERS["messenger"], k + 1)
+        scan.stamp = 0.2 * k
+        feed.publish(keys.odom("messenger"), encode(Odometry(stamp=0.2 * k)))
+        feed.publish(keys.scan("messenger"), encode(scan))
+        svc.step()
+    assert svc.misses == LOST_AFTER

@@ -92,3 +92,50 @@ def test_a_wrong_fit_is_not_learnt_as_drift():
         drift.add_match(map_yaw, odom_yaw, s)
     assert drift.outliers >= 1
     assert math.degrees(drift.rate) == pytest.approx(0.8, abs=0.15)
+
+
+def test_the_fit_tells_the_turn_error_from_the_drift():
+    """A drive that turns as much as it travels: odometry drifting 1 deg/m and turning 0.7 % short; both found."""
+    rng = np.random.default_rng(3)
+    k, c = math.radians(1.0), -0.007
+    drift = HeadingDrift()
+    yaw_true = yaw_odom = s = turned = 0.0
+    for i in range(400):
+        drift.add_match(yaw_true + math.radians(rng.normal(0.0, 0.5)), yaw_odom, s, turned)
+        ds, turn = (0.1, 0.0) if i % 4 else (0.0, math.radians(rng.choice([-120.0, 90.0, 200.0])))
+        yaw_true += turn
+        odom_turn = turn / (1.0 - c)  # so that c of odometry's turn is its error
+        yaw_odom += odom_turn + k * ds
+        s, turned = s + ds, turned + odom_turn
+    assert math.degrees(drift.rate) == pytest.approx(1.0, abs=0.15)
+    assert drift.turn_scale == pytest.approx(c, abs=0.002)
+
+
+def test_the_service_keeps_a_spinning_robot_s_heading_between_matches():
+    """Odometry that turns 1 % too far: after matched turning, two more full turns on the spot without a match
+    leave the map heading within half a degree (7 deg on odometry alone)."""
+    robot = "messenger"
+    bus = InProcessBus()
+    svc = LocalizeService(bus.transport(), robot, load_any_map("testbed"), (2.0, 3.0, 0.0), worker="w0")
+    feed = bus.transport()
+    yaw_true = yaw_odom = t = 0.0
+    step = math.radians(2.0)  # [rad] true turn per sample
+
+    def map_error_deg() -> float:  # of the last sample fed
+        _, _, map_yaw = svc.frame.to_map(0.0, 0.0, math.remainder(yaw_odom - 1.01 * step, 2 * math.pi))
+        return math.degrees(math.remainder(map_yaw - (yaw_true - step), 2 * math.pi))
+
+    for i in range(720):  # two turns with a match every 30 deg (fitted, the frame left alone), then two without
+        if i == 360:
+            after_matches = map_error_deg()
+        feed.publish(keys.odom(robot), encode(Odometry(yaw=math.remainder(yaw_odom, 2 * math.pi), angular=1.0,
+                                                       stamp=t)))
+        svc.step()
+        if i < 360 and i % 15 == 0:
+            svc.drift.add_match(math.remainder(yaw_true, 2 * math.pi), math.remainder(yaw_odom, 2 * math.pi),
+                                svc.travel_m, svc.turn_rad)
+        yaw_true, yaw_odom, t = yaw_true + step, yaw_odom + 1.01 * step, t + 0.02
+    assert svc.drift.turn_scale == pytest.approx(0.01 / 1.01, abs=1e-3)
+    # over the last two turns the map heading moved less than half a degree; odometry's own moved 7.2 deg
+    assert abs(map_error_deg() - after_matches) < 0.5
+    assert math.degrees(360 * 0.01 * step) == pytest.approx(7.2)  # what odometry alone gained meanwhile

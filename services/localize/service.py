@@ -6,14 +6,16 @@ fits the map (:func:`services.localize.matcher.match_scan`) and once a second re
 Every service that puts the robot on the map composes its odometry with it (:mod:`shared.localization`).
 
 It matches at most ``--rate`` times a second (the scanners give 5), using the
-odometry sample nearest the scan's stamp as the prior. A scan with too few returns, or one that fits nowhere
-near the prior, changes nothing and is counted; a bad message is rejected. After ``LOST_AFTER`` misses in a
-row (odometry that jumped: a robot pushed, or wheels spinning against an obstacle) it searches a window twice
+odometry sample nearest the scan's stamp as the prior, and only once odometry has moved ``UPDATE_MIN_D`` or
+turned ``UPDATE_MIN_A`` since the last match (a turn on the spot corrects the heading alone). A scan with too
+few returns, or one that fits nowhere near the prior, changes nothing and is counted; a bad message is
+rejected. After ``LOST_AFTER`` misses in a row, each from a scan of ``LOST_MIN_POINTS`` returns or more
+(odometry that jumped: a robot pushed, or wheels spinning against an obstacle), it searches a window twice
 and then four times as wide, on a grid as much coarser, before the usual fine match; after ``RELOCATE_AFTER``
 it also searches every heading within ``RELOCATE_M`` of where it believes it is, and takes only a fit that
 scores ``RELOCATE_SCORE`` or better (a scanner that sees all round only).
 
-Between matches it takes odometry's systematic heading drift off as the robot drives
+Between matches it takes odometry's systematic heading drift and turn error off as the robot moves
 (:mod:`services.localize.drift`, fitted from the matches themselves): across open floor, where no wall is in
 range, dead reckoning then bends far less. ``--no-drift`` turns that off.
 """
@@ -42,6 +44,21 @@ REPUBLISH_S = 1.0  # [s] the frame goes out at least this often
 #: ``python -m sim_bridge.checks.localize_drive`` seeds 100-101, development seeds)
 BLEND = 0.6
 LOST_AFTER = 5  # misses in a row before the search window widens
+# A miss counts towards being lost only from a scan with this many returns, and only such a scan is searched
+# wider: a few returns on open floor (the messenger's lidar reaching one rack end, or the package robot's body)
+# say nothing of where the robot is, and a wide search fits them anywhere. Counted as misses, they sent a
+# messenger crossing a depot's open floor into the wide search, which jumped it 0.8 m and 16 deg onto a wrong fit
+# of 12 returns (development seed 443). A tenth of the messenger's 360 beams, a quarter of the package robot's 140.
+LOST_MIN_POINTS = 36
+# A match moves the robot's map position only once odometry says it moved UPDATE_MIN_D since the last match that
+# did, and a scan is matched at all only once it moved that far or turned UPDATE_MIN_A (a turn on the spot
+# corrects the heading alone). Standing still, every scan sees the same thing, and averaging each one's fit pulled
+# a messenger that stood aligning (turning a few degrees to and fro) 1.4 m off over 50 s (development seed 443 of
+# the depot: few walls in range, the package robot's body among the returns); odometry that does not move is
+# better than repeated fits of one view. (Nav2's AMCL gates its updates so, at 0.25 m and 0.2 rad: that left
+# the messenger on the depot's development drives, seeds 100-101, too few matches where it passed walls.)
+UPDATE_MIN_D = 0.1  # [m]
+UPDATE_MIN_A = 0.05  # [rad]
 MAX_WIDEN = 4  # widest window: 4 x (0.2 m, 4 deg)
 # Lost for good (a robot pushed or spun by a collision, its wheels slipping while odometry counted): after this
 # many misses in a row, every few scans a search all round in heading and RELOCATE_M either way, a match kept
@@ -71,18 +88,21 @@ class LocalizeService(Service):
         self.period_s = 1.0 / rate_hz
         self.odom_in = self.queue(keys.odom(robot), Odometry, maxlen=64, drives_clock=True)
         self.scan_in = self.latest(keys.scan(robot), LaserScan)
-        # (odometry, odometry's signed travel [m] since start) for the scans' stamps
-        self.history: collections.deque[tuple[Odometry, float]] = collections.deque(maxlen=ODOM_HISTORY)
+        # (odometry, odometry's signed travel [m], its unwrapped turn [rad] since start) for the scans' stamps
+        self.history: collections.deque[tuple[Odometry, float, float]] = collections.deque(maxlen=ODOM_HISTORY)
         self.travel_m = 0.0  # odometry's signed travel [m]
+        self.turn_rad = 0.0  # odometry's unwrapped turn [rad]
         self.drift = HeadingDrift() if learn_drift else None  # None: odometry's heading as it is between matches
         self._drift_unsent = 0.0  # [rad] taken off since the frame was last sent
-        self.counts = {"matched": 0, "no fit": 0, "no odometry": 0}
+        self.counts = {"matched": 0, "no fit": 0, "no odometry": 0, "too few returns": 0, "not moved": 0}
         self.misses = 0  # in a row
         self.last_why = ""
         self._matched_at = -math.inf
+        self._moved_at: tuple[float, float] | None = None  # odometry's position at the last match that moved it
+        self._turned_at = 0.0  # [rad] odometry's heading at the last match
         self._sent_at = -math.inf
 
-    def _odom_at(self, stamp: float) -> tuple[Odometry, float] | None:
+    def _odom_at(self, stamp: float) -> tuple[Odometry, float, float] | None:
         if not self.history:
             return None
         best = min(self.history, key=lambda entry: abs(entry[0].stamp - stamp))
@@ -94,8 +114,19 @@ class LocalizeService(Service):
         if found is None:
             self.counts["no odometry"] += 1
             return False
-        odom, travel = found
+        odom, travel, turn = found
+        moved = turned = True
+        if self._moved_at is not None and self.misses < LOST_AFTER:
+            moved = math.hypot(odom.x - self._moved_at[0], odom.y - self._moved_at[1]) >= UPDATE_MIN_D
+            turned = abs(math.remainder(odom.yaw - self._turned_at, 2 * math.pi)) >= UPDATE_MIN_A
+            if not (moved or turned):
+                self.counts["not moved"] += 1
+                return False
         points = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, self.params.max_points)
+        if len(points) < self.params.min_points or self.misses >= LOST_AFTER and len(points) < LOST_MIN_POINTS:
+            self.counts["too few returns"] += 1
+            self.last_why = f"{len(points)} returns (< {self.params.min_points}; {LOST_MIN_POINTS} when lost)"
+            return False
         prior = self.frame.to_map(odom.x, odom.y, odom.yaw)
         widen = min(MAX_WIDEN, 2 ** (self.misses // LOST_AFTER)) if self.misses >= LOST_AFTER else 1
         # only a scan all round can tell its heading on its own: a camera's narrow scan fits many headings
@@ -119,7 +150,8 @@ class LocalizeService(Service):
         match = match_scan(self.field, points, prior, self.params)
         if not match.ok:
             self.counts["no fit"] += 1
-            self.misses += 1
+            if len(points) >= LOST_MIN_POINTS:  # enough of the map in view that not fitting it means something
+                self.misses += 1
             self.last_why = match.why
             return False
         found_again = self.misses >= LOST_AFTER
@@ -127,16 +159,31 @@ class LocalizeService(Service):
         if self.drift is not None:
             if found_again:  # odometry may have jumped while it was lost: no pair across that
                 self.drift.break_chain()
-            self.drift.add_match(match.pose[2], odom.yaw, travel)
-        x, y, yaw = odom_frame_from(match.pose, (odom.x, odom.y, odom.yaw))
-        ox, oy, oyaw = self.frame.origin
+            self.drift.add_match(match.pose[2], odom.yaw, travel, turn)
         # the first match, and the first after being lost: all the way
         a = BLEND if self.counts["matched"] and not found_again else 1.0
-        self.frame.update(Pose2D(x=ox + a * (x - ox), y=oy + a * (y - oy),
-                                 yaw=oyaw + a * math.remainder(yaw - oyaw, 2 * math.pi)))
+        if moved:
+            x, y, yaw = odom_frame_from(match.pose, (odom.x, odom.y, odom.yaw))
+            ox, oy, oyaw = self.frame.origin
+            self.frame.update(Pose2D(x=ox + a * (x - ox), y=oy + a * (y - oy),
+                                     yaw=oyaw + a * math.remainder(yaw - oyaw, 2 * math.pi)))
+            self._moved_at = (odom.x, odom.y)
+        else:  # turned on the spot: its heading only, about where it stands
+            _, _, yaw_now = self.frame.to_map(odom.x, odom.y, odom.yaw)
+            self._turn_frame(odom, a * math.remainder(match.pose[2] - yaw_now, 2 * math.pi))
+        self._turned_at = odom.yaw
         self.counts["matched"] += 1
         self.processed += 1
         return True
+
+    def _turn_frame(self, odom: Odometry, turn: float) -> None:
+        """Turn the frame by ``turn`` [rad] about the robot's map position at ``odom``: it stays where it is on
+        the map and goes on along the turned heading."""
+        px, py, _ = self.frame.to_map(odom.x, odom.y, odom.yaw)
+        ox, oy, oyaw = self.frame.origin
+        c, s = math.cos(turn), math.sin(turn)
+        self.frame.update(Pose2D(x=px + c * (ox - px) - s * (oy - py), y=py + s * (ox - px) + c * (oy - py),
+                                 yaw=oyaw + turn))
 
     def step(self) -> None:
         for odom in self.odom_in.drain():
@@ -149,7 +196,7 @@ class LocalizeService(Service):
                     self.drift.break_chain()
             if self.history:
                 self._advance(self.history[-1][0], odom)
-            self.history.append((odom, self.travel_m))
+            self.history.append((odom, self.travel_m, self.turn_rad))
         now = self.clock.now()
         if now - self._matched_at >= self.period_s:
             scan = self.scan_in.take()
@@ -161,21 +208,23 @@ class LocalizeService(Service):
             self._send(now)
 
     def _advance(self, before: Odometry, after: Odometry) -> None:
-        """Count odometry's signed travel from ``before`` to ``after`` and take the drift over it off the frame."""
+        """Count odometry's signed travel and turn from ``before`` to ``after`` and take the drift and turn error
+        over them off the frame."""
         dx, dy = after.x - before.x, after.y - before.y
         ds = dx * math.cos(before.yaw) + dy * math.sin(before.yaw)  # [m] along the heading: backwards is negative
+        dpsi = math.remainder(after.yaw - before.yaw, 2 * math.pi)  # [rad] (its samples lie far less than pi apart)
         self.travel_m += ds
-        rate = self.drift.rate if self.drift is not None else 0.0
-        if rate == 0.0 or ds == 0.0:
+        self.turn_rad += dpsi
+        if self.drift is None:
             return
-        # odometry turned rate * ds more than the robot did: turn the frame back by that about the robot's map
-        # position, so that the robot stays where it is on the map and drives on along the corrected heading
-        turn = -rate * ds
-        px, py, _ = self.frame.to_map(after.x, after.y, after.yaw)
-        ox, oy, oyaw = self.frame.origin
-        c, s = math.cos(turn), math.sin(turn)
-        self.frame.update(Pose2D(x=px + c * (ox - px) - s * (oy - py), y=py + s * (ox - px) + c * (oy - py),
-                                 yaw=oyaw + turn))
+        # odometry turned rate * ds + scale * dpsi more than the robot did: turn the frame back by that about the
+        # robot's map position, so that the robot stays where it is on the map and goes on along the corrected
+        # heading
+        rate, scale = self.drift.fit()  # one solve per odometry sample
+        turn = -(rate * ds + scale * dpsi)
+        if turn == 0.0:
+            return
+        self._turn_frame(after, turn)
         self._drift_unsent += turn
 
     def _send(self, now: float) -> None:
