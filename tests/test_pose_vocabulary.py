@@ -254,6 +254,21 @@ def test_pointing_target_pure_cases():
     assert pointing_target((0, 0, 1.4), (float("nan"), 0, -0.3), st).kind == "none"
 
 
+def test_a_near_station_is_allowed_the_angle_her_misplaced_position_makes():
+    # 25 deg off the ray: beyond the arm's 15 deg, but a station 1.2 m from her is off that much when the
+    # observer places her 0.35 m aside; the same angle 6 m away is another direction
+    def at(deg, dist):
+        return Station(f"{dist}", dist * math.cos(math.radians(deg)), dist * math.sin(math.radians(deg)))
+
+    ray = ((0.0, 0.0, 1.4), (1.0, 0.0, -0.3))
+    assert pointing_target(*ray, [at(25.0, 1.2)]).kind == "station"
+    assert pointing_target(*ray, [at(25.0, 6.0)]).kind == "floor"
+    assert pointing_target(*ray, [at(25.0, 1.2)], PointingParams(position_error_m=0.0)).kind == "floor"
+    # of two candidates, the one nearer the ray for its distance: 10 deg at 6 m beats 20 deg at 1.2 m
+    assert pointing_target(*ray, [at(20.0, 1.2), at(10.0, 6.0)]).station == "6.0"
+    assert pointing_target(*ray, [at(12.0, 1.2), at(10.0, 6.0)]).station == "1.2"
+
+
 def test_go_to_without_geometry_is_not_issued():
     rng = np.random.default_rng(1)
     stream, _ = _stream(POSES["point_left"], PLACES[0], rng, seconds=1.0)

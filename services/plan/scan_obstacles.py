@@ -30,7 +30,11 @@ class ScanObstacleParams:
 
     max_range_m: float = 2.5  # [m] farther returns are left to the planner's next look
     clear_m: float = 0.15  # [m] a return this near a mapped wall is that wall (the costmap has it already)
-    radius_m: float = 0.05  # [m] each return's disc (the robot's own radius is added by the check)
+    # [m] each return's disc (the robot's own radius is added by the check): what the returns do not show of the
+    # body behind them, a box-shaped messenger's corners sweeping 0.04 m beyond its sides as it turns, and what
+    # a body at 0.3 m/s covers in the scan's 0.2 s period (0.06 m). At 0.05 m the package robot touched the
+    # messenger passing it on development seed 331 of the testbed
+    radius_m: float = 0.10
     max_points: int = 48  # nearest first: DWA checks every sample against every disc
     max_age_s: float = 0.5  # [s] an older scan is not used
     # [s] a return that has left the scan's view (beside the robot, or nearer than the scan's minimum range) is

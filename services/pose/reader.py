@@ -46,6 +46,7 @@ from services.pose.vocabulary import (
     PointingTarget,
     classify_frame,
     pointing_target,
+    station_tolerance_deg,
 )
 from shared.camera import optical_to_robot, robot_to_map
 from shared.messages import LANDMARK_COUNT, CameraInfo, HumanCommand, PoseLandmarks
@@ -151,9 +152,10 @@ def held_ray(geometries) -> tuple[np.ndarray, np.ndarray, float] | None:
 def target_is_clear(origin, direction, heading_se_rad: float, stations, params: ReaderParams) -> bool:
     """Whether a combined pointing ray picks its target beyond doubt (see :attr:`ReaderParams.unclear_wait_s`).
 
-    Unclear: the two stations nearest the ray in angle (among those the ray could select, its reach
-    widened by twice the heading's standard error) differ by less than ``station_margin_deg`` plus twice
-    the error; or the one station there lies within twice the error of the reach's edge.
+    Unclear: the two stations nearest the ray (among those the ray could select, each one's
+    :func:`~services.pose.vocabulary.station_tolerance_deg` widened by twice the heading's standard error)
+    differ in angle by less than ``station_margin_deg`` plus twice the error; or the one station there lies
+    within twice the error of its tolerance's edge.
 
     >>> from services.pose.vocabulary import Station
     >>> stations = [Station("a", 5.0, 0.0), Station("b", 5.0, 0.6)]  # 0 and 6.8 deg from the origin
@@ -166,17 +168,21 @@ def target_is_clear(origin, direction, heading_se_rad: float, stations, params: 
     """
     se_deg = math.degrees(heading_se_rad)
     heading = math.atan2(direction[1], direction[0])
-    reach = params.pointing.max_station_angle_deg + 2.0 * se_deg
-    offs = sorted(abs(math.degrees(math.remainder(math.atan2(st.y - origin[1], st.x - origin[0]) - heading,
-                                                  2 * math.pi)))
-                  for st in stations if 1e-6 < math.hypot(st.x - origin[0], st.y - origin[1])
-                  <= params.pointing.max_range_m)
-    offs = [o for o in offs if o <= reach]
-    if not offs:
+    near = []  # (angle off the ray [deg], the station's tolerance [deg]) of those within reach
+    for st in stations:
+        dist = math.hypot(st.x - origin[0], st.y - origin[1])
+        if not 1e-6 < dist <= params.pointing.max_range_m:
+            continue
+        off = abs(math.degrees(math.remainder(math.atan2(st.y - origin[1], st.x - origin[0]) - heading, 2 * math.pi)))
+        tolerance = station_tolerance_deg(dist, params.pointing)
+        if off <= tolerance + 2.0 * se_deg:
+            near.append((off, tolerance))
+    near.sort(key=lambda c: c[0] / c[1])
+    if not near:
         return True  # no station near: the floor point
-    if len(offs) == 1:  # one station: clear unless the error could carry the ray out of its reach
-        return abs(offs[0] - params.pointing.max_station_angle_deg) >= 2.0 * se_deg
-    return offs[1] - offs[0] >= params.station_margin_deg + 2.0 * se_deg
+    if len(near) == 1:  # one station: clear unless the error could carry the ray out of its reach
+        return abs(near[0][0] - near[0][1]) >= 2.0 * se_deg
+    return abs(near[1][0] - near[0][0]) >= params.station_margin_deg + 2.0 * se_deg
 
 
 class CommandReader:

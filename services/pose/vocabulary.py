@@ -483,6 +483,11 @@ class PointingParams:
     """Settings of :func:`pointing_target`."""
 
     max_station_angle_deg: float = 15.0  # a station within this (horizontal) angle of the ray is the target
+    # [m] how far the observer may misplace her (a camera's depth of her feet): it turns the ray towards a near
+    # station by up to atan(position_error_m / distance), so a station that near is allowed that much more angle.
+    # ``python -m sim_bridge.checks.pointing_geometry`` on the testbed (development map): p90 0.35 m with her
+    # 4.5 m from the messenger (docs/pose/pointing_geometry.json)
+    position_error_m: float = 0.35
     max_range_m: float = 20.0  # targets farther than this from the human are not believed
     min_down_deg: float = 3.0  # the ray must dip at least this below the horizon to meet the floor
     prefer_station: bool = True  # snap to a station when one is near the ray, else the floor point wins
@@ -499,9 +504,22 @@ class PointingTarget:
     angle_off_deg: float = math.nan  # [deg] station's horizontal angle from the ray
 
 
+def station_tolerance_deg(distance_m: float, params: PointingParams = PointingParams()) -> float:
+    """How far off the ray [deg, horizontal] a station ``distance_m`` from her may lie and still be its target:
+    the arm's own angle plus what misplacing her by ``position_error_m`` turns the ray by at that distance.
+
+    >>> round(station_tolerance_deg(10.0), 1), round(station_tolerance_deg(1.2), 1)
+    (17.0, 31.3)
+    """
+    return params.max_station_angle_deg + math.degrees(math.atan2(params.position_error_m, max(distance_m, 1e-6)))
+
+
 def pointing_target(origin, direction, stations: list[Station] | tuple[Station, ...] = (),
                     params: PointingParams = PointingParams()) -> PointingTarget:
     """Turn a pointing ray into a map target: the nearest named station to the ray, or its floor point.
+
+    A station is a candidate within :func:`station_tolerance_deg` of the ray (wider for a near one: where she
+    stands is known only so well); of several, the one nearest the ray as a share of its tolerance wins.
 
     Parameters
     ----------
@@ -547,6 +565,7 @@ def pointing_target(origin, direction, stations: list[Station] | tuple[Station, 
             if math.hypot(fx - o[0], fy - o[1]) <= params.max_range_m:
                 floor = PointingTarget(kind="floor", x=float(fx), y=float(fy))
     best: PointingTarget | None = None
+    best_share = math.inf
     for st in stations:
         dx, dy = st.x - o[0], st.y - o[1]
         dist = math.hypot(dx, dy)
@@ -554,8 +573,9 @@ def pointing_target(origin, direction, stations: list[Station] | tuple[Station, 
             continue
         rel = math.atan2(dy, dx) - heading
         off = abs(math.degrees(math.atan2(math.sin(rel), math.cos(rel))))
-        if off <= params.max_station_angle_deg and (best is None or off < best.angle_off_deg):
-            best = PointingTarget(kind="station", x=st.x, y=st.y, station=st.name, angle_off_deg=off)
+        share = off / station_tolerance_deg(dist, params)  # the station nearest the ray for its distance wins
+        if share <= 1.0 and (best is None or share < best_share):
+            best, best_share = PointingTarget(kind="station", x=st.x, y=st.y, station=st.name, angle_off_deg=off), share
     if best is not None and (params.prefer_station or floor.kind == "none"):
         return best
     return floor
