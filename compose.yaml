@@ -84,7 +84,7 @@ services:
 
   track:
     <<: *waggle
-    profiles: [package, messenger]
+    profiles: [package]  # it needs a depth camera: the messenger has none
     command: [track, --robot, "${WAGGLE_ROBOT:-}", --pose, "${WAGGLE_POSE:-0,0,0}"]
     environment: *waggle-env
 

@@ -182,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
             if judge is not None:
                 write_judged_views(out_dir, static, judge, report)
                 judge.close()
-        finally:  # whatever went wrong above, the 14 processes stop (left running, they keep the demo alive)
+        finally:  # whatever went wrong above, the 13 processes stop (left running, they keep the demo alive)
             for sup in supervisors:
                 sup.stop()
         (out_dir / "report.json").write_text(json.dumps(report, indent=2))

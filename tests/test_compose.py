@@ -40,7 +40,7 @@ from shared.supervisor import ComposeLauncher, ComposeProject
 REPO = Path(__file__).resolve().parent.parent
 IMAGE = os.environ.get("WAGGLE_IMAGE", "waggle:latest")
 PACKAGE = {"pose", "detect", "localize", "track", "classify", "decode", "plan"}
-MESSENGER = {"pose", "detect", "localize", "track", "dance", "plan"}
+MESSENGER = {"pose", "detect", "localize", "dance", "plan"}
 
 
 def _run(cmd: list[str], timeout: float = 120.0, env: dict | None = None, check: bool = True):

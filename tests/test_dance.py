@@ -470,3 +470,18 @@ def test_a_box_whose_beams_pass_it_onto_mapped_walls_is_a_false_detection():
     svc.last_scan = _scan(2.22 if abs(i - 180) <= 4 else r for i, r in enumerate(ranges))
     bearing, rng = svc._target_bearing_range(1.0)
     assert rng == pytest.approx(2.22 + 0.177, abs=0.02) and svc.lidar_ranged
+
+
+def test_after_a_square_the_person_whose_command_it_carries_out_is_the_one_the_package_robot_follows():
+    """follow_messenger after a square: she stands where her command says; the messenger's rendezvous draws towards
+    her from the start (development seed 341: by the time it chose its spot it no longer saw her, and drew its
+    circle behind the package robot)."""
+    grid = np.zeros((100, 160), dtype=np.int8)
+    svc = _messenger_seeing_a_box_on_a_map(grid, 3.0, 0.9)
+    svc.last_drawn = "square"
+    svc.on_command(HumanCommand(command="follow_messenger", confidence=0.9, human="alice", human_x=6.5, human_y=2.0,
+                                stamp=1.0))
+    assert svc.mode == "approaching" and svc.approacher.follows_person
+    svc.approacher.package_xy = (4.0, 2.5)
+    assert svc.approacher._toward() == pytest.approx((6.5, 2.0))
+    svc.close()

@@ -1,4 +1,4 @@
-"""`waggle demo`, the README's main job, for real: the sim bridge and both robots' stacks as 14 processes
+"""`waggle demo`, the README's main job, for real: the sim bridge and both robots' stacks as 13 processes
 over zenoh on loopback, the whole mission. How long it takes is the machine's business: the demo prints its
 wall time and report.json keeps it (``wall_s``); the test asserts the verdict, not the speed.
 

@@ -7,6 +7,7 @@ true places with the messenger's 62 deg camera and a wall that blocks the view),
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -174,6 +175,24 @@ def test_after_a_square_the_spot_is_beside_the_person_the_package_robot_follows(
         assert abs(math.remainder(bearing - near_line, 2 * math.pi)) <= math.radians(35.0), (follows, spot)
 
 
+def test_the_person_it_follows_is_drawn_towards_long_after_she_was_last_in_view():
+    """She gave the messenger its command and waits; the messenger, turned to the package robot, no longer sees
+    her. Its spot still lies on her side 30 s on (beyond person_memory_s), not behind the package robot."""
+    occ = hall(wall=False)
+    package, messenger, her = (3.0, 3.0), (1.0, 3.5), (6.0, 3.0)  # it follows her, facing +x; the messenger behind
+    r = Rendezvous.on_map(occ)
+    r.follows_person = True
+    r.step((*messenger, 0.0, 0.0, 0.0), None, None, 0.0, people=[her])  # her command, the package robot not in view
+    later = 30.0
+    assert later > r.params.person_memory_s and later < r.params.followed_memory_s
+    for i in range(3):  # the package robot in view; she is not
+        r.step((*messenger, 0.0, 0.0, 0.0), math.radians(-14.0), 2.06, later + 0.1 * i)
+    assert r.people() == []  # as an obstacle she is forgotten...
+    spot = next(r._spots(DWAState(*messenger, 0.0)))
+    bearing = math.atan2(spot[1] - package[1], spot[0] - package[0])
+    assert abs(bearing) <= math.radians(35.0), spot  # ...as the one it follows she is not: the spot faces her side
+
+
 def test_it_first_looks_where_it_sent_the_package_robot():
     occ = hall(wall=True)
     package = (7.0, 2.0)  # behind the wall from where it starts, facing away: it could only find it by searching
@@ -186,6 +205,26 @@ def test_it_first_looks_where_it_sent_the_package_robot():
     searching = Rendezvous.on_map(occ)
     _, without = drive(searching, (2.5, 2.0, math.pi), package, occ)
     assert len(statuses) < len(without)  # sooner than by searching
+
+
+def test_a_box_where_a_person_stood_lately_is_that_person():
+    """The human who gave the messenger its command, boxed as a package robot (development seed 454): her box ranges
+    short by their heights' ratio; the lidar ranges her body too. Not believed while it remembers her there."""
+    occ = hall(wall=False)
+    pose = (2.0, 3.0, 0.0, 0.0, 0.0)
+    her = (4.68, 3.0)  # 2.68 m ahead; boxed as a package robot she reads 2.3 m
+    for remembered, believed in ((True, False), (False, True)):
+        r = Rendezvous.on_map(occ)
+        if remembered:
+            r.saw_person(*her, 0.0)
+        for i in range(5):
+            r.step(pose, 0.0, 2.3, 0.1 * (i + 1), lidar_ranged=True)
+        assert (r.package_xy is not None) == believed, (remembered, r.package_xy)
+    later = Rendezvous.on_map(occ)  # forgotten after person_memory_s: she may have walked off, it may stand there
+    later.saw_person(*her, 0.0)
+    for i in range(5):
+        later.step(pose, 0.0, 2.3, later.params.person_memory_s + 1.0 + 0.1 * i, lidar_ranged=True)
+    assert later.package_xy == pytest.approx((4.3, 3.0), abs=1e-6)
 
 
 def test_where_it_sent_it_is_not_believed_once_it_is_not_there():
@@ -227,6 +266,26 @@ def test_a_box_on_a_thin_wall_is_the_wall_not_the_package_robot():
     for i in range(5):  # the package robot itself, its face 0.4 m before the wall
         in_front.step(pose, 0.0, 2.6 + face, 0.1 * i)
     assert in_front.package_xy == pytest.approx((4.6 + face, 2.0), abs=1e-6)
+
+
+def test_a_box_ranged_into_the_furniture_behind_it_is_taken_back_to_where_it_can_stand():
+    # a rack from x = 5.2 m (y 1-3 m): the box puts the package robot's centre 5 cm inside it, its face free
+    grid = np.zeros((120, 200), dtype=np.int8)
+    grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = 100
+    grid[20:60, 104:140] = 100
+    pose = (2.0, 2.0, 0.0, 0.0, 0.0)
+    params = RendezvousParams()
+    pulled = Rendezvous.on_map(OccupancyMap(grid, resolution=RES), params)
+    for i in range(5):
+        pulled.step(pose, 0.0, 3.25, 0.1 * i)
+    assert pulled.package_xy is not None
+    x, y = pulled.package_xy  # its centre as near the rack as it can stand, on the bearing
+    assert 5.2 - params.stand_clear_m - 0.06 <= x <= 5.2 - params.stand_clear_m + 1e-6 and y == pytest.approx(2.0)
+    assert pulled.free_range(pose[:3], 0.0, 3.25) == pytest.approx(x - 2.0)
+    as_ranged = Rendezvous.on_map(OccupancyMap(grid, resolution=RES), dataclasses.replace(params, pull_back_m=0.0))
+    for i in range(5):
+        as_ranged.step(pose, 0.0, 3.25, 0.1 * i)
+    assert as_ranged.package_xy is None  # taken as ranged, it would stand inside the rack: not believed
 
 
 def test_a_box_behind_a_wall_is_not_seen_in_any_mode():

@@ -94,6 +94,13 @@ class RendezvousParams:
     # [m] a sighting whose centre or near face is nearer a wall than this (or off the map) is not believed
     sighting_clear_m: float = 0.1
     sight_through_m: float = 0.03  # [m] the line to a sighting's face passes a wall this near: it lies behind it
+    # [m] a sighting that is not free (above) is looked for this much nearer along its bearing, in steps (the box
+    # of a package robot parked against furniture reads 0.4-0.7 m long: development seeds 443 and 331)
+    pull_back_m: float = 0.8
+    pull_back_step_m: float = 0.05
+    # [m] where it is pulled back to, its centre this far from the furniture: its footprint (0.177 m) clear, less
+    # a map cell's rounding
+    stand_clear_m: float = 0.15
     # a place is believed once this many sightings within ``sightings_s`` agree within ``sightings_agree_m`` (one
     # false detection of something else must not send the messenger across the hall)
     sightings_needed: int = 3
@@ -110,6 +117,10 @@ class RendezvousParams:
     # while it follows her, where the messenger last saw it lags a metre or two behind: 4.5 m missed her on
     # development seed 315)
     person_near_package_m: float = 6.0
+    # [s] ... and stands where it saw her this long ago: she gave the messenger its command, and waits there for the
+    # package robot to follow it; forgotten after 10 s (person_memory_s), she was not there to draw towards, and
+    # the messenger drew its circle behind the package robot, out of its camera's view (development seed 341)
+    followed_memory_s: float = 120.0
     # [m] while aligning, a box whose sighting lies farther than this from where the agreeing sightings put the
     # package robot is something else (a shelf, a person read as a robot): not aligned on
     align_agree_m: float = 1.0
@@ -118,6 +129,11 @@ class RendezvousParams:
     # robots on a depot's walls and doorways come back at the same place every time it looks; development seed 413)
     doubt_s: float = 120.0  # [s]
     doubt_radius_m: float = 1.0  # [m]
+    # [m] a package robot's box this near where it saw a person lately (person_memory_s) is that person: boxed as
+    # a package robot she ranges short by their heights' ratio (1.45 / 1.75 m), and the human who had just given
+    # the messenger its command was believed 0.8 m from where she stood (development seed 454; the lidar ranges
+    # her body as it would the robot's). The package robot keeps 3 m from the person it follows.
+    person_box_apart_m: float = 0.9
 
 
 def sighting_on_map(pose: tuple[float, float, float], bearing_rad: float, range_m: float) -> tuple[float, float]:
@@ -207,6 +223,7 @@ class Rendezvous:
     _approach: Approach | None = None
     _mode_since: float = 0.0
     _people: dict = field(default_factory=dict)  # (x, y) rounded to 0.5 m -> (x, y, when seen)
+    _waiting: dict = field(default_factory=dict)  # the same, kept ``followed_memory_s`` (see ``_toward``)
     _sightings: list = field(default_factory=list)  # (when, x, y) of the latest sightings
     _search_from: tuple[float, float] | None = None
     # the messenger last told the package robot to follow the human: it faces her, not the messenger
@@ -248,11 +265,14 @@ class Rendezvous:
         return np.array([[d.x, d.y, d.radius_m] for d in discs]) if discs else None
 
     def _toward(self) -> tuple[float, float] | None:
-        """With ``follows_person``: the person nearest the package robot (within ``person_near_package_m``)."""
+        """With ``follows_person``: where it last saw a person near the package robot (within
+        ``person_near_package_m``), over the last ``followed_memory_s``: the one it follows, who gave the messenger
+        its command and waits there; the messenger, turned to the package robot, has her out of view."""
         if not self.follows_person:
             return None
-        near = [h for h in self.people() if math.dist(h, self.package_xy) <= self.params.person_near_package_m]
-        return min(near, key=lambda h: math.dist(h, self.package_xy)) if near else None
+        reach = self.params.person_near_package_m
+        near = [v for v in self._waiting.values() if math.dist(v[:2], self.package_xy) <= reach]
+        return max(near, key=lambda v: v[2])[:2] if near else None
 
     def _spots(self, pose: DWAState):
         return gesture_spots(self.navigator.static, self.package_xy, (pose.x, pose.y), self.params, self.people(),
@@ -294,6 +314,46 @@ class Rendezvous:
         return self.navigator.step(pose, now, self._dynamic(), self._discs())
 
     # ------------------------------------------------------------------ the step
+    def free_range(self, pose: tuple[float, float, float], bearing_rad: float, range_m: float) -> float | None:
+        """The range [m] at which a sighting ranged ``range_m`` stands free, or None: the box's range itself
+        when it is, else the farthest one up to ``pull_back_m`` nearer.
+
+        Free: its centre and its near face (where the lidar's beams or the box ranged it) are at least
+        ``sighting_clear_m`` from any wall and on the map, with no wall on the line to the face. On a wall, they
+        ranged the wall, and a box there is a false detection of the wall; a wall between this robot and the
+        face: a box ranged behind a wall (the wall seen as a robot); neither is ever pulled back. A free face
+        whose centre would lie in the furniture the package robot was parked against (its box reads 0.4-0.7 m
+        long there: development seeds 443 and 331) is taken back along the bearing to where it can stand.
+        """
+        p = self.params
+        static = self.navigator.static
+
+        def face_free(r: float) -> bool:
+            face = sighting_on_map(pose, bearing_rad, max(0.0, r - p.package_face_m))
+            return (float(static.clearance_at(*face)) >= p.sighting_clear_m
+                    and line_is_clear(static, (pose[0], pose[1]), face, p.sight_through_m))
+
+        if not face_free(range_m):
+            return None  # what was ranged is a wall (or behind one): never pulled off it
+        steps = int(p.pull_back_m / p.pull_back_step_m + 1e-9)
+        for i in range(steps + 1):
+            r = range_m - i * p.pull_back_step_m
+            if r - p.package_face_m <= 0.0:
+                break
+            clear = float(static.clearance_at(*sighting_on_map(pose, bearing_rad, r)))
+            if i == 0 and clear >= p.sighting_clear_m or i > 0 and clear >= p.stand_clear_m and face_free(r):
+                return r
+        return None
+
+    def on_person(self, xy: tuple[float, float]) -> bool:
+        """Whether a package robot's sighting at ``xy`` [m] is a person it saw lately (``person_box_apart_m``)."""
+        return any(math.dist(xy, h) < self.params.person_box_apart_m for h in self.people())
+
+    def saw_person(self, x: float, y: float, now: float) -> None:
+        """A person stands at (x, y) [m] at ``now`` [s] (its detections; the one whose command it carries out)."""
+        self._people[(round(2 * x), round(2 * y))] = (x, y, now)
+        self._waiting[(round(2 * x), round(2 * y))] = (x, y, now)
+
     def doubted(self, xy: tuple[float, float], now: float) -> bool:
         """Whether ``xy`` [m] lies by a place it could not align on, lately (see ``RendezvousParams.doubt_s``)."""
         self._doubted = [d for d in self._doubted if now < d[2]]
@@ -319,20 +379,17 @@ class Rendezvous:
         p = self.params
         state = DWAState(*pose)
         for x, y in people:
-            self._people[(round(2 * x), round(2 * y))] = (x, y, now)
+            self.saw_person(x, y, now)
         self._people = {k: v for k, v in self._people.items() if now - v[2] <= p.person_memory_s}
+        self._waiting = {k: v for k, v in self._waiting.items() if now - v[2] <= p.followed_memory_s}
         seen = bearing_rad is not None and math.isfinite(bearing_rad)
         ignored = False  # the box seen is not the package robot
         if seen and range_m is not None and math.isfinite(range_m):
+            free = self.free_range(pose[:3], bearing_rad, range_m)
+            if free is not None:
+                range_m = free  # ranged into the furniture behind it: it stands in front of that
             at = sighting_on_map(pose[:3], bearing_rad, range_m)
-            # its near face, where the lidar's beams (or the box) ranged it: on a wall, they ranged the wall, and a
-            # box there is a false detection of the wall; with the centre inside a wall or off the map, a bad range
-            face = sighting_on_map(pose[:3], bearing_rad, max(0.0, range_m - p.package_face_m))
-            static = self.navigator.static
-            # and a wall between this robot and that face: a box ranged behind a wall (the wall seen as a robot)
-            plausible = (min(float(static.clearance_at(*at)), float(static.clearance_at(*face))) >= p.sighting_clear_m
-                         and line_is_clear(static, (pose[0], pose[1]), face, p.sight_through_m)
-                         and (lidar_ranged or not self.doubted(at, now)))
+            plausible = free is not None and (lidar_ranged or not self.doubted(at, now)) and not self.on_person(at)
             if plausible:
                 self._sightings = [s for s in self._sightings if now - s[0] <= p.sightings_s] + [(now, *at)]
                 xs, ys = np.array([s[1] for s in self._sightings]), np.array([s[2] for s in self._sightings])

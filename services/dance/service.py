@@ -179,8 +179,14 @@ class DanceService(Service):
         r.navigator.clear()
         # a package robot told to follow the human faces her, not this robot
         follows = MEANING_OF_SHAPE.get(self.last_drawn or "") == MEANS_FOLLOW_HUMAN
-        return Rendezvous(navigator=r.navigator, params=r.params, approach_params=r.approach_params,
-                          follows_person=follows, expected_xy=self.sent_to)
+        out = Rendezvous(navigator=r.navigator, params=r.params, approach_params=r.approach_params,
+                         follows_person=follows, expected_xy=self.sent_to)
+        cmd = self.pending
+        if cmd is not None and math.isfinite(cmd.human_x) and math.isfinite(cmd.human_y):
+            # she who gave this command stands where her command says (after a square, she is the one the
+            # package robot follows; in any case a person there, not a package robot)
+            out.saw_person(cmd.human_x, cmd.human_y, self.clock.now())
+        return out
 
     def _approach_step(self, odom: Odometry, bearing: float | None, rng: float | None, now: float) -> bool:
         """Step the approach and send its command; True once it stands ready to draw."""

@@ -13,7 +13,9 @@ from sim_bridge.mission.scenario import Mission, write_robot_config
 
 #: Each robot's services, in pipeline order (the lock-step runner steps them in this order).
 PACKAGE_SERVICES = ("localize", "pose", "detect", "track", "classify", "decode", "plan")
-MESSENGER_SERVICES = ("localize", "pose", "detect", "track", "dance", "plan")
+# the messenger has no depth camera, so no tracker: it ranges the package robot and people from their boxes and
+# its lidar (services/dance)
+MESSENGER_SERVICES = ("localize", "pose", "detect", "dance", "plan")
 
 
 def stack_names(mission: Mission) -> dict[str, tuple[str, ...]]:

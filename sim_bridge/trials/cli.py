@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         print("waggle trials: --workers must be in [1, 64]", file=sys.stderr)
         return 2
     if args.processes and args.workers != 1:
-        print("waggle trials: --processes runs one mission at a time (each is 12 processes)", file=sys.stderr)
+        print("waggle trials: --processes runs one mission at a time (each is 13 processes)", file=sys.stderr)
         return 2
     try:
         map_ref = map_reference(args.map)
