@@ -51,3 +51,15 @@ def test_a_stopped_trials_batch_is_shown_as_partial(tmp_path):
     doc["complete"] = True
     (tmp_path / "trials" / "depot.json").write_text(json.dumps(doc))
     assert "Partial" not in wr.render(tmp_path)
+
+
+def test_the_pointing_table_comes_from_its_json(tmp_path):
+    wr = _write_results()
+    (tmp_path / "pose").mkdir()
+    doc = {"frames": 10, "machine": {"cores": 2},
+           "by_human_distance_m": {"4.5": {"position_error_m": [0.1, 0.3, 0.5], "depth_error_m": [-0.2, -0.1, 0.0],
+                                           "targets": {"1.2": {"angle_off_deg": [4.0, 9.0, 14.0], "across_m": [0.1]}}}}}
+    (tmp_path / "pose" / "pointing_geometry.json").write_text(json.dumps(doc))
+    page = wr.render(tmp_path)
+    assert "| 4.5 | 0.30 / 0.46 / 0.50 | -0.10 | 9.0 / 14.0 |" in page  # p90 between ranks, as numpy
+    assert "pointing_geometry.json" in wr.render(tmp_path / "nothing")  # missing: named with its command

@@ -225,6 +225,44 @@ def stop_hold_section(docs: Path) -> list[str]:
     return out
 
 
+POINTING_FILE = ("pose/pointing_geometry.json",
+                 "python -m sim_bridge.checks.pointing_geometry --json docs/pose/pointing_geometry.json")
+
+
+def pointing_section(docs: Path) -> list[str]:
+    out = ["## Placing a pointing person (`sim_bridge.checks.pointing_geometry`)", "",
+           "Where the messenger's camera places the human (frames' median) and how far off her combined pointing ray "
+           "a floor target she aims at lies, per distance from the messenger, over both arms and her front 15° "
+           "either way of it (on the testbed, the development map). A target near her is off in angle mostly by "
+           "her place's error; the pointing's station tolerance allows for the p90 place error at 4.5 m "
+           "(`PointingParams.position_error_m`).", ""]
+    doc = _load(docs / POINTING_FILE[0])
+    if doc is None:
+        return out + [f"- missing: `docs/{POINTING_FILE[0]}` (`{POINTING_FILE[1]}`)", ""]
+    rows = doc["by_human_distance_m"]
+    targets = list(next(iter(rows.values()))["targets"])
+    out += [f"`{POINTING_FILE[1]}` ({doc['frames']} frames per case; {_machine(doc)})", "",
+            "| her distance [m] | place error p50 / p90 / max [m] | depth error mean [m] | "
+            + " | ".join(f"target {t} m: angle off p50 / max [°]" for t in targets) + " |",
+            "|---|---|---|" + "---|" * len(targets)]
+
+    def pct(values, q):  # linear between ranks, as numpy.percentile (the check's own printout)
+        ordered = sorted(values)
+        if not ordered:
+            return float("nan")
+        at = q / 100 * (len(ordered) - 1)
+        lo = int(at)
+        return ordered[lo] + (ordered[min(lo + 1, len(ordered) - 1)] - ordered[lo]) * (at - lo)
+
+    for d, row in rows.items():
+        pe, de = row["position_error_m"], row["depth_error_m"]
+        cells = " | ".join(f"{pct(row['targets'][t]['angle_off_deg'], 50):.1f} / "
+                           f"{max(row['targets'][t]['angle_off_deg'], default=float('nan')):.1f}" for t in targets)
+        out.append(f"| {d} | {pct(pe, 50):.2f} / {pct(pe, 90):.2f} / {max(pe, default=float('nan')):.2f} | "
+                   f"{sum(de) / max(1, len(de)):+.2f} | {cells} |")
+    return out + [""]
+
+
 def bench_section(doc: dict) -> list[str]:
     out = ["## Speed (`waggle bench`)", "", f"`{BENCH_FILE[1]}`; {_machine(doc)}.", "",
            "| figure | median | spread | unit | what |", "|---|---|---|---|---|"]
@@ -284,6 +322,7 @@ def render(docs: Path) -> str:
     lines += approach_section(docs)
     lines += localize_section(docs)
     lines += stop_hold_section(docs)
+    lines += pointing_section(docs)
     bench = _load(docs / BENCH_FILE[0])
     if bench is None:
         missing.append(f"docs/{BENCH_FILE[0]} (`{BENCH_FILE[1]}`)")
