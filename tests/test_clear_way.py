@@ -51,6 +51,21 @@ def test_it_steps_aside_away_from_the_person_and_stops():
     assert abs(math.remainder(yaw - start[2], 2 * math.pi)) < math.radians(5.0)  # facing as it drew again
 
 
+@pytest.mark.parametrize("her_y, expected_y", [(3.2, 1.7), (1.8, 3.3)])
+def test_with_nobody_in_view_it_steps_away_from_where_it_saw_her_last(her_y, expected_y):
+    """Drawing, it faced the package robot and she stood behind it out of view; the side is chosen from where
+    the approach saw her (the nearest remembered person), not by default."""
+    nav = Navigator(hall(), NavParams(limits=MESSENGER_LIMITS))
+    way = ClearWay(nav, ClearWayParams())
+    remembered = [(4.4, her_y), (7.5, 2.5 + (2.5 - her_y))]  # latest first; the farther one is not the nearest
+    said = way.start(DWAState(3.5, 2.5, math.pi), (1.0, 2.5), [], 0.0, remembered=remembered)
+    assert said.startswith(f"clearing the way: moving aside to (3.50, {expected_y:.2f})")
+    # someone in view now outweighs the memory
+    way = ClearWay(nav, ClearWayParams())
+    said = way.start(DWAState(3.5, 2.5, math.pi), (1.0, 2.5), [(4.4, 5.0 - her_y)], 0.0, remembered=remembered)
+    assert said.startswith(f"clearing the way: moving aside to (3.50, {5.0 - expected_y:.2f})")
+
+
 def test_with_no_room_either_side_it_stays_and_says_so():
     nav = Navigator(hall(corridor=True), NavParams(limits=MESSENGER_LIMITS))
     way = ClearWay(nav, ClearWayParams())

@@ -336,3 +336,13 @@ def test_a_place_where_the_lidar_ranged_a_body_is_not_doubted_when_alignment_tim
         r.step(pose, math.radians(5.0 if int(t * 10) % 2 else -5.0), 2.5, t, lidar_ranged=True)
         t += 0.1
     assert not r.doubted((4.5, 3.0), t) and r.package_xy is not None
+
+
+def test_the_people_it_saw_are_remembered_latest_first_and_forgotten_after_the_memory():
+    r = Rendezvous.on_map(hall(wall=False))
+    r.saw_person(1.0, 1.0, 0.0)  # the human whose command it carries out
+    r.saw_person(3.0, 2.0, 5.0)
+    assert r.remembered_people() == [(3.0, 2.0), (1.0, 1.0)]
+    pose = (2.0, 2.5, 0.0, 0.0, 0.0)
+    r.step(pose, None, None, r.params.followed_memory_s + 1.0)
+    assert r.remembered_people() == [(3.0, 2.0)]

@@ -77,12 +77,16 @@ class ClearWay:
     _there: bool = False
 
     def start(self, pose: DWAState, package_xy: Sequence[float], people: Sequence[Sequence[float]],
-              now: float) -> str:
-        """Plan the step aside; a readable status."""
+              now: float, remembered: Sequence[Sequence[float]] = ()) -> str:
+        """Plan the step aside from ``people`` (in view now; kept clear of on the way) or, with none in view,
+        the people it saw lately (``remembered``: drawing, it faces the package robot, and she who is to be
+        followed mostly stands behind it, out of view; stepping to the side she stood on put it on the package
+        robot's way to her: development seeds 344 and 453); a readable status."""
         self.started, self.heading_rad = now, pose.yaw
         self.navigator.clear()
         discs = [Disc(h[0], h[1], self.params.person_radius_m) for h in people]
-        for spot in clear_spots(self.navigator.static, (pose.x, pose.y), package_xy, people, self.params):
+        side_of = people if people else remembered
+        for spot in clear_spots(self.navigator.static, (pose.x, pose.y), package_xy, side_of, self.params):
             if self.navigator.set_goal(spot, pose, now, discs).ok:
                 self.spot = spot
                 return f"clearing the way: moving aside to ({spot[0]:.2f}, {spot[1]:.2f})"

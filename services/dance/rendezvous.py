@@ -345,6 +345,11 @@ class Rendezvous:
                 return r
         return None
 
+    def remembered_people(self) -> list[tuple[float, float]]:
+        """Where it saw people [m] over the last ``followed_memory_s`` (the human whose command it carries out
+        among them), the latest first."""
+        return [v[:2] for v in sorted(self._waiting.values(), key=lambda v: -v[2])]
+
     def on_person(self, xy: tuple[float, float]) -> bool:
         """Whether a package robot's sighting at ``xy`` [m] is a person it saw lately (``person_box_apart_m``)."""
         return any(math.dist(xy, h) < self.params.person_box_apart_m for h in self.people())

@@ -55,7 +55,8 @@ from services.dance.approach import (
 from services.dance.clear_way import ClearWay, ClearWayParams
 from services.dance.controller import DanceController
 from services.dance.frames import target_in_package_frame
-from services.dance.rendezvous import Rendezvous, RendezvousParams, sighting_on_map
+from services.dance.people import people_on_map
+from services.dance.rendezvous import Rendezvous, RendezvousParams
 from services.dance.shapes import DanceParams, plan_shape
 from services.plan.dwa import DWAState
 from shared import keys
@@ -117,6 +118,7 @@ class DanceService(Service):
         self.sent_to: tuple[float, float] | None = None
         self._drawing_target: tuple[float, float] | None = None
         self._package_xy: tuple[float, float] | None = None  # [m] where the rendezvous last placed the package robot
+        self._people_seen: list[tuple[float, float]] = []  # [m] where the rendezvous saw people lately, latest first
         self.clearing: ClearWay | None = None  # stepping out of the package robot's way after a square
         self.face_person = FacePersonParams()
         self.face_open = FaceOpenParams()
@@ -228,22 +230,14 @@ class DanceService(Service):
         return math.atan2(ray[1], ray[0])
 
     def _people_on_map(self, pose: tuple[float, float, float], now: float) -> list[tuple[float, float]]:
-        """Where the people in its latest detections stand on the map (ranged by their box's height)."""
-        det, cam = self.last_detections, self.camera_info
+        """Where the people in its latest detections stand on the map (:func:`services.dance.people.people_on_map`:
+        by their box, and by the lidar where its beams hit them)."""
+        det, cam, scan = self.last_detections, self.camera_info, self.last_scan
         if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
             return []
-        from shared.bodies import BODIES
-        from shared.box_ranging import box_range_bearing
-
-        person = BODIES["person"]
-        out = []
-        for b in det.boxes:
-            if b.label != "person":
-                continue
-            where = box_range_bearing(b, cam, person.height_m, person.near_surface_m, person.box_width_m)
-            if math.isfinite(where.range_m) and 0.3 < where.range_m < 10.0:
-                out.append(sighting_on_map(pose, where.bearing_rad, where.range_m))
-        return out
+        if scan is not None and abs(scan.stamp - det.frame_stamp) > MAX_DETECTION_AGE_S:
+            scan = None
+        return people_on_map(det, cam, pose, scan)
 
     def _idle_step(self, now: float) -> None:
         """Idle: turn to a person off the middle of the view; with nobody in view for a while and a wall of the map
@@ -352,6 +346,8 @@ class DanceService(Service):
         self.controller = DanceController(plan, self.dance_params)
         self._drawing_target = (cmd.target_x, cmd.target_y) if shape == "triangle" else None
         self._package_xy = getattr(self.approacher, "package_xy", None)
+        remembered = getattr(self.approacher, "remembered_people", None)
+        self._people_seen = remembered() if remembered is not None else []
         self.mode, self.approacher, self.pending = "drawing", None, None
 
     def _send(self, cmd: CmdVel) -> None:
@@ -420,7 +416,7 @@ class DanceService(Service):
         x, y, yaw = self.frame.to_map(odom.x, odom.y, odom.yaw)
         self.clearing = ClearWay(self._rendezvous.navigator, ClearWayParams())
         status = self.clearing.start(DWAState(x, y, yaw, odom.linear, odom.angular), self._package_xy,
-                                     self._people_on_map((x, y, yaw), now), now)
+                                     self._people_on_map((x, y, yaw), now), now, remembered=self._people_seen)
         self.log.info("%s", status)
         self.mode = "idle" if self.clearing.done else "clearing"
         self._clearing_status(status, now)

@@ -133,6 +133,7 @@ class Match:
     points: int
     ok: bool
     why: str = ""
+    on_edge: bool = False  # the coarse best lay on the search window's border (not ok, whatever its score)
 
 
 def scan_points(angle_min: float, increment: float, ranges, max_points: int = 10_000) -> np.ndarray:
@@ -196,7 +197,7 @@ def match_scan(field: DistanceField, points: np.ndarray, prior: tuple[float, flo
     if best_score < p.min_score:
         return Match(pose, best_score, len(points), False, f"score {best_score:.2f} < {p.min_score}")
     if on_edge:  # do not trust it
-        return Match(pose, best_score, len(points), False, "best fit at the search window's edge")
+        return Match(pose, best_score, len(points), False, "best fit at the search window's edge", on_edge=True)
     return Match(pose, best_score, len(points), True)
 
 

@@ -13,7 +13,9 @@ rejected. After ``LOST_AFTER`` misses in a row, each from a scan of ``LOST_MIN_P
 (odometry that jumped: a robot pushed, or wheels spinning against an obstacle), it searches a window twice
 and then four times as wide, on a grid as much coarser, before the usual fine match; after ``RELOCATE_AFTER``
 it also searches every heading within ``RELOCATE_M`` of where it believes it is, and takes only a fit that
-scores ``RELOCATE_SCORE`` or better (a scanner that sees all round only).
+scores ``RELOCATE_SCORE`` or better (a scanner that sees all round only). A good fit on the search window's
+border (odometry that drifted more than a window since the last match, across floor where too little was in view
+to match) is sought once more in the same window centred on it.
 
 Between matches it takes odometry's systematic heading drift and turn error off as the robot moves
 (:mod:`services.localize.drift`, fitted from the matches themselves): across open floor, where no wall is in
@@ -148,6 +150,15 @@ class LocalizeService(Service):
             if coarse.ok:
                 prior = coarse.pose
         match = match_scan(self.field, points, prior, self.params)
+        if not match.ok and match.on_edge and match.score >= self.params.min_score:
+            # a good fit on the window's border: odometry drifted further than one window since the last match
+            # (a package robot driving 9 m down a depot aisle, its narrow scan seeing too little to match on the
+            # way, came 5 deg and then 12 deg off; development seed 456). The same window once more, centred on
+            # that fit, looks just past the border; a fit inside it counts like any other.
+            again = match_scan(self.field, points, match.pose, self.params)
+            if again.ok:
+                match = again
+                self.counts["window slid"] = self.counts.get("window slid", 0) + 1
         if not match.ok:
             self.counts["no fit"] += 1
             if len(points) >= LOST_MIN_POINTS:  # enough of the map in view that not fitting it means something
