@@ -55,8 +55,7 @@ from services.dance.approach import (
 from services.dance.clear_way import ClearWay, ClearWayParams
 from services.dance.controller import DanceController
 from services.dance.frames import target_in_package_frame
-from services.dance.people import people_on_map
-from services.dance.rendezvous import Rendezvous, RendezvousParams
+from services.dance.rendezvous import Rendezvous, RendezvousParams, sighting_on_map
 from services.dance.shapes import DanceParams, plan_shape
 from services.plan.dwa import DWAState
 from shared import keys
@@ -230,14 +229,22 @@ class DanceService(Service):
         return math.atan2(ray[1], ray[0])
 
     def _people_on_map(self, pose: tuple[float, float, float], now: float) -> list[tuple[float, float]]:
-        """Where the people in its latest detections stand on the map (:func:`services.dance.people.people_on_map`:
-        by their box, and by the lidar where its beams hit them)."""
-        det, cam, scan = self.last_detections, self.camera_info, self.last_scan
+        """Where the people in its latest detections stand on the map (ranged by their box's height)."""
+        det, cam = self.last_detections, self.camera_info
         if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
             return []
-        if scan is not None and abs(scan.stamp - det.frame_stamp) > MAX_DETECTION_AGE_S:
-            scan = None
-        return people_on_map(det, cam, pose, scan)
+        from shared.bodies import BODIES
+        from shared.box_ranging import box_range_bearing
+
+        person = BODIES["person"]
+        out = []
+        for b in det.boxes:
+            if b.label != "person":
+                continue
+            where = box_range_bearing(b, cam, person.height_m, person.near_surface_m, person.box_width_m)
+            if math.isfinite(where.range_m) and 0.3 < where.range_m < 10.0:
+                out.append(sighting_on_map(pose, where.bearing_rad, where.range_m))
+        return out
 
     def _idle_step(self, now: float) -> None:
         """Idle: turn to a person off the middle of the view; with nobody in view for a while and a wall of the map
