@@ -173,3 +173,47 @@ def test_person_next_to_the_goal_is_never_touched(world):
     assert worst_people > 0.0 and worst_map > 0.0
     assert "blocked" in statuses
     assert statuses[-1] == "unreachable"
+
+
+def pillar_hall(gap_m: float | None = None) -> OccupancyMap:
+    """10 m x 6 m with a round pillar (0.8 m radius) at (5, 3.4); with ``gap_m``, a wall across x = 5 with only a
+    gap that wide at y = 1.5 (and the pillar gone)."""
+    rows, cols = int(6 / RES), int(10 / RES)
+    grid = np.zeros((rows, cols), dtype=np.int8)
+    grid[:2, :] = grid[-2:, :] = 100
+    grid[:, :2] = grid[:, -2:] = 100
+    yy, xx = np.mgrid[0:rows, 0:cols]
+    cx, cy = (xx + 0.5) * RES, (yy + 0.5) * RES
+    if gap_m is None:
+        grid[np.hypot(cx - 5.0, cy - 3.4) <= 0.8] = 100
+    else:
+        wall = (cx >= 4.95) & (cx <= 5.05) & (np.abs(cy - 1.5) > gap_m / 2)
+        grid[wall] = 100
+    return OccupancyMap(grid=grid, resolution=RES)
+
+
+def test_a_route_keeps_room_from_obstacles_where_there_is_room():
+    """A shortest route runs along the inflation's edge, where DWA, keeping its own clearance besides, finds no
+    forward speed; the navigator's route keeps route_room_m more where the room allows."""
+    hall = pillar_hall()
+    start, goal = DWAState(1.0, 2.4, 0.0), (9.0, 2.4)  # the straight line grazes the pillar
+    tight = Navigator(hall, NavParams(route_room_m=0.0))
+    nav = Navigator(hall)
+    for n in (tight, nav):
+        assert n.set_goal(goal, start, 0.0).ok
+    inflation = nav.static.params.inflation_m
+    tight_clear = tight.static.clearance_at(tight.path[:, 0], tight.path[:, 1]).min()
+    room_clear = nav.static.clearance_at(nav.path[:, 0], nav.path[:, 1]).min()
+    assert tight_clear < inflation + 0.05
+    assert room_clear >= inflation + nav.params.route_room_m - 1e-6
+    _, statuses, worst_map, _, t = drive(nav, start, goal, lambda t: [], nav.params.limits)
+    assert statuses[-1] == "arrived" and worst_map > 0.0, (statuses[-3:], t)
+
+
+def test_a_gap_too_narrow_for_the_room_is_still_driven_through():
+    hall = pillar_hall(gap_m=0.5)  # the robot's centre has 0.1 m to pass in; none with the extra room
+    nav = Navigator(hall)
+    result = nav.set_goal((8.0, 1.5), DWAState(2.0, 1.5, 0.0), 0.0)
+    assert result.ok
+    assert nav.static.clearance_at(nav.path[:, 0], nav.path[:, 1]).min() < nav.static.params.inflation_m + 0.1
+    assert nav.path[:, 0].max() > 5.5  # through the gap, not round it (there is no way round)

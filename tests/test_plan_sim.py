@@ -251,6 +251,10 @@ def test_depot_map_between_the_shelves():
     scenario = yaml.safe_load(example_path("depot").read_text())
     scenario["map"] = str(depot)
     scenario["robots"][0]["odometry"] = PERFECT_ODOMETRY
+    # the parcel on the floor by the first goal is on no map and in no track: only the depth scan shows it, and
+    # this loop feeds no scan (a route that happened to miss it passed here, one 0.3 m farther from the shelves
+    # pushed it)
+    scenario["packages"] = []
     world = World.from_scenario(scenario, seed=1)
     b = Behaviour(load_map(depot), BehaviourParams(start_pose=world.spawn_pose("package")))
     loop = SimLoop(world, b)

@@ -3,7 +3,9 @@
 :class:`Navigator` keeps one robot's route. :meth:`Navigator.set_goal` plans
 with A* on the map inflated by the robot's radius (tracked robots and people
 added as discs) and refuses unreachable or invalid goals with the planner's
-reason. :meth:`Navigator.step` is called every control period with the
+reason; where the room allows, the route keeps ``route_room_m`` more than the
+inflation from obstacles (a shortest route runs along the inflation's edge, too
+near for DWA's own clearance). :meth:`Navigator.step` is called every control period with the
 robot's map pose and velocities; it drives with DWA towards a carrot on the
 path, replans periodically and when DWA finds itself blocked, and hands
 over to :func:`services.plan.follow.approach_command` near the goal.
@@ -26,7 +28,7 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -53,6 +55,13 @@ class NavParams:
     give_up_blocked_s: float = 15.0  # [s] blocked or stalled this long in total: give up (no motion, clear status)
     stall_s: float = 4.0  # [s] no progress along the route for this long counts as blocked (e.g. a person in a door)
     progress_m: float = 0.1  # [m] the remaining route must shrink by this much to count as progress
+    # [m] a route keeps this much more clearance than the robot's inflation where the room allows: A* on a binary
+    # costmap runs along the inflation's edge, where DWA (which keeps min_clearance_m more) finds no forward speed
+    # (the package robot stalled against a round obstacle on development seed depot 461)
+    route_room_m: float = 0.10
+    # the roomier route is taken while no longer than this times the tightest route, plus route_room_extra_m
+    route_room_detour: float = 1.25
+    route_room_extra_m: float = 1.0  # [m]
 
     def costmap_params(self) -> CostmapParams:
         return self.costmap or CostmapParams(robot_radius_m=self.limits.radius_m)
@@ -126,12 +135,26 @@ class Navigator:
         self._progress_at = now
         return result
 
+    def _route(self, costmap: Costmap, start_xy, goal_xy) -> PlanResult:
+        """A* on ``costmap``, and again with its obstacles ``route_room_m`` wider: the roomier route when there
+        is one not much longer (``route_room_detour``), else the tightest."""
+        p = self.params
+        tight = plan_path(costmap, start_xy, goal_xy, p.astar)
+        if not tight.ok or p.route_room_m <= 0.0:
+            return tight
+        roomy_map = replace(costmap, blocked=costmap.lethal | (costmap.clearance_m < costmap.params.inflation_m
+                                                               + p.route_room_m), _components=None)
+        roomy = plan_path(roomy_map, start_xy, goal_xy, p.astar)
+        if roomy.ok and roomy.length_m <= p.route_room_detour * tight.length_m + p.route_room_extra_m:
+            return roomy
+        return tight
+
     def _plan(self, goal_xy, pose: DWAState, now: float, discs) -> PlanResult:
-        result = plan_path(self.costmap_with(discs), (pose.x, pose.y), goal_xy, self.params.astar)
+        result = self._route(self.costmap_with(discs), (pose.x, pose.y), goal_xy)
         if not result.ok and discs:
             # Blocked (or the goal covered) only by people or robots? Plan on the static map and let DWA and
             # the stall timer deal with them: they move.
-            static = plan_path(self.static, (pose.x, pose.y), goal_xy, self.params.astar)
+            static = self._route(self.static, (pose.x, pose.y), goal_xy)
             if static.ok:
                 static.reason = ((static.reason + "; " if static.reason else "")
                                  + "route or goal blocked by tracked obstacles")
