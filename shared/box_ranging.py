@@ -75,7 +75,8 @@ def box_range_bearing(box: Box, info: CameraInfo, target_height_m: float, near_s
       meets the plane at the target's height;
     * **width**: both cut (a person close by): pinhole Z = f_x W / w from the
       box width and ``target_width_m`` (rough: it depends on the target's
-      orientation);
+      orientation and how much of it is seen), never farther than where the
+      image's bottom row meets the floor (its feet are nearer than that);
     * **none**: nothing usable (NaN range).
 
     The bottom edge (and the top edge of a target taller than the camera)
@@ -117,6 +118,12 @@ def box_range_bearing(box: Box, info: CameraInfo, target_height_m: float, near_s
     cut_side = box.x1 <= border_px or box.x2 >= info.width - 1 - border_px
     if point is None and math.isfinite(target_width_m) and target_width_m > 0 and box.x2 > box.x1 and not cut_side:
         z = info.fx * target_width_m / (box.x2 - box.x1)  # optical depth ~ horizontal distance for a small tilt
+        # its bottom is cut: it stands nearer than where the image's bottom row meets the floor. A box of a person
+        # that close, partly seen, is narrow, and its width alone put a person 0.3 m from the messenger 3.7 m
+        # away (development seed depot 451), where it then took her for the package robot
+        edge = floor_intersection(u, info.height - 1, info) if cut_bottom else None
+        if edge is not None:
+            z = min(z, float(math.hypot(edge[0] - origin[0], edge[1] - origin[1])))
         point = origin + z * np.array([math.cos(bearing), math.sin(bearing), 0.0])
         method = "width"
     if point is None:

@@ -55,6 +55,24 @@ def test_box_ranging_gives_nan_when_nothing_is_usable():
     assert math.isnan(box_range_bearing(Box(label="t", x1=1, x2=5, y1=100, y2=100), INFO, 1.75).range_m)
 
 
+def test_a_box_cut_top_and_bottom_is_never_ranged_beyond_where_the_image_meets_the_floor():
+    """A person right in front of the messenger's low camera, partly seen: a narrow box cut by both image edges.
+    Its width alone says metres (0.3 m read 3.7 m on development seed depot 451); her feet, below the image,
+    are nearer than where its bottom row meets the floor."""
+    from shared.camera import camera_origin, floor_intersection
+
+    cam = intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22)  # the messenger's camera
+    narrow = Box(label="person", x1=300.0, y1=0.0, x2=340.0, y2=479.0)
+    width_only = cam.fx * 0.45 / 40.0  # [m] what the width of 0.45 m says
+    got = box_range_bearing(narrow, cam, 1.75, near_surface_m=0.12, target_width_m=0.45)
+    edge = floor_intersection(320.0, cam.height - 1, cam)
+    bound = math.hypot(*(edge - camera_origin(cam))[:2]) + 0.12
+    assert got.method == "width" and width_only > 3.0
+    assert got.range_m == pytest.approx(bound, abs=1e-6) and got.range_m < 0.7
+    wide = Box(label="person", x1=40.0, y1=0.0, x2=600.0, y2=479.0)  # a wide one: its width is the nearer bound
+    assert box_range_bearing(wide, cam, 1.75, near_surface_m=0.12, target_width_m=0.45).range_m < bound
+
+
 def test_range_from_box_pinhole():
     assert range_from_box(100.0, 0.5, 400.0) == pytest.approx(2.0)
     assert math.isnan(range_from_box(0.0, 0.5, 400.0))
