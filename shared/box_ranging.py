@@ -120,7 +120,7 @@ def box_range_bearing(box: Box, info: CameraInfo, target_height_m: float, near_s
         z = info.fx * target_width_m / (box.x2 - box.x1)  # optical depth ~ horizontal distance for a small tilt
         # its bottom is cut: it stands nearer than where the image's bottom row meets the floor. A box of a person
         # that close, partly seen, is narrow, and its width alone put a person 0.3 m from the messenger 3.7 m
-        # away (development seed depot 451), where it then took her for the package robot
+        # away (development seed depot 451)
         edge = floor_intersection(u, info.height - 1, info) if cut_bottom else None
         if edge is not None:
             z = min(z, float(math.hypot(edge[0] - origin[0], edge[1] - origin[1])))
