@@ -249,28 +249,33 @@ def test_a_scan_of_a_few_returns_is_no_sign_of_being_lost():
     assert svc.misses == LOST_AFTER
 
 
-def test_a_fit_on_the_window_edge_is_sought_once_more_just_past_it():
-    """Odometry that drifted 6 deg since the last match (a robot driving metres with too little in view to
-    match on the way: development seed 456) lies outside the +-4 deg window: the best fit sits on its edge and
-    does not count; the service searches the same window once more round that fit, and the fit inside counts."""
+def _one_scan_off_by(dx: float, dy: float, dyaw_deg: float):
+    """The messenger's first raycast scan on the testbed (seed 3), matched by a service that believes the start
+    pose (dx, dy) [m] and dyaw_deg off: (true pose, believed pose, the service after that one scan)."""
     from sim_bridge.scan import SCANNERS, raycast_scan
     from sim_bridge.world import World
 
     world = World.from_scenario("sim_bridge/scenarios/mission.yaml", seed=3)
-    robot = "messenger"
-    true = world.true_pose(robot)
-    scan = raycast_scan(world, robot, SCANNERS["messenger"], 1)
-    believed = (true[0], true[1], true[2] + math.radians(6.0))
-    pts = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, MatchParams().max_points)
-    field = distance_field(load_any_map("testbed"))
-    first = match_scan(field, pts, believed)
-    assert not first.ok and first.on_edge and first.score >= MatchParams().min_score
+    true = world.true_pose("messenger")
+    scan = raycast_scan(world, "messenger", SCANNERS["messenger"], 1)
+    believed = (true[0] + dx, true[1] + dy, true[2] + math.radians(dyaw_deg))
     bus = InProcessBus()
-    svc = LocalizeService(bus.transport(), robot, load_any_map("testbed"), believed, rate_hz=2.0, worker="w0")
+    svc = LocalizeService(bus.transport(), "messenger", load_any_map("testbed"), believed, rate_hz=2.0, worker="w0")
     feed = bus.transport()
-    feed.publish(keys.odom(robot), encode(Odometry(stamp=world.time)))
-    feed.publish(keys.scan(robot), encode(scan))
+    feed.publish(keys.odom("messenger"), encode(Odometry(stamp=world.time)))
+    feed.publish(keys.scan("messenger"), encode(scan))
     svc.step()
+    return true, believed, scan, svc
+
+
+def test_a_fit_on_the_window_edge_is_sought_once_more_just_past_it():
+    """Odometry that drifted 6 deg since the last match (a robot driving metres with too little in view to
+    match on the way: development seed 456) lies outside the +-4 deg window: the best fit sits on its edge and
+    does not count; the service searches the same window once more round that fit, and the fit inside counts."""
+    true, believed, scan, svc = _one_scan_off_by(0.0, 0.0, 6.0)
+    pts = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, MatchParams().max_points)
+    first = match_scan(distance_field(load_any_map("testbed")), pts, believed)
+    assert not first.ok and first.on_edge and first.score >= MatchParams().min_score
     assert svc.counts["matched"] == 1 and svc.counts["window slid"] == 1
     x, y, yaw = svc.frame.to_map(0.0, 0.0, 0.0)
     assert math.dist((x, y), true[:2]) < 0.05
@@ -280,19 +285,6 @@ def test_a_fit_on_the_window_edge_is_sought_once_more_just_past_it():
 def test_a_wrong_place_is_not_slid_onto():
     """The slide is for a good fit on the border only: a prior a metre off, whose best fit in the window scores
     too low, is not searched past (that is the lost search's work, from many returns only)."""
-    from sim_bridge.scan import SCANNERS, raycast_scan
-    from sim_bridge.world import World
-
-    world = World.from_scenario("sim_bridge/scenarios/mission.yaml", seed=3)
-    robot = "messenger"
-    true = world.true_pose(robot)
-    scan = raycast_scan(world, robot, SCANNERS["messenger"], 1)
-    believed = (true[0] + 1.0, true[1] - 0.8, true[2] + math.radians(20.0))
-    bus = InProcessBus()
-    svc = LocalizeService(bus.transport(), robot, load_any_map("testbed"), believed, rate_hz=2.0, worker="w0")
-    feed = bus.transport()
-    feed.publish(keys.odom(robot), encode(Odometry(stamp=world.time)))
-    feed.publish(keys.scan(robot), encode(scan))
-    svc.step()
+    _, believed, _, svc = _one_scan_off_by(1.0, -0.8, 20.0)
     assert svc.counts["matched"] == 0 and "window slid" not in svc.counts
     assert svc.frame.to_map(0.0, 0.0, 0.0) == pytest.approx(believed)
