@@ -121,7 +121,8 @@ def test_dynamic_discs_block_the_path():
     person = Disc(x=1.5, y=3.0, radius_m=0.3)
     cm = build_costmap(occupancy, params, dynamic=[person])
     around = plan_path(cm, (-0.5, 3.0), (3.5, 3.0))
-    assert around.ok and around.length_m > free.length_m + 0.2
+    assert around.ok and around.grid_length_m > free.length_m + 0.2  # the cell path's detour
+    assert free.length_m < around.length_m <= around.grid_length_m + 1e-9  # shortened, still a detour
     dist = np.hypot(around.path_xy[:, 0] - person.x, around.path_xy[:, 1] - person.y)
     assert dist.min() >= person.radius_m + params.robot_radius_m - 0.1  # within a cell of the exact clearance
     # A wall of people closes the corridor.
@@ -194,14 +195,14 @@ def test_depot_corner_to_corner(depot):
     for start, goal in corner_cells(cm.blocked):
         result = plan_path(cm, cm.cell_to_world(*start), cm.cell_to_world(*goal))
         assert result.ok, result.reason
-        rows, cols = cm.world_to_cell(result.path_xy[0, 0], result.path_xy[0, 1])
-        assert (rows, cols) == start
-        cells = [cm.world_to_cell(x, y) for x, y in result.path_xy]
-        ok, why = path_is_valid(cm.blocked, cells)
-        assert ok, why
+        assert cm.world_to_cell(*result.path_xy[0]) == start and cm.world_to_cell(*result.path_xy[-1]) == goal
+        assert all(not cm.blocked[cm.world_to_cell(x, y)] for x, y in result.path_xy)
+        assert np.hypot(*np.diff(result.path_xy, axis=0).T).max() <= cm.resolution + 1e-9  # dense for DWA
         assert result.length_m >= math.dist(result.path_xy[0], result.path_xy[-1]) - 1e-9
         ref = dijkstra_cost_grid(cm.blocked, start, goal) * cm.resolution
-        assert result.length_m == pytest.approx(ref, rel=0.01)
+        assert result.grid_length_m == pytest.approx(ref, rel=1e-9)  # the 8-connected optimum
+        assert result.length_m <= ref + 1e-9  # shortening never lengthens it
+        assert len(result.waypoints_xy) <= 10
 
 
 def test_numpy_cells_on_a_large_grid_still_find_the_path():

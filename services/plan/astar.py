@@ -1,5 +1,15 @@
 """Global planning: A* on an inflated costmap, plus a Dijkstra reference.
 
+:func:`plan_path` searches with the compiled twin of :func:`astar_grid`
+(:func:`services.plan.astar_jit.astar_compiled`: same cells, numba speed),
+then shortens the cell path by line of sight
+(:func:`services.plan.astar_jit.shorten`): a few waypoints, joined by
+segments that touch only free cells, never longer than the 8-connected
+optimum. ``path_xy`` is that polyline resampled every cell length, because
+DWA and the navigator pick their carrot and progress by the nearest path
+point and arc length along it; ``waypoints_xy`` holds the corners.
+:func:`astar_grid` below is the pure-Python reference.
+
 The grid is 8-connected: straight moves cost 1 cell, diagonal moves √2
 cells, and a diagonal move is only allowed when both cells it cuts past are
 free (no corner cutting). The heuristic is the octile distance, which is
@@ -41,6 +51,7 @@ STRAIGHT = 10_000
 DIAGONAL = 14_142
 
 STATUSES = ("ok", "unreachable", "invalid")
+SEARCHES = ("compiled", "python")
 
 
 @dataclass(frozen=True)
@@ -49,6 +60,12 @@ class AStarParams:
 
     start_snap_m: float = 0.3  # [m] a start inside the inflation zone moves to the nearest free cell this close
     max_expansions: int = 0  # cells expanded before giving up as unreachable; 0 = no limit
+    search: str = "compiled"  # "compiled" (numba, services.plan.astar_jit) or "python" (astar_grid, the reference)
+    shorten: bool = True  # line-of-sight shortening of the cell path (False: path_xy is the cell path)
+
+    def __post_init__(self) -> None:
+        if self.search not in SEARCHES:
+            raise ValueError(f"search must be one of {SEARCHES}, got {self.search!r}")
 
 
 @dataclass
@@ -72,9 +89,11 @@ class PlanResult:
 
     status: str
     reason: str = ""
-    path_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) [m] cell centres, map frame
+    path_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) [m] map frame, ≤ 1 cell apart
     length_m: float = math.nan  # [m] length of path_xy; NaN unless ok
     cells_expanded: int = 0
+    waypoints_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (K, 2) [m] corners of path_xy
+    grid_length_m: float = math.nan  # [m] the 8-connected cell path's length (>= length_m); NaN unless ok
 
     @property
     def ok(self) -> bool:
@@ -84,7 +103,7 @@ class PlanResult:
         """The JSON-friendly fields (no path)."""
         return {"status": self.status, "reason": self.reason,
                 "length_m": round(self.length_m, 4) if math.isfinite(self.length_m) else None,
-                "cells_expanded": self.cells_expanded}
+                "cells_expanded": self.cells_expanded, "waypoints": len(self.waypoints_xy)}
 
 
 def _padded_free(blocked: np.ndarray) -> tuple[np.ndarray, int]:
@@ -291,7 +310,8 @@ def plan_path(costmap: Costmap, start_xy: tuple[float, float], goal_xy: tuple[fl
     PlanResult
         Never raises for bad points: NaN, off-map or in-obstacle points give
         ``invalid``; no path gives ``unreachable``. ``path_xy`` runs from
-        the start cell's centre to the goal cell's centre.
+        the start cell's centre to the goal cell's centre through
+        ``waypoints_xy`` (cell centres), points at most one cell apart.
     """
     params = params or AStarParams()
     start_cell, why = _check_point(costmap, "start", *start_xy)
@@ -316,14 +336,28 @@ def plan_path(costmap: Costmap, start_xy: tuple[float, float], goal_xy: tuple[fl
     labels = costmap.components()
     if labels[start_cell] != labels[goal_cell]:  # different free regions: no search needed
         return PlanResult(status="unreachable", reason="start and goal lie in separate free regions of the map")
-    found = astar_grid(costmap.blocked, start_cell, goal_cell, max_expansions=params.max_expansions)
+    if params.search == "python":
+        search = astar_grid
+    else:
+        from .astar_jit import astar_compiled as search  # numba: imported (and compiled) on the first plan
+    found = search(costmap.blocked, start_cell, goal_cell, max_expansions=params.max_expansions)
     if not found.cells:
         why = "search limit reached" if found.limit_hit else "no collision-free path joins start and goal"
         return PlanResult(status="unreachable", reason=why, cells_expanded=found.expanded)
     cells = np.asarray(found.cells)
-    path = costmap.cells_to_world(cells[:, 0], cells[:, 1])
-    return PlanResult(status="ok", reason=note, path_xy=path, length_m=found.cost_cells * costmap.resolution,
-                      cells_expanded=found.expanded)
+    grid_length_m = found.cost_cells * costmap.resolution
+    if not params.shorten:
+        path = costmap.cells_to_world(cells[:, 0], cells[:, 1])
+        return PlanResult(status="ok", reason=note, path_xy=path, length_m=grid_length_m,
+                          cells_expanded=found.expanded, waypoints_xy=path, grid_length_m=grid_length_m)
+    from .astar_jit import resample, shorten
+
+    corners = shorten(costmap.blocked, cells)
+    waypoints = costmap.cells_to_world(corners[:, 0], corners[:, 1])
+    path = resample(waypoints, costmap.resolution)
+    length_m = float(np.sum(np.hypot(*np.diff(waypoints, axis=0).T)))
+    return PlanResult(status="ok", reason=note, path_xy=path, length_m=length_m,
+                      cells_expanded=found.expanded, waypoints_xy=waypoints, grid_length_m=grid_length_m)
 
 
 def path_is_valid(blocked: np.ndarray, cells) -> tuple[bool, str]:
