@@ -56,13 +56,15 @@ def test_cli_plans_on_depot_and_draws(capsys, tmp_path, depot_path):
     assert len(lines) == 1
     summary = json.loads(lines[0])
     assert summary["status"] == "ok"
-    assert {"status", "length_m", "cells_expanded", "plan_ms"} <= set(summary)
+    assert {"status", "length_m", "cells_expanded", "waypoints", "plan_ms", "costmap_ms"} <= set(summary)
     assert summary["length_m"] > math.dist((0.7, 0.6), (29.8, 14.7))
+    assert 2 <= summary["waypoints"] <= 10
     img = cv2.imread(str(png))
     assert img is not None and img.shape[0] > 300 and img.shape[1] > 600
     full = json.loads(js.read_text())
     assert full["path"][0] == pytest.approx([0.7, 0.6], abs=0.026)  # the start cell's centre
     assert full["path"][-1] == pytest.approx([29.8, 14.7], abs=0.026)
+    assert full["waypoints_xy"][0] == full["path"][0] and full["waypoints_xy"][-1] == full["path"][-1]
 
 
 def test_cli_on_the_builtin_testbed(capsys):

@@ -5,8 +5,10 @@
 Loads any ROS map_server map (or ``testbed``, the simulator's hall shipped as a
 map file: :data:`shared.maps.TESTBED_MAP`), inflates it by the robot radius and
 runs A*. Coordinates are map metres. It prints one JSON object
-``{"status", "reason", "length_m", "cells_expanded", "plan_ms"}``;
-``--json`` also writes the path, ``--png`` draws the map with the path. Exit
+``{"status", "reason", "length_m", "cells_expanded", "waypoints", "plan_ms", "costmap_ms"}``
+(``plan_ms`` on the costmap already built, ``costmap_ms`` its build);
+``--json`` also writes the path (dense, at most a cell apart) and its
+waypoints, ``--png`` draws the map with the path. Exit
 status: 0 ok, 1 unreachable, 2 bad input (a missing or malformed map, or an
 invalid start/goal: one-line error on stderr; for an invalid goal the JSON
 is printed too).
@@ -118,20 +120,22 @@ def main(argv: list[str]) -> int:
         occupancy = load_any_map(args.map)
         t0 = time.perf_counter()
         costmap = build_costmap(occupancy, CostmapParams(robot_radius_m=args.radius, safety_margin_m=args.margin))
+        t1 = time.perf_counter()
         result = plan_path(costmap, start, goal)
-        plan_ms = (time.perf_counter() - t0) * 1e3
+        plan_ms, costmap_ms = (time.perf_counter() - t1) * 1e3, (t1 - t0) * 1e3
     except MapError as exc:
         print(f"waggle plan: bad map: {exc}", file=sys.stderr)
         return 2
     except ValueError as exc:  # e.g. a rotated map
         print(f"waggle plan: {exc}", file=sys.stderr)
         return 2
-    summary = result.summary() | {"plan_ms": round(plan_ms, 3)}
+    summary = result.summary() | {"plan_ms": round(plan_ms, 3), "costmap_ms": round(costmap_ms, 3)}
     print(json.dumps(summary))
     try:
         if args.json_path:
             full = summary | {"map": occupancy.source, "from": list(start), "to": list(goal),
-                              "radius_m": args.radius, "path": np.round(result.path_xy, 4).tolist()}
+                              "radius_m": args.radius, "path": np.round(result.path_xy, 4).tolist(),
+                              "waypoints_xy": np.round(result.waypoints_xy, 4).tolist()}
             Path(args.json_path).write_text(json.dumps(full) + "\n")
         if args.png:
             draw_png(args.png, costmap, occupancy, result, start, goal)
