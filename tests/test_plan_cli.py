@@ -245,13 +245,30 @@ def test_service_follows_a_box_when_there_is_no_depth():
     assert h.svc.rejects["bad Detections"] == 1
 
 
-def test_bench_script_runs(capsys, depot_path):
+def test_bench_script_runs(capsys, depot_path, tmp_path):
     from services.plan import bench
 
-    assert bench.main(["--map", str(depot_path), "--runs", "1"]) == 0
+    out_json = tmp_path / "plan.json"
+    assert bench.main(["--map", str(depot_path), "--runs", "1", "--pairs", "1", "--json", str(out_json)]) == 0
     out = capsys.readouterr().out
-    assert out.count("A* corner to corner") == 2 and "status ok" in out and "DWA step" in out
-    assert bench.main(["--map", "/no/such.yaml"]) == 2
+    assert out.count(" corner ") == 2 and out.count(" random ") == 1 and "python A*" in out and "DWA step" in out
+    doc = json.loads(out_json.read_text())
+    assert {"costmap_ms", "plan_ms", "plan_length_m", "dwa_step_ms", "load_average"} <= set(doc)
+    assert [p["kind"] for p in doc["pairs"]] == ["corner", "corner", "random"]
+    for pair in doc["pairs"]:
+        assert pair["status"] == "ok" and pair["waypoints"] >= 2
+        assert pair["length_m"] <= pair["grid_length_m"] + 1e-3 and pair["grid_length_m"] == pair["python_length_m"]
+
+
+def test_waggle_bench_plan_passes_its_options_and_a_bad_map_exits_2(capsys):
+    from shared import bench
+
+    assert bench.main(["plan", "--map", "/no/such.yaml"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("bench plan: bad map:") and "/no/such.yaml" in err[0]
+    with pytest.raises(SystemExit) as info:
+        bench.main(["plan", "render", "--map", "testbed"])  # options need exactly one benchmark
+    assert info.value.code == 2
 
 
 def test_service_sends_one_zero_command_when_it_lets_go():
