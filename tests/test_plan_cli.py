@@ -56,13 +56,15 @@ def test_cli_plans_on_depot_and_draws(capsys, tmp_path, depot_path):
     assert len(lines) == 1
     summary = json.loads(lines[0])
     assert summary["status"] == "ok"
-    assert {"status", "length_m", "cells_expanded", "plan_ms"} <= set(summary)
+    assert {"status", "length_m", "cells_expanded", "waypoints", "plan_ms", "costmap_ms"} <= set(summary)
     assert summary["length_m"] > math.dist((0.7, 0.6), (29.8, 14.7))
+    assert 2 <= summary["waypoints"] <= 10
     img = cv2.imread(str(png))
     assert img is not None and img.shape[0] > 300 and img.shape[1] > 600
     full = json.loads(js.read_text())
     assert full["path"][0] == pytest.approx([0.7, 0.6], abs=0.026)  # the start cell's centre
     assert full["path"][-1] == pytest.approx([29.8, 14.7], abs=0.026)
+    assert full["waypoints_xy"][0] == full["path"][0] and full["waypoints_xy"][-1] == full["path"][-1]
 
 
 def test_cli_on_the_builtin_testbed(capsys):
@@ -243,13 +245,30 @@ def test_service_follows_a_box_when_there_is_no_depth():
     assert h.svc.rejects["bad Detections"] == 1
 
 
-def test_bench_script_runs(capsys, depot_path):
+def test_bench_script_runs(capsys, depot_path, tmp_path):
     from services.plan import bench
 
-    assert bench.main(["--map", str(depot_path), "--runs", "1"]) == 0
+    out_json = tmp_path / "plan.json"
+    assert bench.main(["--map", str(depot_path), "--runs", "1", "--pairs", "1", "--json", str(out_json)]) == 0
     out = capsys.readouterr().out
-    assert out.count("A* corner to corner") == 2 and "status ok" in out and "DWA step" in out
-    assert bench.main(["--map", "/no/such.yaml"]) == 2
+    assert out.count(" corner ") == 2 and out.count(" random ") == 1 and "python A*" in out and "DWA step" in out
+    doc = json.loads(out_json.read_text())
+    assert {"costmap_ms", "plan_ms", "plan_length_m", "dwa_step_ms", "load_average"} <= set(doc)
+    assert [p["kind"] for p in doc["pairs"]] == ["corner", "corner", "random"]
+    for pair in doc["pairs"]:
+        assert pair["status"] == "ok" and pair["waypoints"] >= 2
+        assert pair["length_m"] <= pair["grid_length_m"] + 1e-3 and pair["grid_length_m"] == pair["python_length_m"]
+
+
+def test_waggle_bench_plan_passes_its_options_and_a_bad_map_exits_2(capsys):
+    from shared import bench
+
+    assert bench.main(["plan", "--map", "/no/such.yaml"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("bench plan: bad map:") and "/no/such.yaml" in err[0]
+    with pytest.raises(SystemExit) as info:
+        bench.main(["plan", "render", "--map", "testbed"])  # options need exactly one benchmark
+    assert info.value.code == 2
 
 
 def test_service_sends_one_zero_command_when_it_lets_go():
