@@ -11,13 +11,14 @@ import time
 import numpy as np
 import pytest
 
+from services.track.ground import GroundParams
 from services.track.pipeline import TrackParams, TrackPipeline
 from services.track.segment import SegmentParams
 from services.track.service import TrackService
 from services.track.simulate import Scene, render_cylinder_depth
 from shared import keys
 from shared.camera import intrinsics_from_fov
-from shared.messages import Box, CameraInfo, Detections, Image, Odometry, TrackEstimate, encode
+from shared.messages import Box, CameraInfo, Detections, GestureTrace, Image, Odometry, TrackEstimate, encode
 from shared.procs import stop_process
 from shared.service import InProcessBus, Service
 
@@ -374,3 +375,53 @@ def test_pose_flag_puts_the_observer_on_the_map():
     assert yaw == pytest.approx(math.pi / 2 + 0.5, abs=1e-6)
     with pytest.raises(SystemExit):
         build_parser().parse_args(["--robot", "package", "--pose", "1,nan,0"])
+
+
+def test_service_tracks_a_followed_person_on_depth_and_never_cuts_her_walk_into_gestures():
+    """``follow=("person",)``: her own depth track goes out under her label beside the messenger's; her walk gives
+    no gesture trace, and the messenger's track is the same as without her."""
+    bus = InProcessBus()
+    svc = TrackService(bus.transport(), ROBOT, worker="w0", follow=("person",))
+    plain = TrackService(bus.transport(), ROBOT + "2", worker="w1")
+    probe = Service(bus.transport(), ROBOT, "probe", worker="p0")
+    est = probe.queue(keys.track_estimate(ROBOT), TrackEstimate, maxlen=200)
+    plain_est = probe.queue(keys.track_estimate(ROBOT + "2"), TrackEstimate, maxlen=200)
+    traces = probe.queue(keys.gesture_trace(ROBOT), GestureTrace, maxlen=10)
+    for robot in (ROBOT, ROBOT + "2"):
+        probe.publish(keys.camera_info(robot), INFO)
+    torso = GroundParams().radius_for("person")  # [m] the depth reading's offset to her centre
+    for k in range(60):  # she walks away at 0.6 m/s, 0.8 m to the messenger's right
+        rng = np.random.default_rng(k)
+        m_mm, _, m_box = render_cylinder_depth(INFO, (2.0, 0.3), 0.075, 0.2, Scene(), rng)
+        p_mm, _, p_box = render_cylinder_depth(INFO, (2.5 + 0.02 * k, -0.8), torso, 1.75, Scene(), rng)
+        mm = np.where((p_mm > 0) & ((m_mm == 0) | (p_mm < m_mm)), p_mm, m_mm)
+        boxes = [Box(label="messenger", score=0.9, x1=m_box[0], y1=m_box[1], x2=m_box[2], y2=m_box[3]),
+                 Box(label="person", score=0.8, x1=p_box[0], y1=p_box[1], x2=p_box[2], y2=p_box[3])]
+        for robot in (ROBOT, ROBOT + "2"):
+            probe.publish(keys.depth(robot), Image.from_array(mm, "depth_mm", frame_seq=k, stamp=k / 30))
+            probe.publish(keys.detections(robot), Detections(frame_seq=k, frame_stamp=k / 30, width=W, height=H,
+                                                            boxes=[Box(**vars(b)) for b in boxes]))
+        svc.step()
+        plain.step()
+    got = est.drain()
+    person = [e for e in got if e.label == "person"]
+    messenger = [e for e in got if e.label == "messenger"]
+    assert len(person) == 60 and len(messenger) == 60
+    assert (person[-1].x, person[-1].y) == pytest.approx((2.5 + 0.02 * 59, -0.8), abs=0.1)
+    assert person[-1].vx == pytest.approx(0.6, abs=0.2)
+    assert [(e.x, e.y) for e in messenger] == [(e.x, e.y) for e in plain_est.drain()]
+    assert traces.drain() == []
+    svc.close()
+    plain.close()
+    probe.close()
+
+
+def test_cli_follow_labels():
+    from services.track.service import build_parser
+
+    assert build_parser().parse_args(["--robot", "r"]).follow == ("person",)
+    assert build_parser().parse_args(["--robot", "r", "--follow", ""]).follow == ()
+    assert build_parser().parse_args(["--robot", "r", "--follow", "person,cart"]).follow == ("person", "cart")
+    with pytest.raises(SystemExit) as exc:
+        build_parser().parse_args(["--robot", "r", "--follow", "a b"])
+    assert exc.value.code == 2

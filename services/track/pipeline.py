@@ -23,7 +23,7 @@ directly. Per camera frame it
    (world-fixed) odom frame, so the observer's own turning and driving is not
    mistaken for target motion; estimates are published back in the
    observer's frame at that frame's odometry pose;
-4. feeds the gesture segmenter (:mod:`~services.track.segment`).
+4. feeds the gesture segmenter (:mod:`~services.track.segment`), unless ``TrackParams.gestures`` is off.
 
 Every input is checked; bad input never raises, it calls ``reject(reason,
 detail)`` and the frame yields no measurement.
@@ -66,6 +66,9 @@ class TrackParams:
     ground: GroundParams = field(default_factory=GroundParams)
     kalman: KalmanParams = field(default_factory=KalmanParams)
     segment: SegmentParams = field(default_factory=SegmentParams)
+    # cut the track into gestures: off for a target that is followed, not read (a person: her walking is no
+    # gesture, and the segmenter's fit costs seconds of CPU per cut)
+    gestures: bool = True
 
 
 @dataclass
@@ -263,31 +266,14 @@ class TrackPipeline:
             label=self.params.label, x=x_obs, y=y_obs, vx=float(v_obs[0]), vy=float(v_obs[1]),
             covariance=[float(v) for v in cov_obs.ravel()], map_x=map_x, map_y=map_y,
             range_m=0.0 if m is None else m.range_m, valid=state.valid, stamp=stamp)
+        if not self.params.gestures:
+            return result
         gesture = self.segmenter.feed(stamp, state.x, state.y, state.valid and state.updated,
                                       None if z is None else (float(z[0]), float(z[1])), r)
         if gesture is not None:
             # the trace goes out in the observer's frame at the gesture's end (it stands still while watching)
             gx, gy = map_to_robot(gesture.x, gesture.y, *ego)
             gesture = dataclasses.replace(gesture, x=np.asarray(gx), y=np.asarray(gy))
-            ox, oy, oyaw = pose if pose is not None else (math.nan, math.nan, math.nan)
-            result.gesture = gesture.to_message(ox, oy, oyaw)
-        return result
-        self.last_stamp = stamp
-        result.measured = state.updated
-        if state.gated:
-            self.reject("gated measurement", f"frame {det.frame_seq}: measurement far from the prediction")
-        pose = self._observer_map_pose()
-        map_x = map_y = math.nan
-        if pose is not None:
-            map_x, map_y = (float(v) for v in to_map(state.x, state.y, *pose))
-        result.estimate = TrackEstimate(
-            label=self.params.label, x=state.x, y=state.y, vx=state.vx, vy=state.vy,
-            covariance=[float(v) for v in state.covariance.ravel()], map_x=map_x, map_y=map_y,
-            range_m=0.0 if m is None else m.range_m, valid=state.valid, stamp=stamp)
-        gesture = self.segmenter.feed(stamp, state.x, state.y, state.valid and state.updated,
-                                      None if z is None else (float(z[0]), float(z[1])),
-                                      None if m is None else m.covariance)
-        if gesture is not None:
             ox, oy, oyaw = pose if pose is not None else (math.nan, math.nan, math.nan)
             result.gesture = gesture.to_message(ox, oy, oyaw)
         return result

@@ -13,6 +13,14 @@ Publishes ``track/estimate`` (:class:`~shared.messages.TrackEstimate`, one
 per handled frame while a track exists) and ``track/gesture``
 (:class:`~shared.messages.GestureTrace`, when a gesture ends).
 
+It also tracks, from the same frames, the classes it is told to follow
+(``--follow``, default ``person``): their estimates go out on the same key
+with their own label, and they are never cut into gestures. The package robot
+follows a person on that depth track. Its camera cuts off her head at every
+following distance, and box-size ranging alone read her with 0.45 m RMSE at
+1.8-4 m, the depth reading with 0.03 m (``python -m
+sim_bridge.checks.person_ranging``, docs/perception/person_ranging.json).
+
 All the work is in :class:`services.track.pipeline.TrackPipeline`; this is
 the thin wrapper. Bad input (undecodable messages, empty or out-of-image
 boxes, all-zero or NaN depth, RGB/depth/camera-info size mismatch, missing
@@ -37,10 +45,14 @@ class TrackService(Service):
     """The track service for one robot's camera."""
 
     def __init__(self, transport: Transport, robot: str, params: TrackParams | None = None,
-                 worker: str | None = None, status_period_s: float = 1.0) -> None:
+                 worker: str | None = None, status_period_s: float = 1.0, follow: tuple[str, ...] = ()) -> None:
         super().__init__(transport, robot=robot, name="track", worker=worker, status_period_s=status_period_s)
         self.params = params = params if params is not None else TrackParams()
         self.pipeline = TrackPipeline(params, reject=self.reject)
+        # one more pipeline per followed class: the same frames, its own filter, no gestures
+        self.followed = [TrackPipeline(dataclasses.replace(params, label=label, gestures=False),
+                                       reject=self._reject_for(label))
+                         for label in follow if label != params.label]
         self.detections = self.queue(keys.detections(self.robot), Detections, maxlen=64)
         self.depth_in = self.queue(keys.depth(self.robot), Image, maxlen=8, drives_clock=True)
         self.info_in = self.latest(keys.camera_info(self.robot), CameraInfo)
@@ -51,20 +63,38 @@ class TrackService(Service):
         self.gesture_key = keys.gesture_trace(self.robot)
         self.gestures = 0
 
+    def _reject_for(self, label: str):
+        """The reject counter of a followed class's pipeline: its reasons carry the label."""
+        return lambda reason, detail: self.reject(f"{label}: {reason}", detail)
+
     def step(self) -> None:
+        pipelines = [self.pipeline, *self.followed]
         if self.frame.poll():
-            self.pipeline.params = dataclasses.replace(self.pipeline.params, odom_to_map=self.frame.origin)
-        if (info := self.info_in.take()) is not None:
-            self.pipeline.on_camera_info(info)
-        if (odom := self.odom_in.take()) is not None:
-            self.pipeline.on_odom(odom)
-        for image in self.depth_in.drain():
-            self.pipeline.on_depth(image)
-        results = []
+            for pl in pipelines:
+                pl.params = dataclasses.replace(pl.params, odom_to_map=self.frame.origin)
+        info, odom = self.info_in.take(), self.odom_in.take()
+        images = self.depth_in.drain()
         # The reorder wait (a detection waiting for its depth frame) runs on sim time, as in waggle eval, so that
         # a run in lock-step with the simulator is deterministic and the wait means the same at any sim rate.
         now = self.now()
-        for det in self.detections.drain():
+        detections = self.detections.drain()
+        for pl in pipelines:
+            if info is not None:
+                pl.on_camera_info(info)
+            if odom is not None:
+                pl.on_odom(odom)
+            for image in images:
+                pl.on_depth(image)
+        for pl in self.followed:
+            for det in detections:
+                for res in pl.on_detections(det, now):
+                    if res.estimate is not None:
+                        self.publish(self.estimate_key, res.estimate)
+            for res in pl.poll(now):
+                if res.estimate is not None:
+                    self.publish(self.estimate_key, res.estimate)
+        results = []
+        for det in detections:
             results += self.pipeline.on_detections(det, now)
         results += self.pipeline.poll(now)
         for res in results:
@@ -88,7 +118,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--pose", type=pose_arg, default=(0.0, 0.0, 0.0), metavar="X,Y,YAW",
                         help="map pose of the odometry origin (the robot's start pose) [m, m, rad] (default 0,0,0); "
                              "gesture traces carry the observer's map pose from it, so decoded goals are map goals")
+    parser.add_argument("--follow", type=_labels_arg, default=("person",), metavar="LABEL[,LABEL]",
+                        help="detection classes also tracked, never read as gestures: what the robot follows "
+                             "(default person; '' for none)")
     return parser
+
+
+def _labels_arg(text: str) -> tuple[str, ...]:
+    """``person,cart`` -> ('person', 'cart'); '' -> ()."""
+    labels = tuple(part.strip() for part in text.split(",") if part.strip())
+    if any(not label.replace("_", "").isalnum() for label in labels):
+        raise argparse.ArgumentTypeError(f"{text!r}: labels are comma-separated detector class names")
+    return labels
 
 
 def params_from_args(args: argparse.Namespace) -> TrackParams:
@@ -98,7 +139,7 @@ def params_from_args(args: argparse.Namespace) -> TrackParams:
 
 def build(transport: Transport, args: argparse.Namespace) -> TrackService:
     """The service for parsed flags (``waggle track`` runs it over zenoh, ``waggle trials`` in-process)."""
-    return TrackService(transport, args.robot, params_from_args(args), worker=args.worker)
+    return TrackService(transport, args.robot, params_from_args(args), worker=args.worker, follow=args.follow)
 
 
 def main(argv: list[str] | None = None) -> int:
