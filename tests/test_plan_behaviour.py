@@ -285,6 +285,25 @@ def test_following_holds_still_when_the_target_is_lost():
     assert out.state.state == "watching"
 
 
+def test_a_follow_target_inside_a_mapped_shelf_is_not_followed():
+    """The detector's false person on a shelf's face, tracked on depth inside the shelf (development seed depot
+    476): not followed; the real person beside it is."""
+    grid = open_hall().grid.copy()
+    grid[50:70, 140:160] = 100  # a shelf, x 7-8 m, y 2.5-3.5 m
+    start = DWAState(2.0, 3.0, 0.0)
+    loop = Loop(behaviour_at(start, OccupancyMap(grid=grid, resolution=RES), follow_lost_s=2.0), start)
+    loop.step()
+    loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
+    for _ in range(20):  # only the false one, 0.05 m inside the shelf's face
+        out = loop.step([("person", 7.05, 3.0, 0.0, 0.0)])
+    assert loop.robot.v == 0.0 and "target lost" in out.state.detail
+    for _ in range(40):  # she stands in front of the shelf
+        out = loop.step([("person", 7.05, 3.0, 0.0, 0.0), ("person", 6.0, 4.5, 0.0, 0.0)])
+    assert loop.robot.v > 0.1 and out.state.state == "following_human" and "depth" in out.state.detail
+    bearing = math.atan2(4.5 - loop.robot.y, 6.0 - loop.robot.x) - loop.robot.yaw
+    assert abs(math.degrees(math.remainder(bearing, 2 * math.pi))) < 10.0
+
+
 def test_a_lost_follow_target_is_looked_for_where_it_was_last_seen():
     from shared.camera import intrinsics_from_fov
 

@@ -111,7 +111,10 @@ def test_it_searches_then_drives_round_the_wall_and_faces_the_package_robot():
     assert any(s.startswith("searching for the package robot: turning") for s in statuses)
     assert any(s.startswith("searching for the package robot: moving") for s in statuses)
     d = math.dist((x, y), package)
-    assert d == pytest.approx(RendezvousParams().standoff_m, abs=0.15)
+    # where it first sees the package robot within the approach's accepted band, it only turns to face it (the
+    # route's shape decides where in the band: 2.31 m on the compiled planner's shortened route, 2.35 m on the grid's)
+    ap = r.approach_params
+    assert ap.accept_min_m <= d <= ap.accept_max_m
     facing = math.remainder(math.atan2(package[1] - y, package[0] - x) - yaw, 2 * math.pi)
     assert abs(facing) < math.radians(3.0)
     assert x > 5.0, "it gestures from the side where the package robot can see it"
@@ -338,6 +341,26 @@ def test_a_place_where_the_lidar_ranged_a_body_is_not_doubted_when_alignment_tim
     assert not r.doubted((4.5, 3.0), t) and r.package_xy is not None
 
 
+def test_a_place_it_failed_to_align_on_twice_is_not_believed_even_with_a_lidar_body():
+    """An unmapped shelf or a wall's corner boxed as the package robot, where the lidar does range a body and the
+    approach never settles (development seeds depot 461, 474): after ``doubt_failures`` timed-out aligns there it
+    searches elsewhere, and a box there is not believed, lidar or not, until ``doubt_s`` has passed."""
+    p = RendezvousParams()
+    r = Rendezvous.on_map(hall(wall=False), p)
+    pose = (2.0, 3.0, 0.0, 0.0, 0.0)
+    t, statuses = 0.0, []
+    while t < 3 * (p.align_timeout_s + 1.0) and not any("times: not the package robot" in s for s in statuses):
+        statuses.append(r.step(pose, math.radians(5.0 if int(t * 10) % 2 else -5.0), 2.5, t, lidar_ranged=True).status)
+        t += 0.1
+    assert sum("could not align" in s for s in statuses) == p.doubt_failures
+    assert r.package_xy is None and r.failed_here((4.5, 3.0), t) == p.doubt_failures
+    for _ in range(20):  # the same box, ranged by the lidar: still not believed
+        out = r.step(pose, 0.0, 2.5, t, lidar_ranged=True)
+        t += 0.1
+    assert r.package_xy is None and "searching" in out.status
+    assert r.failed_here((4.5, 3.0), t + p.doubt_s) == 0  # the doubt lapses
+
+
 def test_the_people_it_saw_are_remembered_latest_first_and_forgotten_after_the_memory():
     r = Rendezvous.on_map(hall(wall=False))
     r.saw_person(1.0, 1.0, 0.0)  # the human whose command it carries out
@@ -346,3 +369,18 @@ def test_the_people_it_saw_are_remembered_latest_first_and_forgotten_after_the_m
     pose = (2.0, 2.5, 0.0, 0.0, 0.0)
     r.step(pose, None, None, r.params.followed_memory_s + 1.0)
     assert r.remembered_people() == [(3.0, 2.0)]
+
+
+def test_a_box_ranged_far_beyond_a_person_on_its_line_of_sight_is_not_believed():
+    """A person 1.4 m off boxed as a package robot ranges metres beyond her (development seed depot 471): a box
+    whose sighting lies behind a person it saw on the same line of sight is hers, or hidden by her."""
+    r = Rendezvous.on_map(hall(wall=False))
+    pose = (2.0, 3.0, 0.0, 0.0, 0.0)
+    r.saw_person(3.4, 3.0, 0.0)
+    for i in range(10):  # "at" (6.8, 3.0), straight behind her
+        r.step(pose, 0.0, 4.8, 0.1 * i)
+    assert r.package_xy is None
+    assert r.behind_person((2.0, 3.0), (6.8, 3.0)) and not r.behind_person((2.0, 3.0), (6.8, 4.5))
+    for i in range(10):  # the same range off her line of sight: believed
+        r.step(pose, math.atan2(1.5, 4.8), math.hypot(4.8, 1.5), 1.0 + 0.1 * i)
+    assert r.package_xy == pytest.approx((6.8, 4.5), abs=1e-6)

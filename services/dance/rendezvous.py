@@ -129,6 +129,10 @@ class RendezvousParams:
     # robots on a depot's walls and doorways come back at the same place every time it looks; development seed 413)
     doubt_s: float = 120.0  # [s]
     doubt_radius_m: float = 1.0  # [m]
+    # a place it failed to align on this many times (within ``doubt_s``) is not believed even when the lidar
+    # ranges a body there: an unmapped shelf or a wall's corner the detector reads as the package robot (development
+    # seeds depot 461 and 474: it aligned on one for 200 s, the approach blocked by the wall behind it)
+    doubt_failures: int = 2
     # [m] a package robot's box this near where it saw a person lately (person_memory_s) is that person: boxed as
     # a package robot she ranges short by their heights' ratio (1.45 / 1.75 m), and the human who had just given
     # the messenger its command was believed 0.8 m from where she stood (development seed 454; the lidar ranges
@@ -232,6 +236,7 @@ class Rendezvous:
     expected_xy: tuple[float, float] | None = None
     _expecting: bool = False  # package_xy is expected_xy, not a sighting yet
     _doubted: list = field(default_factory=list)  # (x, y, until) of places it could not align on
+    _failed: list = field(default_factory=list)  # (x, y, until) of every failed align, lidar or not
     _lidar_saw_body: bool = False  # while aligning, a sighting was ranged by the lidar
 
     @classmethod
@@ -354,6 +359,17 @@ class Rendezvous:
         """Whether a package robot's sighting at ``xy`` [m] is a person it saw lately (``person_box_apart_m``)."""
         return any(math.dist(xy, h) < self.params.person_box_apart_m for h in self.people())
 
+    def behind_person(self, xy: tuple[float, float], sighting: tuple[float, float]) -> bool:
+        """Whether a person it saw lately stands on the line of sight from ``xy`` to a sighting at ``sighting`` [m]
+        (within ``person_sight_m``), more than ``person_box_apart_m`` nearer: the box is hers, or she hides it.
+
+        A person beside the messenger boxed as a package robot is ranged by the robot's height from a box the
+        image cuts, metres beyond her (development seed depot 471: she stood 1.4 m away, the box put a package
+        robot at 4.8 m, and the messenger drove off to draw for it)."""
+        d = math.dist(xy, sighting)
+        return any(_segment_distance(h, xy, sighting) < self.params.person_sight_m
+                   and math.dist(xy, h) < d - self.params.person_box_apart_m for h in self.people())
+
     def saw_person(self, x: float, y: float, now: float) -> None:
         """A person stands at (x, y) [m] at ``now`` [s] (its detections; the one whose command it carries out)."""
         self._people[(round(2 * x), round(2 * y))] = (x, y, now)
@@ -363,6 +379,11 @@ class Rendezvous:
         """Whether ``xy`` [m] lies by a place it could not align on, lately (see ``RendezvousParams.doubt_s``)."""
         self._doubted = [d for d in self._doubted if now < d[2]]
         return any(math.dist(xy, d[:2]) <= self.params.doubt_radius_m for d in self._doubted)
+
+    def failed_here(self, xy: tuple[float, float], now: float) -> int:
+        """How many aligns by ``xy`` [m] failed lately, the lidar's or not (``RendezvousParams.doubt_failures``)."""
+        self._failed = [d for d in self._failed if now < d[2]]
+        return sum(math.dist(xy, d[:2]) <= self.params.doubt_radius_m for d in self._failed)
 
     def step(self, pose: tuple[float, float, float, float, float], bearing_rad: float | None,
              range_m: float | None, now: float, people=(), lidar_ranged: bool = False) -> RendezvousStep:
@@ -394,7 +415,8 @@ class Rendezvous:
             if free is not None:
                 range_m = free  # ranged into the furniture behind it: it stands in front of that
             at = sighting_on_map(pose[:3], bearing_rad, range_m)
-            plausible = free is not None and (lidar_ranged or not self.doubted(at, now)) and not self.on_person(at)
+            plausible = (free is not None and (lidar_ranged or not self.doubted(at, now)) and not self.on_person(at)
+                         and not self.behind_person(pose[:2], at) and self.failed_here(at, now) < p.doubt_failures)
             if plausible:
                 self._sightings = [s for s in self._sightings if now - s[0] <= p.sightings_s] + [(now, *at)]
                 xs, ys = np.array([s[1] for s in self._sightings]), np.array([s[2] for s in self._sightings])
@@ -435,6 +457,14 @@ class Rendezvous:
             if now - self._mode_since > p.align_timeout_s:
                 self._spot_for, self.spot = None, None
                 self._enter("driving", now)
+                if self.package_xy is not None and not self._expecting:
+                    self._failed.append((*self.package_xy, now + p.doubt_s))
+                    if self.failed_here(self.package_xy, now) >= p.doubt_failures:
+                        where = self.package_xy
+                        self.package_xy, self._sightings = None, []
+                        return RendezvousStep(CmdVel(stamp=max(0.0, now)), False,
+                                              f"could not align on ({where[0]:.2f}, {where[1]:.2f}) "
+                                              f"{p.doubt_failures} times: not the package robot, searching elsewhere")
                 if self.package_xy is not None and not self._expecting and not self._lidar_saw_body:
                     # the lidar never hit a body there: doubted, and forgotten (not driven to again on the strength
                     # of its old sightings)

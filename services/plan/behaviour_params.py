@@ -74,6 +74,11 @@ class BehaviourParams:
     # [m] a follow command the safety check slowed, with the target this much beyond the set distance: DWA steers
     # round what is in the way instead
     follow_detour_m: float = 0.3
+    # [m] a follow target whose centre is nearer a mapped wall or shelf than this stands inside it: the detector's
+    # false person on a shelf's face, held at 3 m while she walked away (development seed depot 476). A person's
+    # centre keeps her radius (0.25 m) from a wall, a robot's its own.
+    follow_min_clearance_m: float = 0.1
+    follow_same_bearing_rad: float = math.radians(5.0)  # [rad] a box this near such a track's bearing is it
     odom_timeout_s: float = 0.5  # [s] odometry older than this: no motion
     velocity_smoothing: float = 0.5  # weight of the newest finite-difference target velocity (0..1]
     association_gate_m: float = 0.8  # [m] a track this close to a known one of the same label updates it

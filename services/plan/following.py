@@ -43,6 +43,13 @@ class Following:
                 return True
         return False
 
+    def _on_free_floor(self, x: float, y: float) -> bool:
+        """Whether a follow target at map (x, y) [m] can stand there: not inside a mapped wall or shelf
+        (``follow_min_clearance_m``). Unknown (no map, no map position): yes."""
+        if self.navigator is None or not (math.isfinite(x) and math.isfinite(y)):
+            return True
+        return float(self.navigator.static.clearance_at(x, y)) >= self.params.follow_min_clearance_m
+
     def _follow(self, now: float) -> tuple[float, float, bool]:
         p = self.params
         messenger = self.state == FOLLOW_MESSENGER
@@ -52,8 +59,13 @@ class Following:
         if not messenger and self._messenger_came_to_gesture(now):
             self._enter(WATCHING, "the messenger came up to gesture: stopped following the human, watching it", now)
             return 0.0, 0.0, False
-        targets = [t for t in self._fresh_tracks(now) if t.msg.label in labels]
-        boxes = [b for label, b in self._boxes.items() if label in labels and now - b.received <= p.track_timeout_s]
+        tracked = [t for t in self._fresh_tracks(now) if t.msg.label in labels]
+        targets = [t for t in tracked if self._on_free_floor(t.msg.map_x, t.msg.map_y)]
+        # a box where a track stood inside a shelf is that same false target (its box range is too rough to say)
+        inside = [math.atan2(t.msg.y, t.msg.x) for t in tracked if t not in targets]
+        boxes = [b for label, b in self._boxes.items() if label in labels and now - b.received <= p.track_timeout_s
+                 and not any(abs(math.remainder(b.where.bearing_rad - a, 2 * math.pi)) < p.follow_same_bearing_rad
+                             for a in inside)]
         if not targets and not boxes:
             lost_for = now - self._last_target_seen
             if lost_for > p.follow_lost_s:

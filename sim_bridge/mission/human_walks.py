@@ -15,6 +15,9 @@ from sim_bridge.mission.errors import DemoError
 ROOM_WAIT_S = 20.0  # [s] of sim time she waits for a robot with no room in front of it to turn round
 VIEW_TRIES = 3  # walks into a robot's view, at most: she looks again when she gets there (it may have turned)
 VIEW_SLACK_DEG = 5.0  # [deg] beyond the widest spot she would choose: the robot has turned away from her
+# [m] from the messenger, where she stands when no spot is free nearer: the far end of the span the trials place
+# her in for her first command (sim_bridge.trials.placement.PlacementParams.human_distance_m, 2.7-4.5 m)
+FARTHER_READ_DISTANCES_M = (3.9, 4.3)
 FOLLOW_VIEW_DEG = 28.0  # [deg] she is this near the package robot's heading when it is to follow her
 
 
@@ -45,32 +48,35 @@ class HumanWalker:
 
     def human_walks_in_front_of_messenger(self, phase: str) -> None:
         """The human walks round the robots to where the messenger's camera sees her, and faces it."""
-        # the messenger's low camera sees a person's shoulders only from about 2.6 m on
+        # the messenger's low camera sees a person's shoulders only from about 2.6 m on; where shelves leave no
+        # room that near, she stands farther, as far as the trials place her for her first command (development
+        # seed depot 478)
         self.human_walks_in_front_of(phase, self.m.messenger, distances=(2.9, 3.2, 2.7, 3.5),
-                                     offsets=(0, 8, -8, 15, -15, 22, -22, 26, -26))
+                                     offsets=(0, 8, -8, 15, -15, 22, -22, 26, -26),
+                                     farther=FARTHER_READ_DISTANCES_M)
 
     def human_walks_in_front_of(self, phase: str, robot: str, distances, offsets, face_away: bool = False,
-                                room_wait_s: float | None = ROOM_WAIT_S) -> bool:
+                                room_wait_s: float | None = ROOM_WAIT_S, farther=()) -> bool:
         """The human walks round the robots into ``robot``'s camera view, facing it (or facing away).
 
         A robot may still be turning while she walks (it squares up, or turns to a person it sees): like a
         person, she looks again when she gets there and steps in front of it once more if it faces elsewhere
         (at most :data:`VIEW_TRIES` walks). With no room in front of it she waits up to ``room_wait_s`` for it
         to turn round, then fails the phase; with ``room_wait_s`` None she does not wait and returns False
-        (the caller has her try again later). True once she has walked."""
+        (the caller has her try again later). ``farther`` distances are tried only when none of ``distances``
+        has a spot. True once she has walked."""
         other = self.m.package if robot == self.m.messenger else self.m.messenger
         for _ in range(VIEW_TRIES):
             waited = 0.0
-            while (walk := walks.walk_in_front_of(self.judge.pose(robot), self.judge.pose(other),
-                                                  self.judge.pose(self.m.human), self.static, self.clearance(),
-                                                  distances, offsets, face_away=face_away)) is None:
+            while (walk := self._walk_in_front_of(robot, other, distances, offsets, face_away, farther)) is None:
                 # no room in front of it (it faces a wall, the other robot beside it): she waits for it to turn
                 # round, as an idle messenger facing a wall does, then looks again
                 if room_wait_s is None:
                     return False
                 if waited >= room_wait_s:
                     raise DemoError(phase, f"a spot in front of the {robot} the human can walk to",
-                                    f"none in {room_wait_s:.0f} s; {self.where()}")
+                                    f"none in {room_wait_s:.0f} s; {robot}: {self.judge.state(robot)}; "
+                                    f"{self.where()}")
                 self.hold(2.0)
                 waited += 2.0
             for wx, wy in walk.route[:-1]:
@@ -81,6 +87,17 @@ class HumanWalker:
             if self._in_view_of(robot, max(abs(o) for o in offsets) + VIEW_SLACK_DEG):
                 return True
         return True
+
+    def _walk_in_front_of(self, robot: str, other: str, distances, offsets, face_away: bool, farther):
+        """Her best walk into ``robot``'s view at ``distances``, else at ``farther`` ones (None: no spot)."""
+        for ds in (distances, farther):
+            if not ds:
+                continue
+            walk = walks.walk_in_front_of(self.judge.pose(robot), self.judge.pose(other), self.judge.pose(self.m.human),
+                                          self.static, self.clearance(), ds, offsets, face_away=face_away)
+            if walk is not None:
+                return walk
+        return None
 
     def _in_view_of(self, robot: str, within_deg: float) -> bool:
         """Whether the human stands within ``within_deg`` of ``robot``'s heading (truth; the judge plays her)."""
