@@ -102,6 +102,18 @@ def step_supervisors(supervisors: Iterable) -> str | None:
     return next((sup.failure for sup in supervisors if sup.failure is not None), None)
 
 
+def _compile_planner() -> None:
+    """Compile the planner's kernels here, once, before the services start: in a fresh checkout each of the three
+    services that plan would otherwise compile them at once (about 8 s of CPU each on this 2-core machine), then
+    they all load the cache (under a second)."""
+    from services.plan.astar_jit import warm_up
+
+    t0 = time.monotonic()
+    warm_up()
+    if time.monotonic() - t0 > 1.5:
+        print(f"waggle demo: compiled the planner in {time.monotonic() - t0:.0f} s (once per checkout)", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=getattr(logging, args.log_level.upper(), logging.WARNING),
@@ -152,6 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"waggle demo: scenario {source.name}, map {map_arg}, rate {args.rate}x, "
           f"{sum(len(v) for v in specs.values())} processes, logs in {out_dir / 'logs'}/<robot>/", flush=True)
 
+    _compile_planner()
     # one supervisor per stack, so each robot's logs have their own folder
     supervisors = [Supervisor(v, log_dir=str(out_dir / "logs" / k)) for k, v in specs.items()]
     judge = None

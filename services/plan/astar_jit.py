@@ -298,3 +298,26 @@ def resample(points: np.ndarray, spacing: float) -> np.ndarray:
     frac = (np.arange(len(which)) - np.repeat(np.cumsum(steps) - steps, steps)) / np.repeat(steps, steps)
     out = points[which] + seg[which] * frac[:, None]
     return np.vstack([out, points[-1:]])
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel now, once per process.
+
+    A robot's first plan must not wait for the compiler: in a fresh environment that takes seconds, and a
+    package robot told to go stood still for 20 s (``waggle demo`` in the test suite, under load). The
+    navigator calls this when it is built, at the service's start-up.
+
+    >>> warm_up()
+    """
+    global _warm
+    if _warm:
+        return
+    blocked = np.zeros((4, 4), dtype=bool)
+    blocked[1:3, 1] = True
+    found = astar_compiled(blocked, (0, 0), (3, 3))
+    shorten(blocked, found.cells)
+    line_of_sight(blocked, (0, 0), (3, 3))
+    _warm = True

@@ -35,6 +35,7 @@ import numpy as np
 from shared.maps import OccupancyMap
 
 from .astar import AStarParams, PlanResult, plan_path
+from .astar_jit import warm_up
 from .costmap import Costmap, CostmapParams, Disc, build_costmap
 from .dwa import DWAParams, DWAState, RobotLimits, dwa_step, safe_command
 from .follow import ApproachParams, approach_command
@@ -85,6 +86,8 @@ class Navigator:
         self.params = params or NavParams()
         self.occupancy = occupancy
         self.static = build_costmap(occupancy, self.params.costmap_params())
+        if self.params.astar.search == "compiled" or self.params.astar.shorten:
+            warm_up()  # the planner's kernels compiled now, at start-up, not when the first goal comes
         self.goal: tuple[float, float] | None = None
         self.path: np.ndarray | None = None
         self.last_plan: PlanResult | None = None
