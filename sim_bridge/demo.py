@@ -104,8 +104,8 @@ def step_supervisors(supervisors: Iterable) -> str | None:
 
 def _compile_planner() -> None:
     """Compile the planner's kernels here, once, before the services start: in a fresh checkout each of the three
-    services that plan would otherwise compile them at once (about 8 s of CPU each on this 2-core machine), then
-    they all load the cache (under a second)."""
+    services that plan would otherwise compile them at once (seconds of CPU each), then they all load the
+    cache."""
     from services.plan.astar_jit import warm_up
 
     t0 = time.monotonic()

@@ -8,14 +8,16 @@ f and h * cells + cell, compared in that order (the reference packs all three
 into one Python int, which would overflow int64 on a large map).
 :func:`astar_grid` stays the pure-Python reference that the tests hold it to.
 
-Why numba (measured on a 2-core AMD EPYC under a load of 3-4, corner to
-corner on a 1000 x 1700-cell map at 0.03 m, ~320 000 expansions): this
-kernel 88-93 ms, tcod's C ``Pathfinder`` with a no-corner-cutting
-``CustomGraph`` 200-240 ms, scikit-image's ``MCP_Geometric`` (Dijkstra,
-cuts corners) 230-290 ms, the pure-Python A* 1130-1510 ms. tcod also has no
-expansion limit or count and int32 distances; numba keeps the reference's
-exact semantics. The price: the first call in a fresh environment compiles
-(a few seconds, then cached in ``__pycache__`` or the user cache).
+Why numba: in a one-off comparison while choosing (corner to corner on a
+1000 x 1700-cell map; that script is not kept, so no figures here), this
+kernel was faster than tcod's C ``Pathfinder`` with a
+no-corner-cutting ``CustomGraph`` and than scikit-image's
+``MCP_Geometric``, which is Dijkstra and cuts corners; tcod also has no
+expansion limit or count and int32 distances. numba keeps the reference's
+exact semantics. ``waggle bench plan --map FILE`` measures this kernel beside
+the pure-Python A* on any map. The price: the first call in a fresh
+environment compiles (seconds, then cached in ``__pycache__`` or the user
+cache).
 
 :func:`shorten` is greedy string pulling: from each kept cell it jumps to the
 farthest later cell of the path that it sees, where "sees" is
