@@ -416,6 +416,9 @@ def test_an_idle_messenger_facing_a_wall_turns_to_open_floor_but_not_away_from_a
         for r in (1.5, 1.55):
             grid[int((4.0 + r * np.sin(a)) / 0.05), int((4.0 + r * np.cos(a)) / 0.05)] = 100
     ranges = [1.5 if 60 <= i < 240 else 0.0 for i in range(360)]  # beam i points -180 + i deg
+    # a person stands 1 m ahead, before the wall: the lidar's beams across her box end on her legs
+    # (with the wall's returns there instead, the box would be a fixture of the map: tests/test_dance_people.py)
+    with_her = [1.0 if 176 <= i <= 184 else r for i, r in enumerate(ranges)]
 
     def messenger(with_map: bool):
         bus = InProcessBus()
@@ -432,7 +435,7 @@ def test_an_idle_messenger_facing_a_wall_turns_to_open_floor_but_not_away_from_a
         for i in range(int(seconds / DT)):
             t = svc.last_odom.stamp + DT if svc.last_odom is not None else 0.0
             scan = LaserScan(angle_min_rad=-math.pi, angle_increment_rad=2 * math.pi / 360, range_min_m=0.12,
-                             range_max_m=3.5, ranges=ranges, stamp=t)
+                             range_max_m=3.5, ranges=with_her if people else ranges, stamp=t)
             feed.publish(keys.scan("messenger"), encode(scan))
             boxes = [Box(label="person", score=0.9, x1=300, y1=50, x2=340, y2=400)] if people else []
             feed.publish(keys.detections("messenger"), encode(Detections(frame_seq=i, frame_stamp=t, width=640,

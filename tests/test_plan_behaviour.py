@@ -359,6 +359,31 @@ def test_following_does_not_drive_into_a_wall():
     assert "obstacle" in out.state.detail or out.cmd.linear == 0.0
 
 
+def test_following_a_human_round_a_shelf_corner_takes_the_route_round_it():
+    """She walked on past a shelf's corner: the straight line to her runs into the shelf, where the P-law alone
+    stands still (development: 3.9 m behind her, short of a corner). It follows her along the planner's route and
+    comes to the set distance, never nearer the shelf than its radius."""
+    occupancy = open_hall()
+    occupancy.grid[2:64, 100:140] = 100  # a shelf, x 5-7 m, from the wall up to y = 3.2 m
+    start = DWAState(3.0, 2.0, 0.0)
+    loop = Loop(behaviour_at(start, occupancy), start)
+    loop.step()
+    loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
+    her = (8.5, 4.0)
+    shelf_x, shelf_y = (5.0, 7.0), 3.2
+    nearest_shelf = math.inf
+    details = set()
+    for _ in range(1200):
+        out = loop.step([("person", *her, 0.0, 0.0)])
+        dx = max(shelf_x[0] - loop.robot.x, 0.0, loop.robot.x - shelf_x[1])
+        nearest_shelf = min(nearest_shelf, math.hypot(dx, max(0.0, loop.robot.y - shelf_y)))
+        details.add(out.state.detail.split("; ")[-1])
+    assert "following her route round an obstacle" in details
+    assert math.dist((loop.robot.x, loop.robot.y), her) == pytest.approx(3.0, abs=0.4)
+    assert nearest_shelf > loop.limits.radius_m
+    assert loop.b.state == "following_human"
+
+
 def boxes_of(loop: Loop, info, label: str, x: float, y: float, height_m: float, half_width_m: float = 0.2):
     """The detection box of an upright target (a square prism) seen by the robot's camera, clipped to the image."""
     from shared.camera import project

@@ -245,7 +245,7 @@ def beams_near(bearing_rad: float, half_width_rad: float, angle_min_rad: float, 
     return [j for j in ((i % n if wraps else i) for i in range(lo, hi + 1)) if 0 <= j < n]
 
 
-def _ends_on_map(ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], clearance_at,
+def ends_on_map(ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], clearance_at,
                  clear_m: float) -> np.ndarray:
     """Whether each beam (range [m], angle [rad] from the heading) ends within ``clear_m`` of the map's walls."""
     return (np.asarray(clearance_at(*beam_ends(pose, ranges, angles))) < clear_m) & (ranges > 0)
@@ -351,7 +351,7 @@ def mask_mapped_returns(ranges, angle_min_rad: float, increment_rad: float, pose
     idx = [j for j in beams_near(bearing_rad, half_width_rad, angle_min_rad, increment_rad, n) if out[j] > 0]
     if not idx:
         return out
-    mapped = _ends_on_map(np.array([out[j] for j in idx]), angle_min_rad + increment_rad * np.array(idx, dtype=float),
+    mapped = ends_on_map(np.array([out[j] for j in idx]), angle_min_rad + increment_rad * np.array(idx, dtype=float),
                           pose, clearance_at, clear_m)
     for j, hit in zip(idx, mapped, strict=True):
         if hit:
@@ -466,5 +466,5 @@ def mapped_returns(ranges, angle_min_rad: float, increment_rad: float, pose: tup
     [True, False, False]
     """
     r = np.asarray(ranges, dtype=float)
-    return [bool(v) for v in _ends_on_map(r, angle_min_rad + increment_rad * np.arange(r.size), pose, clearance_at,
+    return [bool(v) for v in ends_on_map(r, angle_min_rad + increment_rad * np.arange(r.size), pose, clearance_at,
                                           clear_m)]

@@ -55,6 +55,7 @@ from services.dance.approach import (
 from services.dance.clear_way import ClearWay, ClearWayParams
 from services.dance.controller import DanceController
 from services.dance.frames import target_in_package_frame
+from services.dance.people import people_boxes
 from services.dance.rendezvous import Rendezvous, RendezvousParams, sighting_on_map
 from services.dance.shapes import DanceParams, plan_shape
 from services.plan.dwa import DWAState
@@ -214,16 +215,22 @@ class DanceService(Service):
         last_kind, last_at = self._status_sent
         return kind != last_kind or now - last_at >= APPROACH_STATUS_PERIOD_S
 
+    def _people_boxes(self, det: Detections, cam: CameraInfo) -> list:
+        """Its latest person boxes, less those its scan shows are fixtures of the map (services/dance/people.py)."""
+        odom, scan = self.last_odom, self.last_scan
+        pose = None if odom is None else self.frame.to_map(odom.x, odom.y, odom.yaw)
+        clearance_at = None if self._rendezvous is None else self._rendezvous.navigator.static.clearance_at
+        fresh = scan is not None and abs(det.frame_stamp - scan.stamp) <= MAX_DETECTION_AGE_S
+        return people_boxes(det.boxes, cam, scan if fresh else None, pose, clearance_at)
+
     def _person_bearing(self, now: float) -> float | None:
         """Bearing [rad] of the largest fresh person box, or None."""
         det, cam = self.last_detections, self.camera_info
         if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
             return None
-        boxes = [b for b in det.boxes if b.label == "person" and b.y2 - b.y1 >= self.face_person.min_box_height_px]
+        boxes = [b for b in self._people_boxes(det, cam) if b.y2 - b.y1 >= self.face_person.min_box_height_px]
         if not boxes:
             return None
-        from shared.camera import pixel_ray
-
         b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
         ray = pixel_ray(0.5 * (b.x1 + b.x2), 0.5 * (b.y1 + b.y2), cam)
         return math.atan2(ray[1], ray[0])
@@ -238,9 +245,7 @@ class DanceService(Service):
 
         person = BODIES["person"]
         out = []
-        for b in det.boxes:
-            if b.label != "person":
-                continue
+        for b in self._people_boxes(det, cam):
             where = box_range_bearing(b, cam, person.height_m, person.near_surface_m, person.box_width_m)
             if math.isfinite(where.range_m) and 0.3 < where.range_m < 10.0:
                 out.append(sighting_on_map(pose, where.bearing_rad, where.range_m))

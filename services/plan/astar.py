@@ -275,6 +275,29 @@ def _nearest_free_cell(blocked: np.ndarray, row: int, col: int, radius_cells: in
     return int(rr[k] + r0), int(cc[k] + c0)
 
 
+def nearest_free_xy(costmap: Costmap, x: float, y: float, radius_m: float) -> tuple[float, float] | None:
+    """The centre [m] of the free costmap cell nearest (x, y) [m] within ``radius_m``; None if there is none
+    (or the point is off the map or not finite). A goal a robot cannot stand on, such as a person standing
+    nearer a shelf than the robot's radius, becomes the nearest place it can.
+
+    >>> from shared.maps import OccupancyMap
+    >>> from services.plan.costmap import CostmapParams, build_costmap
+    >>> grid = np.zeros((20, 20), dtype=np.int8); grid[:, 10:] = 100
+    >>> params = CostmapParams(robot_radius_m=0.2, safety_margin_m=0.0)
+    >>> cm = build_costmap(OccupancyMap(grid=grid, resolution=0.1), params)
+    >>> x, y = nearest_free_xy(cm, 0.95, 1.0, 0.5)
+    >>> x < 0.8
+    True
+    """
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(radius_m)):
+        return None
+    row, col = costmap.world_to_cell(x, y)
+    if not costmap.in_bounds(row, col):
+        return None
+    cell = _nearest_free_cell(costmap.blocked, row, col, int(radius_m / costmap.resolution))
+    return None if cell is None else costmap.cell_to_world(*cell)
+
+
 def _check_point(costmap: Costmap, name: str, x: float, y: float) -> tuple[tuple[int, int] | None, str]:
     """Cell of a start/goal point, or None and the reason it is invalid."""
     try:

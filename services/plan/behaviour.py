@@ -148,6 +148,8 @@ class Behaviour(Following):
         self._seen_heading: dict[str, float] = {}  # per label: [rad] map heading it was last seen at, from here
         self._expect_goal_until = -math.inf
         self._last_target_seen = -math.inf
+        # following: (when planned [s], the target's map position [m], the route or None) round an obstacle
+        self._follow_path: tuple[float, tuple[float, float], object] | None = None
         self._was_controlling = False
         self._messenger_seen_at: tuple[float, float] | None = None  # [m] map frame, where it was last tracked
         self._facing = False  # turning towards the messenger's last position
@@ -169,6 +171,7 @@ class Behaviour(Following):
                 self.navigator.clear()
             if state in (FOLLOW_MESSENGER, FOLLOW_HUMAN):
                 self._last_target_seen = now
+                self._follow_path = None
         self.state = state
         self.detail = detail
 

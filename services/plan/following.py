@@ -11,6 +11,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from .astar import nearest_free_xy
+from .astar_jit import line_of_sight
 from .behaviour_params import FOLLOW_MESSENGER, WATCHING
 from .dwa import dwa_step, safe_command
 from .follow import follow_command
@@ -49,6 +53,41 @@ class Following:
         if self.navigator is None or not (math.isfinite(x) and math.isfinite(y)):
             return True
         return float(self.navigator.static.clearance_at(x, y)) >= self.params.follow_min_clearance_m
+
+    def _follow_route(self, now: float, pose, target_xy: tuple[float, float], set_distance_m: float,
+                      dynamic) -> tuple[float, float] | None:
+        """(v, w) along an A* route on the static map to the follow target at map ``target_xy`` [m], to the
+        first route point within ``set_distance_m`` of her; None with no map, no route or no admissible
+        velocity. The route is kept ``follow_replan_s`` and replanned sooner when she moved
+        ``follow_replan_moved_m``.
+
+        A straight line to a person who walked past a shelf's corner runs into the shelf; the P-law then
+        stands still (development: the package robot held 3.9 m behind her, short of a corner)."""
+        p = self.params
+        if self.navigator is None:
+            return None
+        costmap = self.navigator.static
+        cached = self._follow_path
+        if (cached is None or now - cached[0] >= p.follow_replan_s
+                or math.dist(cached[1], target_xy) >= p.follow_replan_moved_m):
+            goal = nearest_free_xy(costmap, *target_xy, radius_m=1.0)
+            result = self.navigator.route((pose.x, pose.y), goal) if goal is not None else None
+            path = result.path_xy if result is not None and result.ok else None
+            self._follow_path = cached = (now, target_xy, path)
+        path = cached[2]
+        if path is None or len(path) < 2:
+            return None
+        # a straight line clear of the map: what stands in the way is a robot or a person (DWA steers round it)
+        if line_of_sight(costmap.blocked, costmap.world_to_cell(pose.x, pose.y), costmap.world_to_cell(*path[-1])):
+            return None
+        near = np.hypot(path[:, 0] - target_xy[0], path[:, 1] - target_xy[1]) <= set_distance_m
+        if not near.any():
+            return None
+        end = int(np.argmax(near))  # the first route point within the set distance of her
+        if end == 0:
+            return None
+        out = dwa_step(pose, tuple(path[end]), path[:end + 1], costmap, dynamic, p.nav.limits, p.nav.dwa)
+        return (out.v, out.w) if out.status == "ok" else None
 
     def _follow(self, now: float) -> tuple[float, float, bool]:
         p = self.params
@@ -113,12 +152,17 @@ class Following:
         v, w, ok = safe_command(pose, v, w, costmap, dynamic, p.nav.limits, p.nav.dwa)
         how = "" if ok else "; obstacle ahead, slowed"
         if not ok and rng > fparams.set_distance_m + p.follow_detour_m:
-            # something stands between it and the target (the messenger that drew, a person): steer round it
-            # with DWA towards the place set_distance short of the target, as the navigator would
-            reach = rng - fparams.set_distance_m
-            aim = (pose.x + reach * math.cos(pose.yaw + bearing), pose.y + reach * math.sin(pose.yaw + bearing))
-            out = dwa_step(pose, aim, None, costmap, dynamic, p.nav.limits, p.nav.dwa)
-            if out.status == "ok" and out.v > v:
-                v, w, how = out.v, out.w, "; steering round an obstacle"
+            # something stands between it and the target: round a shelf's corner she walked past, along the
+            # route A* finds; round the messenger that drew or a person, with DWA towards the place
+            # set_distance short of the target, as the navigator would
+            routed = self._follow_route(now, pose, aim_at, fparams.set_distance_m, dynamic)
+            if routed is not None and routed[0] > v:
+                v, w, how = routed[0], routed[1], "; following her route round an obstacle"
+            else:
+                reach = rng - fparams.set_distance_m
+                aim = (pose.x + reach * math.cos(pose.yaw + bearing), pose.y + reach * math.sin(pose.yaw + bearing))
+                out = dwa_step(pose, aim, None, costmap, dynamic, p.nav.limits, p.nav.dwa)
+                if out.status == "ok" and out.v > v:
+                    v, w, how = out.v, out.w, "; steering round an obstacle"
         self.detail = f"following the {who} at {rng:.2f} m ({source}; set {fparams.set_distance_m:.2f} m)" + how
         return v, w, False
