@@ -61,8 +61,8 @@ class Following:
         velocity. The route is kept ``follow_replan_s`` and replanned sooner when she moved
         ``follow_replan_moved_m``.
 
-        A straight line to a person who walked past a shelf's corner runs into the shelf; the P-law then
-        stands still (development: the package robot held 3.9 m behind her, short of a corner)."""
+        A straight line to a person who walked on past a shelf's corner runs into the shelf; the P-law then
+        stands still, "obstacle ahead, slowed", short of the corner (tests/test_plan_behaviour.py)."""
         p = self.params
         if self.navigator is None:
             return None
