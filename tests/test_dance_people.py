@@ -48,8 +48,8 @@ def test_the_manipulator_cell_read_as_a_person_is_dropped(pose, detector, cleara
     assert len(people_boxes(boxes, camera, scan, at, None)) == sum(b.label == "person" for b in boxes)
 
 
-@pytest.mark.parametrize("me, her", [((8.0, 3.0), (5.3, 3.0)), ((8.0, 3.0), (4.9, 3.4)),
-                                     ((3.3, 3.2), (0.5, 3.2))])  # the last: 0.5 m before the west wall, which the lidar sees
+# the last: 0.5 m before the west wall, which the lidar sees
+@pytest.mark.parametrize("me, her", [((8.0, 3.0), (5.3, 3.0)), ((8.0, 3.0), (4.9, 3.4)), ((3.3, 3.2), (0.5, 3.2))])
 def test_a_person_standing_in_front_of_it_is_kept(me, her, detector, clearance_at):
     humans = [{"name": "alice", "pose": [her[0], her[1], 0.0], "body": "neutral", "shirt": [200, 60, 40]}]
     boxes, camera, scan, at = seen((*me, 180.0), humans, detector)

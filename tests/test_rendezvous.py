@@ -384,3 +384,35 @@ def test_a_box_ranged_far_beyond_a_person_on_its_line_of_sight_is_not_believed()
     for i in range(10):  # the same range off her line of sight: believed
         r.step(pose, math.atan2(1.5, 4.8), math.hypot(4.8, 1.5), 1.0 + 0.1 * i)
     assert r.package_xy == pytest.approx((6.8, 4.5), abs=1e-6)
+
+
+@pytest.mark.parametrize("with_scan", [False, True])
+def test_driving_it_keeps_clear_of_what_only_its_lidar_sees(with_scan):
+    """A low cart, on no map and in no detection, stands on the straight line to the gesture spot: only the lidar
+    shows it. With its scan's returns it drives round it; without them it would run into it."""
+    occ = hall(wall=False)
+    package, cart, cart_r = (8.0, 3.0), (3.6, 3.0), 0.2
+    sight = costmap(occ)
+    r = Rendezvous.on_map(occ)
+    x, y, yaw, v, w, dt = 1.2, 3.0, 0.0, 0.0, 0.0, 0.1
+    nearest = math.inf
+    for i in range(int(60.0 / dt)):
+        bearing, rng = _sighting((x, y, yaw), package, sight)
+        points = None
+        if with_scan:  # the cart's near face, as the beams within 2.5 m would end on it
+            a = np.linspace(0.0, 2 * math.pi, 24, endpoint=False)
+            face = np.column_stack([cart[0] + cart_r * np.cos(a), cart[1] + cart_r * np.sin(a)])
+            points = face[np.hypot(face[:, 0] - x, face[:, 1] - y) <= 2.5]
+        out = r.step((x, y, yaw, v, w), bearing, rng, i * dt, obstacles=points)
+        if out.done or r.mode == "aligning":
+            break
+        v = max(-0.22, min(0.22, out.cmd.linear))
+        w = max(-2.0, min(2.0, out.cmd.angular))
+        x, y, yaw = x + v * math.cos(yaw) * dt, y + v * math.sin(yaw) * dt, yaw + w * dt
+        nearest = min(nearest, math.dist((x, y), cart))
+    touching = MESSENGER_LIMITS.radius_m + cart_r
+    if with_scan:
+        assert nearest > touching, f"came within {nearest:.2f} m of the cart's centre"
+        assert x > cart[0], "it got past the cart"
+    else:
+        assert nearest < touching  # the test's cart stands in the way

@@ -62,6 +62,7 @@ import numpy as np
 from services.plan.costmap import Costmap, Disc
 from services.plan.dwa import DWAState, RobotLimits, safe_command
 from services.plan.navigate import Navigator, NavParams
+from services.plan.scan_obstacles import ScanObstacleParams
 from shared.bodies import BODIES
 from shared.messages import CmdVel
 
@@ -111,6 +112,8 @@ class RendezvousParams:
     person_sight_m: float = 0.4  # [m] a person this near the line of sight blocks it
     person_memory_s: float = 10.0  # [s] a person seen stands where she was seen for this long
     person_radius_m: float = BODIES["person"].obstacle_radius_m  # [m]
+    # [m] the disc of each scan return off the map (the package robot's, for the same reasons)
+    scan_point_radius_m: float = ScanObstacleParams().radius_m
     spot_near_m: float = 0.8  # [m] already this near the best spot (and seen): align from here, no detour
     align_timeout_s: float = 40.0  # [s] aligning this long without settling (blocked, or not what it seems): respot
     # [m] with ``follows_person``: the person it follows stands this near the package robot (it keeps 3 m, and
@@ -227,6 +230,7 @@ class Rendezvous:
     _approach: Approach | None = None
     _mode_since: float = 0.0
     _people: dict = field(default_factory=dict)  # (x, y) rounded to 0.5 m -> (x, y, when seen)
+    _scan_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # [m] this step's off-map returns
     _waiting: dict = field(default_factory=dict)  # the same, kept ``followed_memory_s`` (see ``_toward``)
     _sightings: list = field(default_factory=list)  # (when, x, y) of the latest sightings
     _search_from: tuple[float, float] | None = None
@@ -262,7 +266,10 @@ class Rendezvous:
         return [(x, y) for x, y, _ in self._people.values()]
 
     def _discs(self) -> list[Disc]:
+        """People and the package robot where it believes them, and its scan's returns off the map (replans go
+        round them, as DWA does)."""
         discs = [Disc(x, y, self.params.person_radius_m) for x, y in self.people()]
+        discs += [Disc(float(x), float(y), self.params.scan_point_radius_m) for x, y in self._scan_points]
         return discs + ([] if self.package_xy is None else [Disc(*self.package_xy, self.params.package_radius_m)])
 
     def _dynamic(self) -> np.ndarray | None:
@@ -386,7 +393,8 @@ class Rendezvous:
         return sum(math.dist(xy, d[:2]) <= self.params.doubt_radius_m for d in self._failed)
 
     def step(self, pose: tuple[float, float, float, float, float], bearing_rad: float | None,
-             range_m: float | None, now: float, people=(), lidar_ranged: bool = False) -> RendezvousStep:
+             range_m: float | None, now: float, people=(), lidar_ranged: bool = False,
+             obstacles=None) -> RendezvousStep:
         """One control step.
 
         Parameters
@@ -401,9 +409,14 @@ class Rendezvous:
             Where it sees people now, on the map [m].
         lidar_ranged : bool
             The range came from lidar beams that hit a body there (not from the box alone).
+        obstacles : (N, 2) array or None
+            Map points [m] of its scan's returns off the map's walls (services.plan.scan_obstacles): driving
+            and searching, DWA keeps clear of them. A robot it has lost sight of, or one too near for its
+            camera, is still in its lidar (in a trial, searching, it had driven into the package robot).
         """
         p = self.params
         state = DWAState(*pose)
+        self._scan_points = np.zeros((0, 2)) if obstacles is None else np.asarray(obstacles, dtype=float).reshape(-1, 2)
         for x, y in people:
             self.saw_person(x, y, now)
         self._people = {k: v for k, v in self._people.items() if now - v[2] <= p.person_memory_s}

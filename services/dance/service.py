@@ -59,6 +59,7 @@ from services.dance.people import people_boxes
 from services.dance.rendezvous import Rendezvous, RendezvousParams, sighting_on_map
 from services.dance.shapes import DanceParams, plan_shape
 from services.plan.dwa import DWAState
+from services.plan.scan_obstacles import ScanObstacleParams, unmapped_returns
 from shared import keys
 from shared.camera import pixel_ray
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code
@@ -122,6 +123,7 @@ class DanceService(Service):
         self.clearing: ClearWay | None = None  # stepping out of the package robot's way after a square
         self.face_person = FacePersonParams()
         self.face_open = FaceOpenParams()
+        self.scan_obstacles = ScanObstacleParams()  # its lidar's returns off the map, kept clear of while driving
         self._idle_since: float | None = None  # [s] idle with nobody in view since
         self._facing_person = False
         self.pending: HumanCommand | None = None
@@ -198,7 +200,7 @@ class DanceService(Service):
         x, y, yaw = self.frame.to_map(odom.x, odom.y, odom.yaw)
         out = self.approacher.step((x, y, yaw, odom.linear, odom.angular), bearing, rng, now,
                                    people=self._people_on_map((x, y, yaw), now),
-                                   lidar_ranged=self.lidar_ranged)
+                                   lidar_ranged=self.lidar_ranged, obstacles=self._scan_obstacles((x, y, yaw), now))
         self._send(out.cmd)
         kind = self.approacher.mode
         if self._status_due(kind, now):
@@ -209,6 +211,14 @@ class DanceService(Service):
             self.publish(keys.gesture_progress(self.robot),
                          GestureProgress(shape=shape, phase=f"approach: {out.status}"[:200], stamp=max(0.0, now)))
         return out.done
+
+    def _scan_obstacles(self, pose: tuple[float, float, float], now: float):
+        """Map points [m] of its latest scan's returns off the map (None without a fresh scan or a map)."""
+        scan = self.last_scan
+        if scan is None or self._rendezvous is None or now - scan.stamp > self.scan_obstacles.max_age_s:
+            return None
+        return unmapped_returns(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges, pose,
+                                self._rendezvous.navigator.static.clearance_at, self.scan_obstacles)
 
     def _status_due(self, kind: str, now: float) -> bool:
         """Whether a status of ``kind`` goes out now: it changed kind, or the last went out a period ago."""
