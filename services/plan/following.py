@@ -98,10 +98,14 @@ class Following:
         if not messenger and self._messenger_came_to_gesture(now):
             self._enter(WATCHING, "the messenger came up to gesture: stopped following the human, watching it", now)
             return 0.0, 0.0, False
-        tracked = [t for t in self._fresh_tracks(now) if t.msg.label in labels]
-        targets = [t for t in tracked if self._on_free_floor(t.msg.map_x, t.msg.map_y)]
+        targets, inside = [], []  # tracks on free floor; bearings [rad] of those inside a wall or shelf
+        for t in self._fresh_tracks(now):
+            if t.msg.label in labels:
+                if self._on_free_floor(t.msg.map_x, t.msg.map_y):
+                    targets.append(t)
+                else:
+                    inside.append(math.atan2(t.msg.y, t.msg.x))
         # a box where a track stood inside a shelf is that same false target (its box range is too rough to say)
-        inside = [math.atan2(t.msg.y, t.msg.x) for t in tracked if t not in targets]
         boxes = [b for label, b in self._boxes.items() if label in labels and now - b.received <= p.track_timeout_s
                  and not any(abs(math.remainder(b.where.bearing_rad - a, 2 * math.pi)) < p.follow_same_bearing_rad
                              for a in inside)]

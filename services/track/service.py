@@ -85,12 +85,9 @@ class TrackService(Service):
                 pl.on_odom(odom)
             for image in images:
                 pl.on_depth(image)
-        for pl in self.followed:
-            for det in detections:
-                for res in pl.on_detections(det, now):
-                    if res.estimate is not None:
-                        self.publish(self.estimate_key, res.estimate)
-            for res in pl.poll(now):
+        for pl in self.followed:  # estimates only: what it follows is never cut into gestures
+            followed = [res for det in detections for res in pl.on_detections(det, now)] + pl.poll(now)
+            for res in followed:
                 if res.estimate is not None:
                     self.publish(self.estimate_key, res.estimate)
         results = []
