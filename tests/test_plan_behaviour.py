@@ -340,8 +340,24 @@ def test_following_steers_round_a_robot_standing_in_the_way():
         out = loop.step([("person", *her, 0.0, 0.0), ("messenger", *messenger, 0.0, 0.0)])
         nearest = min(nearest, math.dist((loop.robot.x, loop.robot.y), messenger))
         details.add(out.state.detail.split("; ")[-1])
-    assert "steering round an obstacle" in details
+    assert "following the route round an obstacle" in details
     assert math.dist((loop.robot.x, loop.robot.y), her) == pytest.approx(3.0, abs=0.3)  # past it, at the set distance
+    assert nearest > loop.limits.radius_m + 0.1  # never touching it
+
+
+def test_following_goes_round_a_messenger_standing_just_in_front_of_it():
+    """The messenger that stepped aside after its square stands 0.5 m in front of it, just off the line to her
+    (development seed testbed 364, where DWA aimed past it alone stalled 4.4 m behind her)."""
+    start = DWAState(6.87, 2.6, -0.08)
+    loop = Loop(behaviour_at(start, open_hall()), start)
+    loop.step()
+    loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
+    her, messenger = (11.24, 2.24), (7.36, 2.46)
+    nearest = math.inf
+    for _ in range(400):
+        loop.step([("person", *her, 0.0, 0.0), ("messenger", *messenger, 0.0, 0.0)])
+        nearest = min(nearest, math.dist((loop.robot.x, loop.robot.y), messenger))
+    assert math.dist((loop.robot.x, loop.robot.y), her) == pytest.approx(3.0, abs=0.4)
     assert nearest > loop.limits.radius_m + 0.1  # never touching it
 
 
@@ -378,7 +394,7 @@ def test_following_a_human_round_a_shelf_corner_takes_the_route_round_it():
         dx = max(shelf_x[0] - loop.robot.x, 0.0, loop.robot.x - shelf_x[1])
         nearest_shelf = min(nearest_shelf, math.hypot(dx, max(0.0, loop.robot.y - shelf_y)))
         details.add(out.state.detail.split("; ")[-1])
-    assert "following her route round an obstacle" in details
+    assert "following the route round an obstacle" in details
     assert math.dist((loop.robot.x, loop.robot.y), her) == pytest.approx(3.0, abs=0.4)
     assert nearest_shelf > loop.limits.radius_m
     assert loop.b.state == "following_human"

@@ -14,7 +14,6 @@ import math
 import numpy as np
 
 from .astar import nearest_free_xy
-from .astar_jit import line_of_sight
 from .behaviour_params import FOLLOW_MESSENGER, WATCHING
 from .dwa import dwa_step, safe_command
 from .follow import follow_command
@@ -55,30 +54,29 @@ class Following:
         return float(self.navigator.static.clearance_at(x, y)) >= self.params.follow_min_clearance_m
 
     def _follow_route(self, now: float, pose, target_xy: tuple[float, float], set_distance_m: float,
-                      dynamic) -> tuple[float, float] | None:
-        """(v, w) along an A* route on the static map to the follow target at map ``target_xy`` [m], to the
-        first route point within ``set_distance_m`` of her; None with no map, no route or no admissible
-        velocity. The route is kept ``follow_replan_s`` and replanned sooner when she moved
-        ``follow_replan_moved_m``.
+                      dynamic, discs) -> tuple[float, float] | None:
+        """(v, w) along an A* route to the follow target at map ``target_xy`` [m], round the map and ``discs``
+        (what it tracks and its scan shows), to the first route point within ``set_distance_m`` of her; None
+        with no map, no route or no admissible velocity. The route is kept ``follow_replan_s`` and replanned
+        sooner when she moved ``follow_replan_moved_m``.
 
-        A straight line to a person who walked on past a shelf's corner runs into the shelf; the P-law then
-        stands still, "obstacle ahead, slowed", short of the corner (tests/test_plan_behaviour.py)."""
+        The straight line to a person who walked on past a shelf's corner runs into the shelf, and to one who
+        walked on past the messenger, into the messenger; there the P-law stands still ("obstacle ahead,
+        slowed"), and DWA aimed past the obstacle alone stalls beside it (development seed testbed 364: 4.4 m
+        behind her, the messenger that had stepped aside 0.3 m in front of it)."""
         p = self.params
         if self.navigator is None:
             return None
-        costmap = self.navigator.static
         cached = self._follow_path
         if (cached is None or now - cached[0] >= p.follow_replan_s
                 or math.dist(cached[1], target_xy) >= p.follow_replan_moved_m):
+            costmap = self.navigator.costmap_with(discs)
             goal = nearest_free_xy(costmap, *target_xy, radius_m=1.0)
-            result = self.navigator.route((pose.x, pose.y), goal) if goal is not None else None
+            result = self.navigator.route((pose.x, pose.y), goal, costmap) if goal is not None else None
             path = result.path_xy if result is not None and result.ok else None
             self._follow_path = cached = (now, target_xy, path)
         path = cached[2]
         if path is None or len(path) < 2:
-            return None
-        # a straight line clear of the map: what stands in the way is a robot or a person (DWA steers round it)
-        if line_of_sight(costmap.blocked, costmap.world_to_cell(pose.x, pose.y), costmap.world_to_cell(*path[-1])):
             return None
         near = np.hypot(path[:, 0] - target_xy[0], path[:, 1] - target_xy[1]) <= set_distance_m
         if not near.any():
@@ -86,7 +84,8 @@ class Following:
         end = int(np.argmax(near))  # the first route point within the set distance of her
         if end == 0:
             return None
-        out = dwa_step(pose, tuple(path[end]), path[:end + 1], costmap, dynamic, p.nav.limits, p.nav.dwa)
+        out = dwa_step(pose, tuple(path[end]), path[:end + 1], self.navigator.static, dynamic, p.nav.limits,
+                       p.nav.dwa)
         return (out.v, out.w) if out.status == "ok" else None
 
     def _follow(self, now: float) -> tuple[float, float, bool]:
@@ -151,17 +150,17 @@ class Following:
         # its scan too: a robot beside it, or too near and low for its camera (the messenger it drove up to while
         # following her), is in no track; the returns where it sees the target are the target
         aim_at = (pose.x + rng * math.cos(pose.yaw + bearing), pose.y + rng * math.sin(pose.yaw + bearing))
-        dynamic, _ = self._with_scan(now, *self._obstacles(now, exclude=labels), target_xy=aim_at)
+        dynamic, discs = self._with_scan(now, *self._obstacles(now, exclude=labels), target_xy=aim_at)
         costmap = self.navigator.static if self.navigator is not None else None
         v, w, ok = safe_command(pose, v, w, costmap, dynamic, p.nav.limits, p.nav.dwa)
         how = "" if ok else "; obstacle ahead, slowed"
         if not ok and rng > fparams.set_distance_m + p.follow_detour_m:
-            # something stands between it and the target: round a shelf's corner she walked past, along the
-            # route A* finds; round the messenger that drew or a person, with DWA towards the place
-            # set_distance short of the target, as the navigator would
-            routed = self._follow_route(now, pose, aim_at, fparams.set_distance_m, dynamic)
+            # something stands between it and the target (a shelf's corner she walked past, the messenger that
+            # drew): along the route A* finds round it, else with DWA alone towards the place set_distance short
+            # of the target
+            routed = self._follow_route(now, pose, aim_at, fparams.set_distance_m, dynamic, discs)
             if routed is not None and routed[0] > v:
-                v, w, how = routed[0], routed[1], "; following her route round an obstacle"
+                v, w, how = routed[0], routed[1], "; following the route round an obstacle"
             else:
                 reach = rng - fparams.set_distance_m
                 aim = (pose.x + reach * math.cos(pose.yaw + bearing), pose.y + reach * math.sin(pose.yaw + bearing))

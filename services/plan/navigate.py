@@ -138,10 +138,12 @@ class Navigator:
         self._progress_at = now
         return result
 
-    def route(self, start_xy: tuple[float, float], goal_xy: tuple[float, float]) -> PlanResult:
-        """A route [m] on the static map as :meth:`set_goal` plans it (roomy where the room allows), without
-        making it this navigator's goal: for a caller that steers along it itself (following round a corner)."""
-        return self._route(self.static, start_xy, goal_xy)
+    def route(self, start_xy: tuple[float, float], goal_xy: tuple[float, float], costmap: Costmap | None = None
+              ) -> PlanResult:
+        """A route [m] on ``costmap`` (default the static map) as :meth:`set_goal` plans it (roomy where the room
+        allows), without making it this navigator's goal: for a caller that steers along it itself (following
+        round a corner, or round the messenger)."""
+        return self._route(self.static if costmap is None else costmap, start_xy, goal_xy)
 
     def _route(self, costmap: Costmap, start_xy, goal_xy) -> PlanResult:
         """A* on ``costmap``, and again with its obstacles ``route_room_m`` wider: the roomier route when there
