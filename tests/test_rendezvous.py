@@ -330,6 +330,26 @@ def test_a_place_it_cannot_align_on_without_a_lidar_body_is_doubted_then_searche
     assert not r.doubted((4.5, 3.0), t + p.doubt_s)  # and the doubt lapses
 
 
+def test_a_box_that_comes_and_goes_is_doubted_once_its_aligning_time_adds_up():
+    """A false box seen a second at a time (development seed depot 485: two boxes taken in turn) hands it from
+    aligning to facing and back, every stretch shorter than ``align_timeout_s``; the time spent adds up, and the
+    place is doubted as one aligned on for the whole timeout would be."""
+    p = RendezvousParams()
+    r = Rendezvous.on_map(hall(wall=False), p)
+    pose = (2.0, 3.0, 0.0, 0.0, 0.0)
+    t, statuses, stretch, longest = 0.0, [], 0.0, 0.0
+    while t < 6 * p.align_timeout_s and not r.doubted((4.5, 3.0), t):
+        seen = int(t) % 6 == 0  # in view one second in six
+        out = r.step(pose, 0.0 if seen else None, 2.5 if seen else None, t)
+        statuses.append(out.status)
+        stretch = stretch + 0.1 if r.mode == "aligning" else 0.0
+        longest = max(longest, stretch)
+        t += 0.1
+    assert longest < p.align_timeout_s  # no single stretch of aligning lasted the timeout
+    assert r.doubted((4.5, 3.0), t), statuses[-3:]
+    assert any("the lidar found no body: searching elsewhere" in s for s in statuses)
+
+
 def test_a_place_where_the_lidar_ranged_a_body_is_not_doubted_when_alignment_times_out():
     p = RendezvousParams()
     r = Rendezvous.on_map(hall(wall=False), p)

@@ -114,6 +114,12 @@ class Rendezvous:
     _doubted: list = field(default_factory=list)  # (x, y, until) of places it could not align on
     _failed: list = field(default_factory=list)  # (x, y, until) of every failed align, lidar or not
     _lidar_saw_body: bool = False  # while aligning, a sighting was ranged by the lidar
+    # [s] aligning and facing since it last drove to a spot, moved to search or stood ready: the align timeout
+    # counts this, across the turns and short searches in between (a false box that comes and goes, or two boxes
+    # taken in turn, handed it from aligning to facing and back for 200 s, every stretch shorter than the
+    # timeout: development seed depot 485)
+    _align_spent: float = 0.0
+    _last_now: float | None = None  # [s] the previous step's time
 
     @classmethod
     def on_map(cls, occupancy, params: RendezvousParams | None = None,
@@ -129,9 +135,12 @@ class Rendezvous:
         self.mode, self._mode_since = mode, now
         if mode == "turning":
             self._turned_rad, self._last_yaw = 0.0, None
+        if mode in ("driving", "moving", "done"):
+            self._align_spent = 0.0
         if mode == "aligning":
             self._approach = Approach(self.approach_params)
-            self._lidar_saw_body = False
+            if self._align_spent == 0.0:  # a fresh alignment, not one resumed after a turn
+                self._lidar_saw_body = False
 
     def people(self) -> list[tuple[float, float]]:
         """Where it saw people lately [m]."""
@@ -288,6 +297,9 @@ class Rendezvous:
         """
         p = self.params
         state = DWAState(*pose)
+        if self._last_now is not None and self.mode in ("aligning", "facing"):
+            self._align_spent += min(max(0.0, now - self._last_now), 0.5)  # [s] a step's worth; a late one capped
+        self._last_now = now
         self._scan_points = np.zeros((0, 2)) if obstacles is None else np.asarray(obstacles, dtype=float).reshape(-1, 2)
         for x, y in people:
             self.saw_person(x, y, now)
@@ -339,7 +351,7 @@ class Rendezvous:
             nav = self.navigator.params
             v, w, _ = safe_command(state, cmd.linear, cmd.angular, self.navigator.static, None, nav.limits, nav.dwa)
             cmd = CmdVel(linear=v, angular=w, stamp=cmd.stamp)
-            if now - self._mode_since > p.align_timeout_s:
+            if self._align_spent > p.align_timeout_s:
                 self._spot_for, self.spot = None, None
                 self._enter("driving", now)
                 if self.package_xy is not None and not self._expecting:
