@@ -76,6 +76,9 @@ class BehaviourParams:
     follow_detour_m: float = 0.3
     follow_replan_s: float = 1.0  # [s] a route round an obstacle to a follow target is kept this long
     follow_replan_moved_m: float = 0.3  # [m] and replanned sooner when the target moved this far
+    # [m] that route ends at the free place nearest the target within this (she may stand nearer a shelf than the
+    # robot's inflated footprint may)
+    follow_goal_snap_m: float = 1.0
     # [m] a follow target whose centre is nearer a mapped wall or shelf than this stands inside it: the detector's
     # false person on a shelf's face, held at 3 m while she walked away (development seed depot 476). A person's
     # centre keeps her radius (0.25 m) from a wall, a robot's its own.

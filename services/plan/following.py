@@ -71,7 +71,7 @@ class Following:
         if (cached is None or now - cached[0] >= p.follow_replan_s
                 or math.dist(cached[1], target_xy) >= p.follow_replan_moved_m):
             costmap = self.navigator.costmap_with(discs)
-            goal = nearest_free_xy(costmap, *target_xy, radius_m=1.0)
+            goal = nearest_free_xy(costmap, *target_xy, radius_m=p.follow_goal_snap_m)
             result = self.navigator.route((pose.x, pose.y), goal, costmap) if goal is not None else None
             path = result.path_xy if result is not None and result.ok else None
             self._follow_path = cached = (now, target_xy, path)
