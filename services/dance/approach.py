@@ -246,7 +246,7 @@ def beams_near(bearing_rad: float, half_width_rad: float, angle_min_rad: float, 
 
 
 def ends_on_map(ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], clearance_at,
-                 clear_m: float) -> np.ndarray:
+                clear_m: float) -> np.ndarray:
     """Whether each beam (range [m], angle [rad] from the heading) ends within ``clear_m`` of the map's walls."""
     return (np.asarray(clearance_at(*beam_ends(pose, ranges, angles))) < clear_m) & (ranges > 0)
 
@@ -352,7 +352,7 @@ def mask_mapped_returns(ranges, angle_min_rad: float, increment_rad: float, pose
     if not idx:
         return out
     mapped = ends_on_map(np.array([out[j] for j in idx]), angle_min_rad + increment_rad * np.array(idx, dtype=float),
-                          pose, clearance_at, clear_m)
+                         pose, clearance_at, clear_m)
     for j, hit in zip(idx, mapped, strict=True):
         if hit:
             out[j] = -1.0
@@ -467,4 +467,4 @@ def mapped_returns(ranges, angle_min_rad: float, increment_rad: float, pose: tup
     """
     r = np.asarray(ranges, dtype=float)
     return [bool(v) for v in ends_on_map(r, angle_min_rad + increment_rad * np.arange(r.size), pose, clearance_at,
-                                          clear_m)]
+                                         clear_m)]

@@ -55,9 +55,7 @@ def on_the_map(lo_rad: float, hi_rad: float, angle_min_rad: float, increment_rad
     if n == 0 or not (math.isfinite(lo_rad) and math.isfinite(hi_rad)):
         return False
     centre, half = 0.5 * (lo_rad + hi_rad), 0.5 * abs(hi_rad - lo_rad)
-    idx = beams_near(centre, half, angle_min_rad, increment_rad, n)
-    if not idx:
-        idx = beams_near(centre, 0.5 * increment_rad, angle_min_rad, increment_rad, n)
+    idx = beams_near(centre, max(half, 0.5 * increment_rad), angle_min_rad, increment_rad, n)  # a narrow box: its beam
     if not idx:
         return False
     sub = np.array([float(ranges[j]) for j in idx])
