@@ -58,6 +58,7 @@ import numpy as np
 
 from shared.camera import camera_origin, optical_axes
 from shared.messages import CameraInfo
+from sim_bridge import landmark_envelope
 from sim_bridge.faces import FaceSet, concat, prism
 from sim_bridge.static import StaticWorld
 
@@ -641,14 +642,17 @@ class LandmarkNoise:
 
 def project_landmarks(points_map: np.ndarray, pose: tuple[float, float, float], info: CameraInfo,
                       depth_true_m: np.ndarray | None = None, noise: LandmarkNoise | None = None,
-                      rng: np.random.Generator | None = None) -> np.ndarray | None:
+                      rng: np.random.Generator | None = None, envelope: bool = True,
+                      misses: dict[str, int] | None = None) -> np.ndarray | None:
     """MediaPipe-style (33, 4) rows ``[x, y, z, visibility]`` of 3D landmarks seen by a camera.
 
     ``x``, ``y`` are normalised by image width/height; ``z`` is depth relative to the
     hips' midpoint in roughly the same scale as ``x`` (MediaPipe's convention: smaller is
     nearer); ``visibility`` is high for landmarks in the image and not occluded
     (checked against ``depth_true_m`` when given). Returns None if the hips are behind
-    the camera or the person is entirely outside the image.
+    the camera or the person is entirely outside the image, and, with ``envelope``, where
+    MediaPipe would find nobody (:mod:`sim_bridge.landmark_envelope`; the rule that lost her
+    is counted in ``misses``).
     """
     A, t = world_to_optical(pose, info)
     opt = (np.asarray(points_map, float) - t) @ A.T
@@ -663,12 +667,23 @@ def project_landmarks(points_map: np.ndarray, pose: tuple[float, float, float], 
     if not inside.any():
         return None
     vis = np.where(inside, 0.95, 0.05)
+    occluded = np.zeros(33, bool)
     if depth_true_m is not None:
         iu = np.clip(np.round(u).astype(int), 0, info.width - 1)
         iv = np.clip(np.round(v).astype(int), 0, info.height - 1)
         tol = (noise or LandmarkNoise()).occlusion_tolerance_m
         occluded = inside & (z > depth_true_m[iv, iu] + tol)
         vis = np.where(occluded, 0.2, vis)
+    if envelope:
+        miss = landmark_envelope.mediapipe_would_find(np.asarray(points_map, float), opt, v, occluded | ~inside,
+                                                      (float(t[0]), float(t[1])), info.fx)
+        if miss is not None:
+            if misses is not None:
+                misses[miss] = misses.get(miss, 0) + 1
+            return None
+        turn = landmark_envelope.face_turn_deg(np.asarray(points_map, float), (float(t[0]), float(t[1])))
+        face = list(landmark_envelope.FACE)
+        vis[face] = vis[face] * landmark_envelope.face_visibility(turn)
     zn = (z - hip_z) * info.fx / (hip_z * info.width)
     if noise is not None:
         rng = rng if rng is not None else np.random.default_rng(0)

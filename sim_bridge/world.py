@@ -164,6 +164,7 @@ class World:
             self._add_robot_body(robot)
             self.robots[entry.name] = robot
         self.humans: dict[str, ScriptedHuman] = {}
+        self.landmark_misses: dict[str, dict[str, int]] = {}  # robot -> envelope rule -> people it lost (landmarks)
         for entry in scenario.humans:
             human = ScriptedHuman(entry, BodyDims().scaled(entry.height_m / 1.75))
             self._add_human_body(human)
@@ -614,7 +615,9 @@ class World:
         """MediaPipe-style (33, 4) landmarks of each human ``robot``'s camera sees.
 
         ``frame`` (a CameraFrame rendered with ``want_truth_depth=True``) enables the
-        occlusion test; ``noise`` defaults to the scenario's ``landmark_noise``.
+        occlusion test; ``noise`` defaults to the scenario's ``landmark_noise``. Where MediaPipe
+        would find nobody (:mod:`sim_bridge.landmark_envelope`) she is left out, and the rule
+        that lost her is counted in ``landmark_misses[robot]``.
         """
         from sim_bridge.render import LandmarkNoise, project_landmarks
 
@@ -625,9 +628,10 @@ class World:
         pose = self.true_pose(robot)
         rng = np.random.default_rng([self.seed, r.index, r.frames, 23])
         depth = frame.depth_true_m if frame is not None else None
+        misses = self.landmark_misses.setdefault(robot, {})
         out = []
         for name in self.humans:
-            pts = project_landmarks(self.human_landmarks(name), pose, info, depth, noise, rng)
+            pts = project_landmarks(self.human_landmarks(name), pose, info, depth, noise, rng, misses=misses)
             if pts is not None and (pts[:, 3] > 0.5).sum() >= 8:
                 out.append((name, pts))
         return out

@@ -14,11 +14,17 @@ import pytest
 
 from services.plan.behaviour import Behaviour, BehaviourParams
 from services.plan.dwa import DWAState, RobotLimits, unicycle_step
+from services.plan.follow import FollowParams
 from shared.camera import map_to_robot
 from shared.maps import OccupancyMap
 from shared.messages import BehaviourState, Classification, Goal, HumanCommand, Odometry, TrackEstimate, decode, encode
 
 RES = 0.05
+
+
+#: The 3 m person-following these scenes were laid out for. The default is 4.5 m, where the package robot's
+#: camera has a tall person's face in frame (tests/test_landmark_envelope.py); the following logic is the same.
+FOLLOW_HUMAN_3M = FollowParams(set_distance_m=3.0, max_reverse_m_s=0.2)
 
 
 def open_hall(width_m: float = 20.0, height_m: float = 10.0) -> OccupancyMap:
@@ -240,11 +246,11 @@ def test_stop_halts_from_full_speed_within_0_2_s_of_sim_time():
     assert loop.last.state.state == "stopped"
 
 
-def target_path(t: float, speed: float = 0.3) -> tuple[float, float, float, float]:
+def target_path(t: float, speed: float = 0.3, x_start: float = 3.0) -> tuple[float, float, float, float]:
     """A target walking east for 15 s, then a quarter circle north: position [m] and velocity [m/s] at time t [s]."""
-    x0 = 3.0 + speed * 15.0  # where the straight part ends and the curve (radius 3 m, centre (x0, 6)) begins
+    x0 = x_start + speed * 15.0  # where the straight part ends and the curve (radius 3 m, centre (x0, 6)) begins
     if t < 15.0:
-        return 3.0 + speed * t, 3.0, speed, 0.0
+        return x_start + speed * t, 3.0, speed, 0.0
     phi = min((t - 15.0) * speed / 3.0 - math.pi / 2, 0.0)
     moving = phi < 0.0
     return (x0 + 3.0 * math.cos(phi), 6.0 + 3.0 * math.sin(phi),
@@ -258,9 +264,11 @@ def test_following_holds_the_set_distance(label, command):
     loop.step()
     assert loop.b.on_command(HumanCommand(command=command, confidence=0.9), loop.t)
     fparams = loop.b.params.follow_human if label == "person" else loop.b.params.follow_messenger
+    # a person starts 1.5 m nearer than its set distance (it backs off); the messenger 1 m (it waits)
+    x_start = start.x + fparams.set_distance_m - 1.5 if label == "person" else 3.0
     errors = []
     while loop.t < 40.0:
-        x, y, vx, vy = target_path(loop.t)
+        x, y, vx, vy = target_path(loop.t, x_start=x_start)
         loop.step([(label, x, y, vx, vy)])
         if loop.t > 5.0:  # after closing the initial gap
             errors.append(math.hypot(x - loop.robot.x, y - loop.robot.y) - fparams.set_distance_m)
@@ -271,7 +279,7 @@ def test_following_holds_the_set_distance(label, command):
 
 def test_following_holds_still_when_the_target_is_lost():
     start = DWAState(1.5, 3.0, 0.0)
-    loop = Loop(behaviour_at(start, follow_lost_s=2.0), start)
+    loop = Loop(behaviour_at(start, follow_lost_s=2.0, follow_human=FOLLOW_HUMAN_3M), start)
     loop.step()
     loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
     for _ in range(20):
@@ -291,7 +299,8 @@ def test_a_follow_target_inside_a_mapped_shelf_is_not_followed():
     grid = open_hall().grid.copy()
     grid[50:70, 140:160] = 100  # a shelf, x 7-8 m, y 2.5-3.5 m
     start = DWAState(2.0, 3.0, 0.0)
-    loop = Loop(behaviour_at(start, OccupancyMap(grid=grid, resolution=RES), follow_lost_s=2.0), start)
+    loop = Loop(behaviour_at(start, OccupancyMap(grid=grid, resolution=RES), follow_lost_s=2.0,
+                             follow_human=FOLLOW_HUMAN_3M), start)
     loop.step()
     loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
     for _ in range(20):  # only the false one, 0.05 m inside the shelf's face
@@ -330,7 +339,7 @@ def test_a_lost_follow_target_is_looked_for_where_it_was_last_seen():
 def test_following_steers_round_a_robot_standing_in_the_way():
     # the messenger that just drew stands between it and the person it is to follow
     start = DWAState(1.5, 3.0, 0.0)
-    loop = Loop(behaviour_at(start, open_hall()), start)
+    loop = Loop(behaviour_at(start, open_hall(), follow_human=FOLLOW_HUMAN_3M), start)
     loop.step()
     loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
     her, messenger = (8.0, 3.0), (3.8, 3.0)
@@ -349,7 +358,7 @@ def test_following_goes_round_a_messenger_standing_just_in_front_of_it():
     """The messenger that stepped aside after its square stands 0.5 m in front of it, just off the line to her
     (development seed testbed 364, where DWA aimed past it alone stalled 4.4 m behind her)."""
     start = DWAState(6.87, 2.6, -0.08)
-    loop = Loop(behaviour_at(start, open_hall()), start)
+    loop = Loop(behaviour_at(start, open_hall(), follow_human=FOLLOW_HUMAN_3M), start)
     loop.step()
     loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
     her, messenger = (11.24, 2.24), (7.36, 2.46)
@@ -366,7 +375,7 @@ def test_following_does_not_drive_into_a_wall():
     occupancy = open_hall()
     occupancy.grid[40:80, 100] = 100  # wall at x = 5 m, y = 2..4 m
     start = DWAState(2.0, 3.0, 0.0)
-    loop = Loop(behaviour_at(start, occupancy), start)
+    loop = Loop(behaviour_at(start, occupancy, follow_human=FOLLOW_HUMAN_3M), start)
     loop.step()
     loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
     for _ in range(200):
@@ -382,7 +391,7 @@ def test_following_a_human_round_a_shelf_corner_takes_the_route_round_it():
     occupancy = open_hall()
     occupancy.grid[2:64, 100:140] = 100  # a shelf, x 5-7 m, from the wall up to y = 3.2 m
     start = DWAState(3.0, 2.0, 0.0)
-    loop = Loop(behaviour_at(start, occupancy), start)
+    loop = Loop(behaviour_at(start, occupancy, follow_human=FOLLOW_HUMAN_3M), start)
     loop.step()
     loop.b.on_command(HumanCommand(command="follow_me", confidence=0.9), loop.t)
     her = (8.5, 4.0)
@@ -428,9 +437,10 @@ def test_following_from_box_size_without_depth(label, command, height):
     loop.step()
     assert loop.b.on_command(HumanCommand(command=command, confidence=0.9), loop.t)
     set_d = (loop.b.params.follow_human if label == "person" else loop.b.params.follow_messenger).set_distance_m
+    x_start = start.x + set_d - 1.5 if label == "person" else 3.0  # as in test_following_holds_the_set_distance
     errors = []
     while loop.t < 40.0:
-        x, y, _, _ = target_path(loop.t, speed=0.2 if label == "messenger" else 0.3)
+        x, y, _, _ = target_path(loop.t, speed=0.2 if label == "messenger" else 0.3, x_start=x_start)
         half_width = loop.b.params.near_surface_m[label]
         assert loop.b.on_detections(boxes_of(loop, info, label, x, y, height, half_width), info, loop.t)
         out = loop.step()
@@ -565,7 +575,7 @@ def test_following_a_human_it_does_not_drive_into_a_robot_only_its_scan_sees(wit
     development seed 7's repeat: the package robot pushed it round while following her). Its depth camera's scan
     (69 deg, from 0.3 m) sees it, and remembers it once it is beside it, out of that view."""
     start = DWAState(2.0, 5.0, 0.0)
-    loop = Loop(behaviour_at(start), start)
+    loop = Loop(behaviour_at(start, follow_human=FOLLOW_HUMAN_3M), start)
     loop.step([("person", 6.8, 5.0, 0.0, 0.0)])
     loop.b.on_classification(Classification(shape="square", confidence=0.9), loop.t)
     assert loop.b.state == "following_human"

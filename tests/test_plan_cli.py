@@ -229,7 +229,7 @@ def test_service_follows_a_box_when_there_is_no_depth():
     h = Harness()
     h.at(0.0)
     h.send(keys.human_command("pkg"), HumanCommand(command="follow_me", confidence=0.9, stamp=0.05))
-    person = Box(label="person", score=0.9, x1=300.0, y1=0.0, x2=340.0, y2=215.0)  # feet at about 4.3 m, head cut
+    person = Box(label="person", score=0.9, x1=300.0, y1=0.0, x2=340.0, y2=188.0)  # feet at about 6 m, head cut
     h.send(keys.detections("pkg"), Detections(width=640, height=480, boxes=[person], stamp=0.05, frame_stamp=0.05))
     h.at(0.1)
     assert h.svc.rejects["Detections before CameraInfo"] == 1 and h.cmds[-1].linear == 0.0

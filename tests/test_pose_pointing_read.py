@@ -47,7 +47,9 @@ def _pointing_frames(body: str, human_xy, aim_rad: float, seconds: float, rng, l
     heading = aim_rad - arm_offset_rad(origin[sh], origin[wr], 0.0)
     pts_map = place_in_map(pts_body, human_xy[0], human_xy[1], heading)
     for k in range(int(seconds * 10)):
-        pts = project_landmarks(pts_map, (0.0, 0.0, 0.0), INFO, None, LandmarkNoise(), rng)
+        # she points every way, her back to the camera too: the reader's rays are under test here, not whether
+        # MediaPipe would find her (tests/test_landmark_envelope.py), so the envelope is off
+        pts = project_landmarks(pts_map, (0.0, 0.0, 0.0), INFO, None, LandmarkNoise(), rng, envelope=False)
         yield PoseLandmarks(human="h", points=pts.tolist(), width=INFO.width, height=INFO.height, source="sim",
                             stamp=0.1 * k)
 

@@ -262,3 +262,44 @@ def test_building_the_mediapipe_backend_without_mediapipe_raises_human_extra_mis
     monkeypatch.setattr(builtins, "__import__", no_mediapipe)
     with pytest.raises(backends.HumanExtraMissing, match=r"pip install -e '\.\[human\]'"):
         backends.MediaPipeBackend()
+
+
+class _RecordingBackend:
+    """Stands in for MediaPipe: records whether it was given the whole frame or a box, and finds nobody."""
+
+    name = "mediapipe"
+
+    def __init__(self) -> None:
+        self.calls: list[tuple] = []
+
+    def process_image(self, image):
+        self.calls.append(("frame",))
+
+    def process_box(self, rgb, box, stamp=0.0, human="human"):
+        self.calls.append(("box", tuple(box), stamp))
+
+    def close(self) -> None:
+        pass
+
+
+def test_mediapipe_gets_the_largest_person_box_of_its_frame():
+    from shared.messages import Box, Detections
+
+    bus = InProcessBus()
+    fake = _RecordingBackend()
+    svc = PoseService(bus.transport(), "messenger", "mediapipe", worker="test", mediapipe_backend=fake)
+    frame = np.zeros((480, 640, 3), np.uint8)
+    pub = bus.transport().publish
+    try:
+        pub(keys.rgb("messenger"), encode(Image.from_array(frame, "rgb8", stamp=1.0)))
+        svc.step()  # no detections yet: the whole frame
+        boxes = [Box(label="person", x1=10, y1=10, x2=40, y2=90), Box(label="package", x1=0, y1=0, x2=600, y2=400),
+                 Box(label="person", x1=300, y1=100, x2=360, y2=300)]
+        pub(keys.detections("messenger"), encode(Detections(frame_stamp=2.0, width=640, height=480, boxes=boxes)))
+        pub(keys.rgb("messenger"), encode(Image.from_array(frame, "rgb8", stamp=2.05)))
+        svc.step()  # the larger of the two people, not the larger box of another class
+        pub(keys.rgb("messenger"), encode(Image.from_array(frame, "rgb8", stamp=3.0)))
+        svc.step()  # those boxes are a second old: the whole frame again
+    finally:
+        svc.close()
+    assert fake.calls == [("frame",), ("box", (300.0, 100.0, 360.0, 300.0), 2.05), ("frame",)]

@@ -18,7 +18,9 @@ from tests.conftest import pick_free_port
 SMALL_CAM = {"width": 160, "height": 120}
 SCENARIO = {
     "seed": 5,
-    "robots": [{"name": "package", "kind": "package", "pose": [3.0, 3.0, 0], "camera": SMALL_CAM},
+    # the package robot's camera at its full 640x480: at 160x120 a person 5 m away is too few pixels for MediaPipe
+    # (sim_bridge.landmark_envelope), and it is to see alice's landmarks
+    "robots": [{"name": "package", "kind": "package", "pose": [3.0, 3.0, 0]},
                {"name": "messenger", "kind": "messenger", "pose": [5.5, 3.0, 180], "camera": SMALL_CAM}],
     "humans": [{"name": "alice", "pose": [8.0, 3.3, 180], "body": "follow_messenger"}],
 }
@@ -190,9 +192,9 @@ def test_cli_runs_in_process_and_writes_the_top_view(tmp_path):
 def test_images_decode():
     core = SimCore(World.from_scenario(SCENARIO))
     out = core.advance()
-    rgb = [m for _, k, m in out if k == keys.rgb("package")][0]
+    rgb = [m for _, k, m in out if k == keys.rgb("messenger")][0]
     img = decode(encode(rgb), Image).to_array()
-    assert img.shape == (120, 160, 3)
+    assert img.shape == (120, 160, 3)  # the scenario's small camera
     det = [m for _, k, m in out if k == keys.sim_truth_boxes("package")][0]
     assert isinstance(decode(encode(det), Detections), Detections)
 

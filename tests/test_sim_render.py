@@ -153,7 +153,8 @@ def test_landmarks_behind_a_wall_are_not_visible_and_noise_is_bounded():
 def test_world_cameras_are_deterministic_and_the_messenger_has_no_depth():
     sc = {"robots": [{"name": "package", "kind": "package", "pose": [3.0, 3.0, 0]},
                      {"name": "messenger", "kind": "messenger", "pose": [5.5, 3.0, 180]}],
-          "humans": [{"name": "h", "pose": [6.0, 2.5, 180], "body": "follow_messenger"}]}
+          # 4.8 m ahead of the package robot: nearer, its down-tilted camera cuts her face (landmark_envelope)
+          "humans": [{"name": "h", "pose": [7.8, 2.5, 180], "body": "follow_messenger"}]}
     a, b = World.from_scenario(sc, seed=2), World.from_scenario(sc, seed=2)
     fa, fb = a.render_camera("package"), b.render_camera("package")
     assert np.array_equal(fa.rgb, fb.rgb) and np.array_equal(fa.depth_mm, fb.depth_mm)

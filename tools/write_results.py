@@ -225,6 +225,76 @@ def stop_hold_section(docs: Path) -> list[str]:
     return out
 
 
+ENVELOPE_FILE = ("pose/envelope.json", "python -m services.pose.envelope --json docs/pose/envelope.json")
+
+
+def envelope_section(docs: Path) -> list[str]:
+    """MediaPipe's envelope on real photos: the figures the simulator's landmark stand-in obeys."""
+    source, command = ENVELOPE_FILE
+    doc = _load(docs / source)
+    out = ["## Where MediaPipe finds a person (`services.pose.envelope`)", ""]
+    if doc is None:
+        return out + [f"- missing: `docs/{source}` (`{command}`)", ""]
+    s = doc["summary"]
+    out += [f"`{command}`: MediaPipe {doc['mediapipe']} (complexity {doc['model_complexity']}, still images) on "
+            f"real photos shipped in the scikit-image and matplotlib wheels ({_machine(doc)}). The simulator's "
+            "stand-in for MediaPipe (`sim_bridge/landmark_envelope.py`) gives nobody where these figures say "
+            "MediaPipe finds nobody.", "",
+            "| photo | shoulders [px] | top edge lost her (eye-to-nose heights below the eyes) | smallest shoulders "
+            "found, whole frame [px] | in an enlarged crop [px] | found with the face covered |",
+            "|---|---|---|---|---|---|"]
+    for name, p in s["per_photo"].items():
+        out.append(f"| {name} | {p['shoulder_px']} | {p['top_cut_lost_below_eyes']} | "
+                   f"{p['min_shoulder_px_frame'] if p['min_shoulder_px_frame'] is not None else 'not found at 100'} | "
+                   f"{p['min_shoulder_px_crop']} | {'yes' if p['face_covered_found'] else 'no'} |")
+    out += ["", f"The stand-in's rules: the frame's top edge at most {s['top_cut_lost_below_eyes_min']} eye-to-nose "
+                f"heights below the eyes (the strictest photo with an unhidden face), shoulders at least "
+                f"{s['min_shoulder_px_crop']} px across (the pose service gives MediaPipe the person's box, enlarged; "
+                f"on the whole 640x480 frame it needed {s['min_shoulder_px_frame']} px), no face hidden or turned "
+                "away. Every variant's found / not found and landmark error is in the JSON's rows.", ""]
+    return out
+
+
+HUMANS_FILES = (("eval/humans_development.json", "development",
+                 "waggle eval --humans --people 480 --split development --json docs/eval/humans_development.json"),
+                ("eval/humans.json", "report", "waggle eval --humans --people 480 --split report "
+                 "--json docs/eval/humans.json"))
+
+
+def humans_section(docs: Path) -> list[str]:
+    """The pose vocabulary read off random people under the envelope (``waggle eval --humans``)."""
+    out = ["## Random people read (`waggle eval --humans`)", "",
+           "Random people (1.5-1.9 m tall, 1.5-6 m from the messenger's or the package robot's camera, anywhere "
+           "across its view, facing any way, 30 % partly behind a shelf or a stack) each show one pose of the "
+           "vocabulary for 3 s; the simulator's landmarks under MediaPipe's envelope feed the pose service's own "
+           "reader. Nothing is tuned on this; the two splits draw different people.", "",
+           "| split | people | showing a command | read | wrong stop | wrong go_to | all wrong | go_to placed p50 / "
+           "p90 [m] (1 m or more off) | latency p50 / p90 [s] | read, facing the camera (within 45°) | read, back "
+           "turned | machine |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for source, split, command in HUMANS_FILES:
+        doc = _load(docs / source)
+        if doc is None:
+            out.append(f"| {split} | missing: `docs/{source}` (`{command}`) ||||||||||")
+            continue
+        s = doc["summary"]
+        lat = s["latency_s"] or {}
+        f, b = s["by_facing"]["front"], s["by_facing"]["back"]
+        e = s["go_to_error_m"] or {}
+        out.append(f"| {split} | {s['people']} | {s['with_a_command']} | {s['read']} ({100 * s['read_share']:.0f} %)"
+                   f" | {s['wrong_stop']} | {s['wrong_go_to']} | {sum(s['wrong_commands'].values())} | "
+                   f"{_f(e.get('p50'), 2)} / {_f(e.get('p90'), 2)} ({s['go_to_off']}) | "
+                   f"{_f(lat.get('p50'), 2)} / {_f(lat.get('p90'), 2)} | {f['read']}/{f['with_a_command']} | "
+                   f"{b['read']}/{b['with_a_command']} | {_machine(doc)} |")
+    out += ["", "A wrong command is one she did not give; a go_to she gave but placed 1 m or more from where her arm "
+                "meets the floor is counted apart (no stations here, so the floor point, whose range swings with the "
+                "ray's elevation; the mission snaps to a station within 15°). "
+                "By robot, distance and occluder, and every person's record, are in the JSON. Most commands not "
+                "read are the envelope at work: her back turned, her face above the package robot's view nearer "
+                "than 3.6-4.25 m, or her raised arms above it (the crossed-arms stop is for that camera).", ""]
+    return out
+
+
 POINTING_FILE = ("pose/pointing_geometry.json",
                  "python -m sim_bridge.checks.pointing_geometry --json docs/pose/pointing_geometry.json")
 
@@ -322,6 +392,8 @@ def render(docs: Path) -> str:
     lines += approach_section(docs)
     lines += localize_section(docs)
     lines += stop_hold_section(docs)
+    lines += envelope_section(docs)
+    lines += humans_section(docs)
     lines += pointing_section(docs)
     bench = _load(docs / BENCH_FILE[0])
     if bench is None:

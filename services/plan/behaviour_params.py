@@ -44,11 +44,13 @@ class BehaviourParams:
     # It does not back away from a nearer messenger: the messenger comes up to it on purpose, to gesture (the
     # two would chase each other across the floor).
     follow_messenger: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=2.5))
-    # 3.0 m: the down-tilted camera (0.9 m high, 15 deg down) sees a person's shoulders and chest from about
-    # 3 m on, so the person being followed can still be read (a crossed-arms stop); the feet stay in view too,
-    # so box ranging without depth still works. It backs off (slowly) from a person nearer than that, so after
+    # 4.5 m: MediaPipe finds a person only with her face in frame (docs/pose/envelope.json), and the
+    # down-tilted camera (0.9 m high, 15 deg down) has the face of a 1.75 m person in view from 3.6 m on, of a
+    # 1.9 m one from 4.25 m on (sim_bridge.landmark_envelope); 0.25 m more is slack for the follow's error. So
+    # the person being followed can still be read (a crossed-arms stop), and her feet stay in view too, so box
+    # ranging without depth still works. It backs off (slowly) from a person nearer than that, so after
     # overshooting her stop, or when she steps closer, she gets her room back and stays readable.
-    follow_human: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=3.0, max_reverse_m_s=0.2))
+    follow_human: FollowParams = field(default_factory=lambda: FollowParams(set_distance_m=4.5, max_reverse_m_s=0.2))
     messenger_labels: tuple[str, ...] = ("messenger",)
     human_labels: tuple[str, ...] = ("person",)
     # per label [m]: footprint radius of tracked things, for obstacle avoidance (shared.bodies)

@@ -31,6 +31,24 @@ INSTALL_HINT = "pip install -e '.[human]'  (mediapipe==0.10.14, whose pose model
 SHIPPED_MODEL_COMPLEXITY = 1
 
 
+#: Fraction of a person box's size added on each side before cropping (arms raised above the head leave it).
+BOX_MARGIN = 0.25
+
+
+def crop_window(box: tuple[float, float, float, float], width: int, height: int) -> tuple[int, int, int, int]:
+    """The square-ish window (x1, y1, x2, y2) [px] cut round a person box, grown and clipped to the image.
+
+    >>> crop_window((300, 100, 340, 300), 640, 480)
+    (170, 50, 470, 350)
+    """
+    x1, y1, x2, y2 = (float(v) for v in box)
+    bw, bh = x2 - x1, y2 - y1
+    side = max(bw, bh) * (1 + 2 * BOX_MARGIN)  # square: MediaPipe letterboxes to a square input anyway
+    cx, cy = (x1 + x2) / 2, (y1 + y2) / 2
+    return (max(0, int(round(cx - side / 2))), max(0, int(round(cy - (bh / 2) * (1 + 2 * BOX_MARGIN)))),
+            min(width, int(round(cx + side / 2))), min(height, int(round(cy + (bh / 2) * (1 + 2 * BOX_MARGIN)))))
+
+
 class HumanExtraMissing(ImportError):
     """The MediaPipe backend was asked for but the ``human`` extra is not installed."""
 
@@ -106,6 +124,33 @@ class MediaPipeBackend:
         points = np.clip(np.array(pts), [-10.0, -10.0, -10.0, 0.0], [10.0, 10.0, 10.0, 1.0]).tolist()
         h, w = arr.shape[:2]
         return PoseLandmarks(human=human, points=points, width=int(w), height=int(h), source="mediapipe", stamp=stamp)
+
+    def process_box(self, rgb: np.ndarray, box: tuple[float, float, float, float], stamp: float = 0.0,
+                    human: str = "human") -> PoseLandmarks | None:
+        """Landmarks of the person in a detector's box ``(x1, y1, x2, y2)`` [px] of ``rgb``, in the whole image's
+        normalised coordinates.
+
+        The box, grown by :data:`BOX_MARGIN` each side and squared up, is cut out and given to MediaPipe
+        alone. On the whole 640x480 frame MediaPipe needs a person's shoulders about 120 px wide; in an
+        enlarged crop it finds them down to about 26 px (``python -m services.pose.envelope``), which is
+        what a robot's camera makes of a person a few metres away.
+        """
+        arr = np.asarray(rgb)
+        if arr.ndim != 3 or arr.shape[2] != 3 or arr.dtype != np.uint8:
+            raise ValueError(f"MediaPipe needs an (H, W, 3) uint8 RGB image, got {arr.shape} {arr.dtype}")
+        h, w = arr.shape[:2]
+        x1, y1, x2, y2 = crop_window(box, w, h)
+        if x2 - x1 < 2 or y2 - y1 < 2:
+            return None
+        lm = self.process(np.ascontiguousarray(arr[y1:y2, x1:x2]), stamp=stamp, human=human)
+        if lm is None:
+            return None
+        pts = np.asarray(lm.points, float)
+        pts[:, 0] = (x1 + pts[:, 0] * (x2 - x1)) / w
+        pts[:, 1] = (y1 + pts[:, 1] * (y2 - y1)) / h
+        pts[:, 2] = pts[:, 2] * (x2 - x1) / w  # z is in the scale of x
+        return PoseLandmarks(human=human, points=pts.tolist(), width=int(w), height=int(h), source="mediapipe",
+                             stamp=stamp)
 
     def process_image(self, image: Image, human: str = "human") -> PoseLandmarks | None:
         """Run on an ``rgb8`` :class:`~shared.messages.Image` message; its stamp carries over.

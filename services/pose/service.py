@@ -5,6 +5,9 @@ Inputs (robot ``ID``'s domain):
 * ``--backend sim`` (default): landmarks rendered by the simulator on
   ``keys.sim_landmarks(ID)``; ``--backend mediapipe``: RGB frames on
   ``keys.rgb(ID)``, run through MediaPipe (needs the ``human`` extra);
+* ``keys.detections(ID)`` (``--backend mediapipe``): detect's person boxes; the
+  largest is cropped and enlarged for MediaPipe, which on the whole frame needs
+  a person near enough to fill it (``python -m services.pose.envelope``);
 * ``keys.camera_info(ID)``: the camera geometry (to place the person and the
   pointing ray on the map);
 * ``keys.odom(ID)``: the robot's odometry; its map pose is the start pose
@@ -35,10 +38,12 @@ from services.pose.reader import CommandReader, ReaderParams
 from services.pose.vocabulary import Station
 from shared import keys
 from shared.localization import OdomOnMap
-from shared.messages import CameraInfo, HumanCommand, Image, MessageError, Odometry, Pose2D, PoseLandmarks
+from shared.messages import CameraInfo, Detections, HumanCommand, Image, MessageError, Odometry, Pose2D, PoseLandmarks
 from shared.service import Service, Transport, parse_pose, run_service, service_parser
 
 NAME = "pose"
+PERSON_LABEL = "person"  # detect's class for people
+BOX_MAX_AGE_S = 0.2  # [s] a person box this much older or newer than a frame still places her in it
 BACKENDS = ("sim", "mediapipe")
 
 
@@ -118,6 +123,9 @@ class PoseService(Service):
         else:
             self.backend = mediapipe_backend or MediaPipeBackend(static_image_mode=False)
             self._input = self.latest(keys.rgb(robot), Image, drives_clock=True)
+            # detect's person boxes: MediaPipe reads a person far better from an enlarged crop of her box
+            self._boxes_inbox = self.latest(keys.detections(robot), Detections)
+            self.boxes: Detections | None = None
         self._seen_counts: dict[tuple[str, str], int] = {}
 
     def robot_pose(self) -> tuple[float, float, float]:
@@ -147,12 +155,27 @@ class PoseService(Service):
         msg = self._input.take()
         if msg is None:
             return []
+        if (boxes := self._boxes_inbox.take()) is not None:
+            self.boxes = boxes
         try:
-            lm = self.backend.process_image(msg)
+            box = self.person_box(msg.stamp)
+            lm = self.backend.process_image(msg) if box is None else self.backend.process_box(
+                msg.to_array(), box, stamp=msg.stamp, human="human")
         except MessageError as exc:
             self.reject("image not rgb8", str(exc))
             return []
         return [] if lm is None else [lm]
+
+    def person_box(self, stamp: float) -> tuple[float, float, float, float] | None:
+        """The largest person box detect gave for a frame within :data:`BOX_MAX_AGE_S` of ``stamp`` (None: none,
+        and MediaPipe gets the whole frame)."""
+        if self.boxes is None or abs(self.boxes.frame_stamp - stamp) > BOX_MAX_AGE_S:
+            return None
+        people = [b for b in self.boxes.boxes if b.label == PERSON_LABEL]
+        if not people:
+            return None
+        b = max(people, key=lambda b: (b.x2 - b.x1) * (b.y2 - b.y1))
+        return (b.x1, b.y1, b.x2, b.y2)
 
     def step(self) -> None:
         self.frame.poll()

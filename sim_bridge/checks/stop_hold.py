@@ -5,7 +5,8 @@
 For each candidate hold of the stop pose it measures, with the simulator's landmark noise and the package
 robot's camera (0.9 m up, 15 deg down, 15 Hz):
 
-* **latency**: a person 2.5-3.5 m away, roughly facing the camera, goes from ``neutral`` to ``stop_crossed``
+* **latency**: a person 4.1-4.9 m away (where she gives the stop: the package robot follows people at 4.5 m,
+  where its camera has her face in frame), roughly facing the camera, goes from ``neutral`` to ``stop_crossed``
   (limbs blending over the simulator's 0.5 s); the time from her arms reaching the pose to the debounced stop;
 * **false stops**: the same person moving between every pair of the other poses of the vocabulary (blended
   the same way, 2 s each); any stop emitted is a false stop.
@@ -35,6 +36,7 @@ from sim_bridge.world import BODY_BLEND_S
 CAMERA = intrinsics_from_fov(640, 480, hfov_deg=69.0, mount_height_m=0.9, tilt_down_rad=math.radians(15.0))
 FPS = 15.0  # the demo's package camera
 SEEDS = {"development": 1000, "report": 2000}
+DISTANCE_M = (4.1, 4.9)  # [m] from the camera: the follow distance (4.5 m) +- the judge's tolerance
 
 
 def _reader(stop_hold_s: float) -> CommandReader:
@@ -64,7 +66,7 @@ def measure(stop_hold_s: float, trials: int, seed: int) -> dict:
     rng = np.random.default_rng(seed)
     latencies, missed = [], 0
     for _ in range(trials):
-        x, y, heading = rng.uniform(2.5, 3.5), rng.uniform(-0.4, 0.4), math.pi + rng.uniform(-0.4, 0.4)
+        x, y, heading = rng.uniform(*DISTANCE_M), rng.uniform(-0.4, 0.4), math.pi + rng.uniform(-0.4, 0.4)
         reader = _reader(stop_hold_s)
         seen = None
         # 2 s standing (neutral), then the stop: her limbs start blending at t = 2 s and reach the pose 0.5 s later
@@ -79,7 +81,7 @@ def measure(stop_hold_s: float, trials: int, seed: int) -> dict:
     others = [n for n, d in all_poses().items() if d.command != "stop"]
     false_stops = transitions = 0
     for a, b in itertools.permutations(others, 2):
-        x, y, heading = rng.uniform(2.5, 3.5), rng.uniform(-0.4, 0.4), math.pi + rng.uniform(-0.4, 0.4)
+        x, y, heading = rng.uniform(*DISTANCE_M), rng.uniform(-0.4, 0.4), math.pi + rng.uniform(-0.4, 0.4)
         reader = _reader(stop_hold_s)
         transitions += 1
         false_stops += any(c is not None and c.command == "stop" for _, c in _frames(rng, reader, [a, b], 2.0, x, y,

@@ -55,8 +55,45 @@ def _parser() -> argparse.ArgumentParser:
                         "lock-step on the testbed map; sim_bridge.evaluation.approach)")
     p.add_argument("--out", metavar="DIR", help="--approach: keep every case's files here (default: a temporary "
                                                "folder)")
+    p.add_argument("--humans", action="store_true",
+                   help="instead: the pose vocabulary read off random people (1.5-1.9 m, 1.5-6 m away, any heading, "
+                        "some partly hidden) under MediaPipe's envelope (sim_bridge.evaluation.humans)")
+    p.add_argument("--people", type=int, default=240, help="--humans: how many (default 240)")
     p.add_argument("--no-progress", action="store_true")
     return p
+
+
+def _main_humans(args) -> int:
+    from .humans import SEEDS, format_summary, run_people, summarise
+
+    if not 1 <= args.people <= 100000:
+        print("waggle eval: --people must lie in [1, 100000]", file=sys.stderr)
+        return 2
+    seed = SEEDS[args.split] if args.seed is None else args.seed
+    machine = machine_info()
+    print(f"waggle eval --humans: {args.people} people, split {args.split} (seed {seed}) on {describe(machine)}",
+          flush=True)
+    t0 = time.perf_counter()
+
+    def progress(done: int, n: int) -> None:
+        if not args.no_progress:
+            print(f"  {done}/{n} people, {time.perf_counter() - t0:.0f} s", flush=True)
+
+    rows = run_people(args.people, seed, progress=progress)
+    summary = summarise(rows)
+    wall = time.perf_counter() - t0
+    text = format_summary(summary, args.split, seed) + f"\nwall time: {wall:.0f} s\n"
+    print(text, flush=True)
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump({"settings": {"split": args.split, "seed": seed, "people": args.people}, "summary": summary,
+                       "people": rows, "wall_s": round(wall, 1), "machine": dict(machine, load_avg_end=load_avg())},
+                      fh, indent=1)
+        print(f"wrote {args.json}")
+    if args.table:
+        with open(args.table, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    return 0
 
 
 def _main_approach(args, seed: int, directions) -> int:
@@ -100,6 +137,8 @@ def _floats(text: str, name: str) -> tuple[float, ...]:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if args.humans:
+        return _main_humans(args)
     try:
         rate = args.rate if args.rate is not None else (15.0 if args.quick else 30.0)
         width, height = 424, 240

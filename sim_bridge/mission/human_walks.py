@@ -19,6 +19,7 @@ VIEW_SLACK_DEG = 5.0  # [deg] beyond the widest spot she would choose: the robot
 # her in for her first command (sim_bridge.trials.placement.PlacementParams.human_distance_m, 2.7-4.5 m)
 FARTHER_READ_DISTANCES_M = (3.9, 4.3)
 FOLLOW_VIEW_DEG = 28.0  # [deg] she is this near the package robot's heading when it is to follow her
+FOLLOW_SETTLE_S = 10  # [s] at most, for the package robot to back off to its follow distance before she walks on
 
 
 class HumanWalker:

@@ -18,7 +18,7 @@ from shared.messages import Classification, GestureProgress, HumanCommand
 from sim_bridge.mission import walks
 from sim_bridge.mission.decode_measure import DecodeMeasure
 from sim_bridge.mission.errors import DemoError
-from sim_bridge.mission.human_walks import FOLLOW_VIEW_DEG, HumanWalker
+from sim_bridge.mission.human_walks import FOLLOW_SETTLE_S, FOLLOW_VIEW_DEG, HumanWalker
 from sim_bridge.mission.judge import Judge
 from sim_bridge.mission.scenario import Mission
 from sim_bridge.mission.stop_timing import COMMAND_TARGET_S, ZERO_TARGET_S, StopTiming, stop_timing
@@ -387,8 +387,14 @@ class MissionRunner(HumanWalker, DecodeMeasure):
         if not self._in_view_of(self.m.package, FOLLOW_VIEW_DEG):
             # it turned after the messenger while it drew: she steps back in front of it, as a person who wants
             # to be followed would
-            self.human_walks_in_front_of("follow_human", self.m.package, distances=(3.2, 3.6),
+            self.human_walks_in_front_of("follow_human", self.m.package, distances=(4.5, 4.9, 3.6),
                                          offsets=(0, 12, -12, 22, -22), face_away=True)
+        # a package robot that took the square nearer her than its set distance first backs off to it (slowly);
+        # she waits for that before she walks on, as a person waits for a robot she has called to follow
+        for _ in range(FOLLOW_SETTLE_S):
+            if abs(self._distance(self.m.package, self.m.human) - self.m.follow_human_m) <= self.m.follow_tolerance_m:
+                break
+            self.hold(1.0)
         start = self.judge.pose(self.m.package)
         # she walks on, away from the package robot, as far as the room lets her (at most 3 m)
         x, y = walks.follow_human_target(self.judge.pose(self.m.human), self.static, self.clearance(),
@@ -409,7 +415,8 @@ class MissionRunner(HumanWalker, DecodeMeasure):
 
     def stop(self, walk: bool = False) -> str:
         if walk:
-            self.human_walks_in_front_of("stop", self.m.package, distances=(3.0, 3.3, 2.7),
+            # where its camera has her face in frame (MediaPipe's envelope: a 1.9 m person from 4.25 m on)
+            self.human_walks_in_front_of("stop", self.m.package, distances=(4.5, 4.8, 4.3),
                                          offsets=(0, 8, -8, 15, -15))
         # she turns round to face the package robot, then gives the stop
         hx, hy, _ = self.judge.pose(self.m.human)

@@ -38,10 +38,10 @@ class Mission:
     walk_to: tuple[float, float] = (5.0, 1.8)  # [m] where she walks while the package robot follows her
     goal_tolerance_m: float = 0.5  # [m] decoded goal error accepted
     follow_messenger_m: float = 2.5  # [m] the package robot's set distance (its default)
-    follow_human_m: float = 3.0  # [m] (the package robot's default)
+    follow_human_m: float = 4.5  # [m] (the package robot's default)
     follow_tolerance_m: float = 0.4  # [m]
     gesture_code: dict = field(default_factory=dict)  # the robots' shared gesture_code config section
-    stop_body: str = "stop_crossed"  # arms crossed: in view of the package robot's down-tilted camera at 3 m
+    stop_body: str = "stop_crossed"  # arms crossed: in view of the package robot's down-tilted camera, face and all
     # besides stop, what the package robot takes from a human
     package_human_commands: list = field(default_factory=list)
     # the human's commands to the messenger, in the order she gives them (each once); the stop comes last
