@@ -488,3 +488,42 @@ def test_after_a_square_the_person_whose_command_it_carries_out_is_the_one_the_p
     svc.approacher.package_xy = (4.0, 2.5)
     assert svc.approacher._toward() == pytest.approx((6.5, 2.0))
     svc.close()
+
+
+def test_an_idle_messenger_backs_off_from_a_person_whose_face_the_image_cuts_off():
+    """MediaPipe finds nobody without a face (docs/pose/envelope.json): she stands so near that her box reaches
+    the top of the image, and it backs off slowly, only while nothing is close behind it, at most 1 m."""
+    from shared.camera import intrinsics_from_fov
+    from shared.messages import Box, Detections
+
+    def run(top_px: float, behind_m: float, seconds: float) -> list[float]:
+        bus = InProcessBus()
+        svc = dance_service.DanceService(bus.transport(), "messenger", GestureCode(),
+                                         dance_service.DanceServiceParams(), worker="w0")
+        probe = Service(bus.transport(), "messenger", "probe", worker="p0")
+        cmds = probe.queue(keys.cmd_vel("messenger"), CmdVel, maxlen=1000)
+        feed = bus.transport()
+        feed.publish(keys.camera_info("messenger"), encode(intrinsics_from_fov(640, 480, 62.2, mount_height_m=0.22)))
+        x, out = 0.0, []
+        for i in range(int(seconds / DT)):
+            t = i * DT
+            ranges = [behind_m if abs(b - 180) > 60 else 3.0 for b in range(360)]  # beam b points -180 + b deg
+            feed.publish(keys.scan("messenger"), encode(_scan(ranges)))
+            box = Box(label="person", score=0.9, x1=290, y1=top_px, x2=350, y2=479)
+            feed.publish(keys.detections("messenger"), encode(Detections(frame_seq=i, frame_stamp=t, width=640,
+                                                                           height=480, boxes=[box])))
+            feed.publish(keys.odom("messenger"), encode(Odometry(x=x, stamp=t)))
+            svc.step()
+            sent = cmds.drain()
+            v = sent[-1].linear if sent else (out[-1] if out else 0.0)
+            out.append(v)
+            x += v * DT  # it moves as it is told
+        svc.close(), probe.close()
+        return out
+
+    cut = run(0.0, 2.0, 20.0)
+    assert min(cut) == pytest.approx(-approach.FacePersonParams().backoff_m_s)
+    backed = -sum(cut) * DT
+    assert backed == pytest.approx(approach.FacePersonParams().max_backoff_m, abs=0.05) and cut[-1] == 0.0
+    assert not any(run(40.0, 2.0, 3.0))  # her head in view: it stays
+    assert not any(run(0.0, 0.4, 3.0))  # something 0.4 m behind it: it does not back into it

@@ -215,6 +215,13 @@ class FacePersonParams:
     k_bearing: float = 1.2  # [1/s]
     max_angular_rad_s: float = 0.4  # [rad/s] slow: she may be gesturing already
     min_box_height_px: float = 60.0  # [px] a person this small in the image is too far to be read anyway
+    # A person whose box reaches the image's top edge has her face cut off, and MediaPipe finds nobody
+    # without a face (docs/pose/envelope.json). Facing her, it backs off slowly until her head is in view,
+    # while its lidar shows nothing near behind it, at most ``max_backoff_m`` for one person.
+    head_margin_px: float = 2.0  # [px] a box top this near the image's top edge is cut
+    backoff_m_s: float = 0.06  # [m/s]
+    rear_clear_m: float = 0.6  # [m] from its centre: the nearest return within 60 deg of straight back
+    max_backoff_m: float = 1.0  # [m]
 
 
 def face_person_command(bearing_rad: float | None, params: FacePersonParams | None = None) -> float:
@@ -227,6 +234,31 @@ def face_person_command(bearing_rad: float | None, params: FacePersonParams | No
     if bearing_rad is None or not math.isfinite(bearing_rad) or abs(bearing_rad) <= p.tolerance_rad:
         return 0.0
     return max(-p.max_angular_rad_s, min(p.max_angular_rad_s, p.k_bearing * bearing_rad))
+
+
+def back_off_command(box_top_px: float, rear_range_m: float, backed_m: float,
+                     params: FacePersonParams | None = None) -> float:
+    """Speed [m/s] (negative: backwards) for a messenger facing a person whose box top is at ``box_top_px``.
+
+    >>> back_off_command(0.0, 2.0, 0.0), back_off_command(35.0, 2.0, 0.0), back_off_command(0.0, 0.3, 0.0)
+    (-0.06, 0.0, 0.0)
+    """
+    p = params or FacePersonParams()
+    if box_top_px > p.head_margin_px or not rear_range_m > p.rear_clear_m or backed_m >= p.max_backoff_m:
+        return 0.0
+    return -p.backoff_m_s
+
+
+def rear_range_m(angle_min_rad: float, increment_rad: float, ranges,
+                 half_width_rad: float = math.radians(60.0)) -> float:
+    """[m] the nearest valid return within ``half_width_rad`` of straight back (inf: none).
+
+    >>> rear_range_m(-math.pi, math.pi / 2, [0.5, 2.0, 3.0, 2.0])  # beams at -180, -90, 0, 90 deg
+    0.5
+    """
+    idx = beams_near(math.pi, half_width_rad, angle_min_rad, increment_rad, len(ranges))
+    valid = [float(ranges[i]) for i in idx if math.isfinite(ranges[i]) and ranges[i] > 0.0]
+    return min(valid, default=math.inf)
 
 
 def beams_near(bearing_rad: float, half_width_rad: float, angle_min_rad: float, increment_rad: float,

@@ -43,6 +43,7 @@ from services.dance.approach import (
     FaceOpenParams,
     FacePersonParams,
     GestureApproachParams,
+    back_off_command,
     face_open_command,
     face_person_command,
     mapped_returns,
@@ -50,6 +51,7 @@ from services.dance.approach import (
     only_map_at,
     range_from_scan,
     range_package_robot,
+    rear_range_m,
     scan_sees_through,
 )
 from services.dance.clear_way import ClearWay, ClearWayParams
@@ -126,6 +128,9 @@ class DanceService(Service):
         self.scan_obstacles = ScanObstacleParams()  # its lidar's returns off the map, kept clear of while driving
         self._idle_since: float | None = None  # [s] idle with nobody in view since
         self._facing_person = False
+        self._person_box = None  # the box _person_bearing last chose
+        self._backoff_from: tuple[float, float] | None = None  # odometry (x, y) [m] where it began backing off
+        self._backing_off = False
         self.pending: HumanCommand | None = None
         self.approacher: Approach | Rendezvous | None = None
         # with a map: one rendezvous planner (its costmap built once), restarted for every command
@@ -234,16 +239,32 @@ class DanceService(Service):
         return people_boxes(det.boxes, cam, scan if fresh else None, pose, clearance_at)
 
     def _person_bearing(self, now: float) -> float | None:
-        """Bearing [rad] of the largest fresh person box, or None."""
+        """Bearing [rad] of the largest fresh person box, or None (the box itself in ``self._person_box``)."""
+        self._person_box = None
         det, cam = self.last_detections, self.camera_info
         if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
             return None
         boxes = [b for b in self._people_boxes(det, cam) if b.y2 - b.y1 >= self.face_person.min_box_height_px]
         if not boxes:
             return None
-        b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
+        b = self._person_box = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
         ray = pixel_ray(0.5 * (b.x1 + b.x2), 0.5 * (b.y1 + b.y2), cam)
         return math.atan2(ray[1], ray[0])
+
+    def _back_off(self, person: float | None) -> float:
+        """Speed [m/s] to back away from the person it faces while her face is cut off (FacePersonParams)."""
+        odom, scan, box = self.last_odom, self.last_scan, self._person_box
+        if person is None or box is None or odom is None or self.stopped:
+            self._backoff_from = None
+            return 0.0
+        rear = math.inf if scan is None else rear_range_m(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges)
+        if self._backoff_from is None:
+            self._backoff_from = (odom.x, odom.y)
+        backed = math.hypot(odom.x - self._backoff_from[0], odom.y - self._backoff_from[1])
+        v = back_off_command(box.y1, rear, backed, self.face_person)
+        if v == 0.0 and box.y1 > self.face_person.head_margin_px:
+            self._backoff_from = None  # her head is in view: a later cut-off may back off again
+        return v
 
     def _people_on_map(self, pose: tuple[float, float, float], now: float) -> list[tuple[float, float]]:
         """Where the people in its latest detections stand on the map (ranged by their box's height)."""
@@ -266,6 +287,16 @@ class DanceService(Service):
         ahead, or anything right beside it, to open floor where she can stand to command it (never after a stop)."""
         person = self._person_bearing(now)
         w = 0.0 if self.stopped else face_person_command(person, self.face_person)
+        v = self._back_off(person) if w == 0.0 else 0.0
+        if v != 0.0:
+            if not self._backing_off:
+                self.log.info("backing off: the person in view has her face cut off by the top of the image")
+            self._backing_off = True
+            self._send(CmdVel(linear=v))
+            return
+        if self._backing_off:
+            self._backing_off = False
+            self._send(CmdVel())
         if person is not None:
             self._idle_since = None
         elif self._idle_since is None:
