@@ -227,3 +227,20 @@ def test_the_walks_do_not_depend_on_the_map_origin():
     for (x0, y0), (x1, y1) in zip(found[0].route, found[1].route, strict=True):
         assert (x1 - x0, y1 - y0) == pytest.approx((dx, dy), abs=1e-9)
     assert found[1].heading_rad == pytest.approx(found[0].heading_rad, abs=1e-9)
+
+
+def test_she_gives_the_stop_where_the_package_robots_camera_has_her_face():
+    from sim_bridge.mission.human_walks import FACE_MARGIN_M, nearest_read_m, stop_distances
+    from sim_bridge.mission.scenario import load_mission
+
+    near = {h: nearest_read_m("package", h) for h in (1.5, 1.75, 1.9)}
+    assert near[1.5] < near[1.75] < near[1.9] < 4.5  # taller: farther, and all read at its follow distance
+    for h, d in near.items():
+        ds = stop_distances(h)
+        assert ds[0] == 4.5 and min(ds) >= d + FACE_MARGIN_M - 1e-6
+    assert 3.8 in stop_distances(1.75) and 3.8 not in stop_distances(1.9)
+    # her height is the scenario's, not a mission field
+    m = load_mission({"humans": [{"name": "alice", "height_m": 1.9}, {"name": "bob", "height_m": 1.5}]}, {})
+    assert m.human_height_m == 1.9
+    with pytest.raises(ValueError, match="mission.human_height_m"):
+        load_mission({"mission": {"human_height_m": 1.6}}, {})

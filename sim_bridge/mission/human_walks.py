@@ -7,7 +7,10 @@ walk them through the judge and check, as a person would, that the robot still f
 
 from __future__ import annotations
 
+import functools
 import math
+
+import numpy as np
 
 from sim_bridge.mission import walks
 from sim_bridge.mission.errors import DemoError
@@ -19,6 +22,8 @@ VIEW_SLACK_DEG = 5.0  # [deg] beyond the widest spot she would choose: the robot
 # her in for her first command (sim_bridge.trials.placement.PlacementParams.human_distance_m, 2.7-4.5 m)
 FARTHER_READ_DISTANCES_M = (3.9, 4.3)
 FOLLOW_VIEW_DEG = 28.0  # [deg] she is this near the package robot's heading when it is to follow her
+#: [m] she stands this much farther than the nearest distance a robot's camera has her face in frame
+FACE_MARGIN_M = 0.2
 FOLLOW_SETTLE_S = 10  # [s] at most, for the package robot to back off to its follow distance before she walks on
 
 
@@ -105,3 +110,33 @@ class HumanWalker:
         r, h = self.judge.pose(robot), self.judge.pose(self.m.human)
         off = math.remainder(math.atan2(h[1] - r[1], h[0] - r[0]) - r[2], 2 * math.pi)
         return abs(math.degrees(off)) <= within_deg
+
+
+@functools.lru_cache(maxsize=64)
+def nearest_read_m(robot_kind: str, height_m: float, body: str = "stop_crossed") -> float:
+    """[m] the nearest distance, straight ahead of a ``robot_kind`` robot's default camera, at which a person of
+    ``height_m`` facing it gives landmarks under MediaPipe's envelope (sim_bridge.landmark_envelope): where
+    she knows to stand to be read, as a person learns where a robot sees her.
+
+    >>> 3.5 < nearest_read_m("package", 1.75) < 3.8 and 1.9 < nearest_read_m("messenger", 1.75) < 2.3
+    True
+    """
+    from sim_bridge.humans import BodyDims, human_landmarks_3d  # noqa: PLC0415 - the judge only
+    from sim_bridge.render import project_landmarks  # noqa: PLC0415
+    from sim_bridge.robot_specs import ROBOT_KINDS  # noqa: PLC0415
+
+    info = ROBOT_KINDS[robot_kind].camera.info()
+    dims = BodyDims().scaled(height_m / 1.75)
+    for d in np.arange(0.5, 10.0, 0.05):
+        lm = project_landmarks(human_landmarks_3d(body, float(d), 0.0, math.pi, dims), (0.0, 0.0, 0.0), info)
+        if lm is not None and (lm[:, 3] > 0.5).sum() >= 8:
+            return float(d)
+    return math.inf
+
+
+def stop_distances(height_m: float) -> tuple[float, ...]:
+    """[m] where she stands in front of the package robot to give the stop, best first: near its follow
+    distance, never nearer than its camera has her face in frame (plus :data:`FACE_MARGIN_M`)."""
+    least = nearest_read_m("package", height_m) + FACE_MARGIN_M
+    return tuple(d for d in (4.5, 4.8, 4.3, 4.0, 3.8, 5.2) if d >= least - 1e-6)
+

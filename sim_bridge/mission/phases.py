@@ -18,7 +18,7 @@ from shared.messages import Classification, GestureProgress, HumanCommand
 from sim_bridge.mission import walks
 from sim_bridge.mission.decode_measure import DecodeMeasure
 from sim_bridge.mission.errors import DemoError
-from sim_bridge.mission.human_walks import FOLLOW_SETTLE_S, FOLLOW_VIEW_DEG, HumanWalker
+from sim_bridge.mission.human_walks import FOLLOW_SETTLE_S, FOLLOW_VIEW_DEG, HumanWalker, stop_distances
 from sim_bridge.mission.judge import Judge
 from sim_bridge.mission.scenario import Mission
 from sim_bridge.mission.stop_timing import COMMAND_TARGET_S, ZERO_TARGET_S, StopTiming, stop_timing
@@ -415,9 +415,10 @@ class MissionRunner(HumanWalker, DecodeMeasure):
 
     def stop(self, walk: bool = False) -> str:
         if walk:
-            # where its camera has her face in frame (MediaPipe's envelope: a 1.9 m person from 4.25 m on)
-            self.human_walks_in_front_of("stop", self.m.package, distances=(4.5, 4.8, 4.3),
-                                         offsets=(0, 8, -8, 15, -15))
+            # where its camera has her face in frame (MediaPipe's envelope: a 1.75 m person from 3.6 m on), and
+            # as far to the side as its view lets her whole body be seen
+            self.human_walks_in_front_of("stop", self.m.package, distances=stop_distances(self.m.human_height_m),
+                                         offsets=(0, 8, -8, 15, -15, 22, -22))
         # she turns round to face the package robot, then gives the stop
         hx, hy, _ = self.judge.pose(self.m.human)
         px, py, _ = self.judge.pose(self.m.package)

@@ -33,6 +33,7 @@ class Mission:
     package: str = "package"
     messenger: str = "messenger"
     human: str = "alice"
+    human_height_m: float = 1.75  # [m] hers, from the scenario's humans (not a mission field)
     point_body: str = "point_right"  # the pose that points at the destination
     destination: tuple[float, float] = (7.5, 4.4)  # [m] where she points (the intended goal)
     walk_to: tuple[float, float] = (5.0, 1.8)  # [m] where she walks while the package robot follows her
@@ -77,7 +78,7 @@ def load_mission(data: dict, stations: dict[str, tuple[float, float, float]]) ->
         raise ValueError("scenario field 'mission' must be a mapping")
     mission = Mission()
     for name, value in section.items():
-        if not hasattr(mission, name):
+        if not hasattr(mission, name) or name == "human_height_m":
             raise ValueError(f"scenario field 'mission.{name}': unknown (allowed: {', '.join(vars(mission))})")
         if name == "order":
             if not (isinstance(value, list) and sorted(value) == sorted(MISSION_COMMANDS)):
@@ -99,6 +100,9 @@ def load_mission(data: dict, stations: dict[str, tuple[float, float, float]]) ->
                 raise ValueError(f"scenario field 'mission.{name}': must be [x, y] or a station name")
             value = (float(value[0]), float(value[1]))
         setattr(mission, name, value)
+    for h in data.get("humans") or []:  # her height: where the robots' cameras have her face in frame
+        if isinstance(h, dict) and h.get("name") == mission.human and isinstance(h.get("height_m"), (int, float)):
+            mission.human_height_m = float(h["height_m"])
     return mission
 
 
