@@ -300,6 +300,10 @@ def test_mediapipe_gets_the_largest_person_box_of_its_frame():
         svc.step()  # the larger of the two people, not the larger box of another class
         pub(keys.rgb("messenger"), encode(Image.from_array(frame, "rgb8", stamp=3.0)))
         svc.step()  # those boxes are a second old: the whole frame again
+        pub(keys.detections("messenger"), encode(Detections(frame_stamp=4.0, width=640, height=480, boxes=boxes)))
+        pub(keys.rgb("messenger"), encode(Image.from_array(np.zeros((480, 640), np.uint16), "depth_mm", stamp=4.0)))
+        svc.step()  # a depth image on the colour key: rejected, with a box or without
     finally:
         svc.close()
     assert fake.calls == [("frame",), ("box", (300.0, 100.0, 360.0, 300.0), 2.05), ("frame",)]
+    assert svc.rejects["image not rgb8"] == 1

@@ -157,6 +157,9 @@ class PoseService(Service):
             return []
         if (boxes := self._boxes_inbox.take()) is not None:
             self.boxes = boxes
+        if msg.encoding != "rgb8":
+            self.reject("image not rgb8", f"pose needs rgb8, got {msg.encoding!r}")
+            return []
         try:
             box = self.person_box(msg.stamp)
             lm = self.backend.process_image(msg) if box is None else self.backend.process_box(
