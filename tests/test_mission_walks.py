@@ -198,6 +198,17 @@ def test_to_be_followed_she_walks_on_as_far_as_the_room_lets_her(origin):
     hemmed_in = [at(origin, 1.5 + 1.2 * math.cos(math.radians(a)), 2.5 + 1.2 * math.sin(math.radians(a)), 0.0)
                  for a in range(-90, 91, 30)]  # robots all round her front: nowhere to walk on
     assert walks.follow_human_target(human, open_room, field_of(open_room), hemmed_in, fallback) == fallback
+    # the package robot 3 m behind her keeps 4.5 m: 2 m straight on to the crate would barely move it, so she
+    # takes the first way whose walk ends 5.5 m from it
+    follower = at(origin, -1.5, 2.5, 0.0)
+    x, y = walks.follow_human_target(human, crate_ahead, field_of(crate_ahead), [], fallback, follower=follower,
+                                     far_m=5.5)
+    assert math.hypot(x - follower[0], y - follower[1]) >= 5.5
+    assert (x, y) != pytest.approx(at(origin, 3.5, 2.5))
+    # out of reach everywhere: the walk that ends farthest from it
+    x2, y2 = walks.follow_human_target(human, crate_ahead, field_of(crate_ahead), [], fallback, follower=follower,
+                                       far_m=50.0)
+    assert math.hypot(x2 - follower[0], y2 - follower[1]) >= math.hypot(x - follower[0], y - follower[1]) - 1e-9
 
 
 def test_the_pointing_arm_offset_is_measured_on_the_person():

@@ -24,6 +24,7 @@ FARTHER_READ_DISTANCES_M = (3.9, 4.3)
 FOLLOW_VIEW_DEG = 28.0  # [deg] she is this near the package robot's heading when it is to follow her
 #: [m] she stands this much farther than the nearest distance a robot's camera has her face in frame
 FACE_MARGIN_M = 0.2
+FOLLOW_ON_M = 1.0  # [m] she walks on to end this much beyond the package robot's follow distance, if the room lets her
 FOLLOW_SETTLE_S = 10  # [s] at most, for the package robot to back off to its follow distance before she walks on
 
 

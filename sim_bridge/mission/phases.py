@@ -18,7 +18,7 @@ from shared.messages import Classification, GestureProgress, HumanCommand
 from sim_bridge.mission import walks
 from sim_bridge.mission.decode_measure import DecodeMeasure
 from sim_bridge.mission.errors import DemoError
-from sim_bridge.mission.human_walks import FOLLOW_SETTLE_S, FOLLOW_VIEW_DEG, HumanWalker, stop_distances
+from sim_bridge.mission.human_walks import FOLLOW_ON_M, FOLLOW_SETTLE_S, FOLLOW_VIEW_DEG, HumanWalker, stop_distances
 from sim_bridge.mission.judge import Judge
 from sim_bridge.mission.scenario import Mission
 from sim_bridge.mission.stop_timing import COMMAND_TARGET_S, ZERO_TARGET_S, StopTiming, stop_timing
@@ -398,7 +398,8 @@ class MissionRunner(HumanWalker, DecodeMeasure):
         start = self.judge.pose(self.m.package)
         # she walks on, away from the package robot, as far as the room lets her (at most 3 m)
         x, y = walks.follow_human_target(self.judge.pose(self.m.human), self.static, self.clearance(),
-                                         self._robot_poses(), self.m.walk_to)
+                                         self._robot_poses(), self.m.walk_to, follower=start,
+                                         far_m=self.m.follow_human_m + FOLLOW_ON_M)
         self._walk("follow_human", x, y, speed_m_s=0.5)
         self.hold(8.0)
         p = self.judge.pose(self.m.package)

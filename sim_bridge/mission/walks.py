@@ -372,7 +372,7 @@ def walk_in_front_of(robot: Pose, other: Pose, human: Sequence[float], static, c
 
 
 def follow_human_target(human: Pose, static, clearance: Clearance, robots: Iterable[Sequence[float]],
-                        fallback: XY) -> XY:
+                        fallback: XY, follower: Sequence[float] | None = None, far_m: float = 0.0) -> XY:
     """Where the human walks on to be followed: straight ahead, away from the robot behind her, as far as
     the room lets her (the longest clear walk of :data:`FOLLOW_WALK_STEPS_M`), else turning 30, 60 or 90 deg
     either way; ``fallback`` (the mission's ``walk_to``) when none is clear.
@@ -387,17 +387,30 @@ def follow_human_target(human: Pose, static, clearance: Clearance, robots: Itera
         The robots, which the walk keeps clear of [m].
     fallback : (x, y)
         [m]
+    follower, far_m : (x, y, ...), float
+        The robot that is to follow her, and how far from it [m] her walk should end so that it must follow:
+        the first clear walk that ends that far from it, else the clear walk that ends farthest from it (a
+        follower that keeps 4.5 m could otherwise stay put while she walks 2 m towards a wall).
     """
     hx, hy, heading = human[:3]
     robots = list(robots)
+    best, best_d = None, -math.inf
     # straight ahead first, then turning a little more each time (a wall ahead: she walks along it)
     for turn_deg in (0, 30, -30, 60, -60, 90, -90):
         for step in FOLLOW_WALK_STEPS_M:
             a = heading + math.radians(turn_deg)
             cx, cy = hx + step * math.cos(a), hy + step * math.sin(a)
-            if clear_walk((hx, hy), (cx, cy), static, clearance, robots):
+            if not clear_walk((hx, hy), (cx, cy), static, clearance, robots):
+                continue
+            if follower is None:
                 return cx, cy
-    return fallback
+            d = math.hypot(cx - follower[0], cy - follower[1])
+            if d >= far_m:
+                return cx, cy
+            if d > best_d:
+                best, best_d = (cx, cy), d
+            break  # the longest clear walk this way: a shorter one ends nearer the follower
+    return best if best is not None else fallback
 
 
 def arm_offset_rad(shoulder: Sequence[float], wrist: Sequence[float], heading_rad: float) -> float:
