@@ -43,7 +43,6 @@ found them in the full photo, in units of the full photo's shoulder width.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -52,6 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
+from shared.args import ArgumentParser
 from shared.machine import machine_info
 
 DEFAULT_JSON = Path("docs/pose/envelope.json")
@@ -265,7 +265,7 @@ def table(doc: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m services.pose.envelope", description=__doc__.splitlines()[0])
+    parser = ArgumentParser(prog="python -m services.pose.envelope", description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help=f"where to write (default {DEFAULT_JSON})")
     parser.add_argument("--photo", action="append", choices=("astronaut", "grace_hopper", "cameraman"),
                         help="only these photos (repeatable; default all)")
