@@ -79,15 +79,15 @@ def top_cut_ok(v_px: np.ndarray) -> bool:
     return 0.0 <= eyes + TOP_CUT_BELOW_EYES * max(nose - eyes, 0.0)
 
 
-def mediapipe_would_find(points_map: np.ndarray, points_optical: np.ndarray, v_px: np.ndarray,
-                         occluded: np.ndarray, camera_xy: tuple[float, float], fx: float) -> str | None:
+def mediapipe_would_find(points_optical: np.ndarray, v_px: np.ndarray, occluded: np.ndarray, turn_deg: float,
+                         fx: float) -> str | None:
     """None if MediaPipe would find her, else the rule that loses her (``face_cut``, ``face_hidden``,
-    ``turned_away`` or ``too_small``)."""
+    ``turned_away`` or ``too_small``); ``turn_deg`` is :func:`face_turn_deg`."""
     if not top_cut_ok(v_px):
         return "face_cut"
     if bool(np.all(occluded[[NOSE, LEFT_EYE, RIGHT_EYE]])):
         return "face_hidden"
-    if face_turn_deg(points_map, camera_xy) > MAX_FACE_TURN_DEG:
+    if turn_deg > MAX_FACE_TURN_DEG:
         return "turned_away"
     if shoulder_px(points_optical, fx) < MIN_SHOULDER_PX:
         return "too_small"

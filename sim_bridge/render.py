@@ -675,13 +675,12 @@ def project_landmarks(points_map: np.ndarray, pose: tuple[float, float, float], 
         occluded = inside & (z > depth_true_m[iv, iu] + tol)
         vis = np.where(occluded, 0.2, vis)
     if envelope:
-        miss = landmark_envelope.mediapipe_would_find(np.asarray(points_map, float), opt, v, occluded | ~inside,
-                                                      (float(t[0]), float(t[1])), info.fx)
+        turn = landmark_envelope.face_turn_deg(np.asarray(points_map, float), (float(t[0]), float(t[1])))
+        miss = landmark_envelope.mediapipe_would_find(opt, v, occluded | ~inside, turn, info.fx)
         if miss is not None:
             if misses is not None:
                 misses[miss] = misses.get(miss, 0) + 1
             return None
-        turn = landmark_envelope.face_turn_deg(np.asarray(points_map, float), (float(t[0]), float(t[1])))
         face = list(landmark_envelope.FACE)
         vis[face] = vis[face] * landmark_envelope.face_visibility(turn)
     zn = (z - hip_z) * info.fx / (hip_z * info.width)

@@ -67,6 +67,7 @@ from shared.camera import pixel_ray
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code
 from shared.localization import OdomOnMap
 from shared.messages import (
+    Box,
     CameraInfo,
     CmdVel,
     Detections,
@@ -128,7 +129,6 @@ class DanceService(Service):
         self.scan_obstacles = ScanObstacleParams()  # its lidar's returns off the map, kept clear of while driving
         self._idle_since: float | None = None  # [s] idle with nobody in view since
         self._facing_person = False
-        self._person_box = None  # the box _person_bearing last chose
         self._backoff_from: tuple[float, float] | None = None  # odometry (x, y) [m] where it began backing off
         self._backing_off = False
         self.pending: HumanCommand | None = None
@@ -238,23 +238,22 @@ class DanceService(Service):
         fresh = scan is not None and abs(det.frame_stamp - scan.stamp) <= MAX_DETECTION_AGE_S
         return people_boxes(det.boxes, cam, scan if fresh else None, pose, clearance_at)
 
-    def _person_bearing(self, now: float) -> float | None:
-        """Bearing [rad] of the largest fresh person box, or None (the box itself in ``self._person_box``)."""
-        self._person_box = None
+    def _person_bearing(self, now: float) -> tuple[float | None, Box | None]:
+        """Bearing [rad] of the largest fresh person box, and the box (None, None: no one)."""
         det, cam = self.last_detections, self.camera_info
         if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
-            return None
+            return None, None
         boxes = [b for b in self._people_boxes(det, cam) if b.y2 - b.y1 >= self.face_person.min_box_height_px]
         if not boxes:
-            return None
-        b = self._person_box = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
+            return None, None
+        b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
         ray = pixel_ray(0.5 * (b.x1 + b.x2), 0.5 * (b.y1 + b.y2), cam)
-        return math.atan2(ray[1], ray[0])
+        return math.atan2(ray[1], ray[0]), b
 
-    def _back_off(self, person: float | None) -> float:
+    def _back_off(self, box: Box | None) -> float:
         """Speed [m/s] to back away from the person it faces while her face is cut off (FacePersonParams)."""
-        odom, scan, box = self.last_odom, self.last_scan, self._person_box
-        if person is None or box is None or odom is None or self.stopped:
+        odom, scan = self.last_odom, self.last_scan
+        if box is None or odom is None or self.stopped:
             self._backoff_from = None
             return 0.0
         rear = math.inf if scan is None else rear_range_m(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges)
@@ -285,9 +284,9 @@ class DanceService(Service):
     def _idle_step(self, now: float) -> None:
         """Idle: turn to a person off the middle of the view; with nobody in view for a while and a wall of the map
         ahead, or anything right beside it, to open floor where she can stand to command it (never after a stop)."""
-        person = self._person_bearing(now)
+        person, box = self._person_bearing(now)
         w = 0.0 if self.stopped else face_person_command(person, self.face_person)
-        v = self._back_off(person) if w == 0.0 else 0.0
+        v = self._back_off(box) if w == 0.0 else 0.0
         if v != 0.0:
             if not self._backing_off:
                 self.log.info("backing off: the person in view has her face cut off by the top of the image")
