@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.pose.reader import CommandReader, ReaderParams
-from services.pose.vocabulary import all_poses
+from services.pose.reader import CommandReader
+from services.pose.vocabulary import LEFT_SHOULDER, LEFT_WRIST, RIGHT_SHOULDER, RIGHT_WRIST, all_poses
 from shared.messages import PoseLandmarks
 from sim_bridge import humans, render
 from sim_bridge.human_script import BODY_BLEND_S
@@ -56,7 +56,7 @@ class HumansParams:
 
 def _floor_target(pts_map: np.ndarray, arm: str) -> tuple[float, float] | None:
     """Where her arm's shoulder -> wrist ray meets the floor (None if it points up)."""
-    sh, wr = (11, 15) if arm == "left" else (12, 16)
+    sh, wr = (LEFT_SHOULDER, LEFT_WRIST) if arm == "left" else (RIGHT_SHOULDER, RIGHT_WRIST)
     d = pts_map[wr] - pts_map[sh]
     if d[2] >= -1e-3:
         return None
@@ -64,7 +64,7 @@ def _floor_target(pts_map: np.ndarray, arm: str) -> tuple[float, float] | None:
     return float(pts_map[sh, 0] + s * d[0]), float(pts_map[sh, 1] + s * d[1])
 
 
-def _occluder_depth(rng, kind: str, info, x: float, y: float, width: int, height: int) -> np.ndarray | None:
+def _occluder_depth(rng, kind: str, info, x: float, y: float) -> np.ndarray | None:
     """A depth image [m] of one occluder between the camera (at the origin, facing +x) and her at (x, y)."""
     if kind == "none":
         return None
@@ -87,15 +87,14 @@ def _occluder_depth(rng, kind: str, info, x: float, y: float, width: int, height
     opt = (np.asarray(corners) - t) @ A.T
     u = info.fx * opt[:, 0] / opt[:, 2] + info.cx
     v = info.fy * opt[:, 1] / opt[:, 2] + info.cy
-    depth = np.full((height, width), np.inf)
-    u0, u1 = int(np.clip(u.min(), 0, width)), int(np.clip(u.max(), 0, width))
-    v0, v1 = int(np.clip(v.min(), 0, height)), int(np.clip(v.max(), 0, height))
+    depth = np.full((info.height, info.width), np.inf)
+    u0, u1 = int(np.clip(u.min(), 0, info.width)), int(np.clip(u.max(), 0, info.width))
+    v0, v1 = int(np.clip(v.min(), 0, info.height)), int(np.clip(v.max(), 0, info.height))
     depth[v0:v1, u0:u1] = float(opt[:, 2].min())
     return depth
 
 
-def one_person(rng: np.random.Generator, robot: str, pose: str, params: HumansParams,
-               reader_params: ReaderParams | None = None) -> dict:
+def one_person(rng: np.random.Generator, robot: str, pose: str, params: HumansParams) -> dict:
     """One random person showing ``pose`` to ``robot``'s camera; her record (see the module docstring)."""
     spec = ROBOT_KINDS[robot].camera
     info = spec.info()
@@ -109,13 +108,13 @@ def one_person(rng: np.random.Generator, robot: str, pose: str, params: HumansPa
     kind = "none"
     if rng.random() < params.occluded_share:
         kind = str(rng.choice(["shelf", "side_left", "side_right"]))
-    depth = _occluder_depth(rng, kind, info, x, y, info.width, info.height)
+    depth = _occluder_depth(rng, kind, info, x, y)
     dims = humans.BodyDims().scaled(height / 1.75)
     want = all_poses()[pose]
     neutral, target_angles = humans.pose_angles("neutral"), humans.pose_angles(pose)
     pts_pose = humans.human_landmarks_3d(target_angles, x=x, y=y, heading=heading, dims=dims)
     aim = _floor_target(pts_pose, "left" if "left" in pose else "right") if want.command == "go_to" else None
-    reader = CommandReader(reader_params or ReaderParams())
+    reader = CommandReader()
     noise = render.LandmarkNoise()
     fps = FPS[robot]
     reached = params.stand_s + BODY_BLEND_S  # [s] her arms reach the pose
@@ -144,17 +143,17 @@ def one_person(rng: np.random.Generator, robot: str, pose: str, params: HumansPa
     read, wrong, off, latency = False, [], 0, None
     go_to = []  # (stamp, off [m], off as she sees it [deg]) of every go_to
     for stamp, cmd in commands:
+        off_m = math.inf
         if cmd.command == "go_to" and aim is not None:
+            off_m = math.hypot(cmd.target_x - aim[0], cmd.target_y - aim[1])
             off_deg = math.degrees(abs(math.remainder(math.atan2(cmd.target_y - y, cmd.target_x - x)
                                                       - math.atan2(aim[1] - y, aim[0] - x), 2 * math.pi)))
-            go_to.append((round(stamp, 2), round(math.hypot(cmd.target_x - aim[0], cmd.target_y - aim[1]), 2),
-                          round(off_deg, 1)))
+            go_to.append((round(stamp, 2), round(off_m, 2), round(off_deg, 1)))
         right = cmd.command == want.command and (cmd.command != "package" or cmd.package == want.package)
         if not right:
             wrong.append(cmd.command)
             continue
-        if cmd.command == "go_to" and (aim is None or math.hypot(cmd.target_x - aim[0], cmd.target_y - aim[1])
-                                       >= GO_TO_OFF_M):
+        if cmd.command == "go_to" and off_m >= GO_TO_OFF_M:
             off += 1
             continue
         if not read:
