@@ -32,7 +32,10 @@ import numpy as np
 from shared.message_checks import Misfit, message_checker
 from shared.vocabulary import CLASSIFIER_OUTPUTS, HUMAN_COMMANDS
 
-SCHEMA_VERSION = 1
+# Every field is required on the wire, so any change to a message's fields bumps this: a peer on another
+# version is then rejected with one clear line instead of a missing-field error per message.
+# 2: Classification.reason.
+SCHEMA_VERSION = 2
 
 #: Largest image we accept: 4K RGB. Anything bigger is a bug or an attack.
 MAX_IMAGE_BYTES = 3840 * 2160 * 3
@@ -329,6 +332,7 @@ class Classification(Message):
     extent: float = 0.0
     method: str = "robust"
     trace: GestureTrace = field(default_factory=GestureTrace)
+    reason: str = ""  # why the shape is unknown (the classifier's words), so a robot's state can say it
 
     def validate(self) -> None:
         super().validate()

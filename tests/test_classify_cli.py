@@ -14,7 +14,7 @@ from services.classify import service as classify_service
 from services.classify.classifier import load_config
 from services.classify.synthetic import synth_trace
 from shared import keys
-from shared.messages import Classification, GestureTrace, encode
+from shared.messages import Classification, GestureTrace, decode, encode
 from shared.service import InProcessBus, Service
 
 DATA = Path(__file__).parent / "data" / "traces"
@@ -79,6 +79,21 @@ def _trace_msg(shape: str, seed: int = 1) -> GestureTrace:
                         t_end=float(tr.t[-1]), observer_x=1.0, observer_y=2.0, observer_yaw=0.5, stamp=float(tr.t[-1]))
 
 
+def test_service_says_why_a_trace_is_unknown():
+    """An open trace (the last side cut off) comes out unknown with the classifier's reason on the wire."""
+    bus = InProcessBus()
+    svc = classify_service.ClassifyService(bus.transport(), "package", load_config(), worker="w0")
+    whole = _trace_msg("triangle")
+    keep = int(0.7 * len(whole.t))  # two sides and a bit: the ends lie far apart
+    cut = GestureTrace(t=whole.t[:keep], x=whole.x[:keep], y=whole.y[:keep], t_start=whole.t_start,
+                       t_end=whole.t[keep - 1], stamp=whole.t[keep - 1])
+    msg = svc.handle(cut)
+    assert msg.shape == "unknown" and "not closed" in msg.reason
+    assert decode(encode(msg), Classification).reason == msg.reason
+    assert svc.handle(whole).reason == ""  # a good trace carries no reason
+    svc.close()
+
+
 def test_service_classifies_traces_and_survives_garbage():
     bus = InProcessBus()
     svc = classify_service.ClassifyService(bus.transport(), "package", load_config(), worker="w0")
@@ -96,7 +111,7 @@ def test_service_classifies_traces_and_survives_garbage():
     assert svc.rejects["bad GestureTrace"] == 1
     # a trace whose samples lie outside its own window is refused, not classified
     odd = _trace_msg("triangle")
-    odd.t_end = odd.t_start + 1.0
+    odd.t_end = odd.t_start + 1.0  # its samples run on for many seconds
     assert svc.handle(odd) is None and svc.rejects["bad GestureTrace"] == 2
     svc.close()
     probe.close()

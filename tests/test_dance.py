@@ -26,9 +26,12 @@ DT = 1.0 / 30.0
 STANDOFF = 2.5  # [m] messenger in front of the observer, facing it
 
 
-def run_plan(plan, params=None, seed=0, abort_at=None):
+def run_plan(plan, params=None, seed=0, abort_at=None, stall=None):
     """Drive a plan on the unicycle. Rows: (time the command was issued, observer-frame x, y after the
-    step, true speed, commanded linear, commanded angular); the observer is at the origin facing +x."""
+    step, true speed, commanded linear, commanded angular); the observer is at the origin facing +x.
+
+    ``stall`` = (t0, t1) [s]: the controller is not stepped then (a starved process) and the base,
+    its command timed out, is told to stop, as the simulator's base does."""
     ctl = DanceController(plan)
     sim = Unicycle(params, seed=seed)
     rows, progress = [], []
@@ -38,6 +41,9 @@ def run_plan(plan, params=None, seed=0, abort_at=None):
         if ctl.aborted and sim.t >= abort_at + 1.0:
             break
         t_cmd = sim.t
+        if stall is not None and stall[0] <= sim.t < stall[1]:
+            sim.step(CmdVel(), DT)
+            continue
         cmd, prog = ctl.step(sim.odometry(), sim.t)
         progress.append(prog)
         sim.step(cmd, DT)
@@ -98,6 +104,25 @@ def test_square_and_circle_are_closed_comparable_and_recognised(shape):
         size = max(np.ptp(x), np.ptp(y))
         assert 0.3 < size < 0.6
         assert math.hypot(x[-1] - x[0], y[-1] - y[0]) < 0.05
+        assert classify(t, x, y, cfg).shape == shape
+
+
+@pytest.mark.parametrize("shape", ["circle", "square", "triangle"])
+@pytest.mark.parametrize("stall_s", [0.5, 1.0])
+def test_a_shape_stalled_midway_is_still_drawn_whole(shape, stall_s):
+    """A messenger whose process is starved for a moment (its base stops on the command timeout) still
+    draws the whole shape: it catches up along the shape's own path, not across it."""
+    cfg = load_config()
+    plan = plan_shape(shape, 0.7)
+    moving = [seg for seg in plan.segments if seg.kind in ("arc", "line")]
+    begin = sum(seg.duration_s for seg in plan.segments[:plan.segments.index(moving[0])])
+    for frac in (0.3, 0.6):  # into the first moving segment, and well into the shape
+        t0 = begin + frac * (plan.total_s - begin)
+        path, progress, _ = run_plan(plan, NOISY, seed=4, stall=(t0, t0 + stall_s))
+        t, x, y = path[:, 0], path[:, 1], path[:, 2]
+        assert progress[-1].done
+        assert math.hypot(x[-1] - x[0], y[-1] - y[0]) < 0.05, (frac, x[-1] - x[0], y[-1] - y[0])
+        assert 0.3 < max(np.ptp(x), np.ptp(y)) < 0.6
         assert classify(t, x, y, cfg).shape == shape
 
 

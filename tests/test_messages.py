@@ -96,7 +96,7 @@ def _raw(cls, **overrides):
     (lambda: _raw(m.GestureTrace, x=[1.0]), m.GestureTrace, "differ in length"),
     (lambda: _raw(m.Box, x2=-5.0), m.Box, "out of order"),
     (lambda: _raw(m.Classification, shape="hexagon"), m.Classification, "hexagon"),
-    (lambda: msgpack.packb({"_t": "CmdVel", "_v": 1}), m.CmdVel, "missing field"),
+    (lambda: msgpack.packb({"_t": "CmdVel", "_v": m.SCHEMA_VERSION}), m.CmdVel, "missing field"),
     (lambda: msgpack.packb([1, 2, 3]), m.CmdVel, "msgpack map"),
     (lambda: b"\xc1", m.CmdVel, "msgpack map"),
 ])

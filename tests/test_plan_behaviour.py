@@ -152,6 +152,12 @@ def test_unknown_or_unsure_shapes_cause_no_motion(shape, confidence):
     assert "ignored" in loop.b.detail
 
 
+def test_an_unknown_shape_says_the_classifiers_reason():
+    b = behaviour_at(DWAState(2.0, 5.0, 0.0))
+    b.on_classification(Classification(shape="unknown", reason="not closed (ends 0.20 m apart)"), 0.0)
+    assert "not closed (ends 0.20 m apart)" in b.detail and "no motion" in b.detail
+
+
 def walled_box() -> OccupancyMap:
     m = open_hall()
     m.grid[:, 200] = 100  # a full-height wall at x = 10 m: the east half is unreachable

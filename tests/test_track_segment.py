@@ -56,7 +56,8 @@ def test_duration_within_a_tenth_of_a_second(v_m_s):
         assert abs(g.t_start - t0) < 0.1
         assert len(g.motions) == 3  # the two visible corners are pauses inside the gesture
         # the trace covers the triangle and is in time order
-        assert np.all(np.diff(g.t) > 0) and g.t[0] >= g.t_start
+        # (it begins with the last still sample before the start: where the shape began)
+        assert np.all(np.diff(g.t) > 0) and g.t_start - 1.0 / RATE_HZ <= g.t[0] <= g.t_start
         assert g.path_m == pytest.approx(1.2, rel=0.25)
 
 
@@ -208,3 +209,18 @@ def test_an_approach_taken_in_with_the_shape_is_split_off():
     assert len(got) == 1 and len(got[0].motions) == 3
     first_side = sum(p.duration_s for p in approach)
     assert got[0].t_start == pytest.approx(first_side, abs=0.1)
+
+
+@pytest.mark.parametrize("gap_s", [1.0, 2.0])
+def test_frames_lost_as_the_shape_sets_off_leave_its_start_in_the_trace(gap_s):
+    """A starved detector loses frames just as the first side begins: the trace still starts where the
+    shape began (the last still sample), so it is closed and reads as a triangle."""
+    from services.classify.classifier import classify
+
+    rng = np.random.default_rng(11)
+    phases, (t0, t1) = triangle_phases(0.1, lead_still_s=7.0, tail_still_s=4.0)
+    t, truth, meas, est = _track(phases, 2.5, rng)
+    kept = ~((t > t0 - 0.2) & (t < t0 - 0.2 + gap_s))
+    (g,) = segment_track(t[kept], est[kept, 0], est[kept, 1], measured_x=meas[kept, 0], measured_y=meas[kept, 1])
+    assert g.t[0] <= t0 - 0.2 and math.dist((g.x[0], g.y[0]), truth[np.searchsorted(t, t0)]) < 0.03
+    assert classify(g.t, g.x, g.y).shape == "triangle"

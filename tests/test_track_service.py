@@ -68,6 +68,28 @@ def test_in_order_frames_give_estimates_at_the_target():
     assert rec.rejects == []
 
 
+def test_a_frame_handled_late_while_the_robot_turns_is_placed_at_its_own_moments_pose():
+    """The observer turns at 0.5 rad/s; each frame is handled 0.3 s late, when odometry has moved on. The
+    still target must stay where it is in the map, not swing with the turn (0.37 m at 2.5 m)."""
+    pipe, rec = _pipeline()
+    rate, late = 0.5, 0.3  # [rad/s], [s]
+    yaw = lambda t: -0.2 + rate * t  # noqa: E731
+    odom_t = 0.0
+    ests = []
+    for k in range(24):
+        t = k / 30
+        c, s_ = math.cos(yaw(t)), math.sin(yaw(t))
+        depth, det = _frame(k, 2.5 * c, -2.5 * s_)  # the target at (2.5, 0) in the map, seen from this yaw
+        while odom_t <= t + late:  # odometry runs ahead of the frames being handled
+            pipe.on_odom(Odometry(yaw=yaw(odom_t), angular=rate, stamp=odom_t))
+            odom_t += 1 / 50
+        pipe.on_depth(depth)
+        ests += [r.estimate for r in pipe.on_detections(det, now_wall=100.0)]
+    assert len(ests) == 24 and rec.rejects == []
+    worst = max(math.hypot(e.map_x - 2.5, e.map_y) for e in ests[5:])
+    assert worst < 0.06, worst
+
+
 def test_out_of_order_detections_are_reordered():
     pipe, rec = _pipeline()
     frames = [_frame(k, 2.0 + 0.01 * k) for k in range(8)]
@@ -216,6 +238,38 @@ def test_service_in_process_rejects_garbage_and_publishes():
     assert got[-1].x == pytest.approx(2.0, abs=0.05)
     svc.close()
     probe.close()
+
+
+def test_a_starved_step_loop_keeps_the_depth_frames_its_queued_detections_need():
+    """A second of frames arrives while the service is not stepped (a loaded CPU): every queued detection
+    still finds its depth frame."""
+    bus = InProcessBus()
+    svc = TrackService(bus.transport(), ROBOT, worker="w0")
+    probe = Service(bus.transport(), ROBOT, "probe", worker="p0")
+    est = probe.queue(keys.track_estimate(ROBOT), TrackEstimate, maxlen=100)
+    probe.publish(keys.camera_info(ROBOT), INFO)
+    frames = [_frame(k) for k in range(20)]
+    for depth, _ in frames:
+        probe.publish(keys.depth(ROBOT), depth)
+    for _, det in frames:
+        probe.publish(keys.detections(ROBOT), det)
+    svc.step()
+    assert svc.rejects["no depth frame"] == 0 and len(est.drain()) == 20
+    svc.close()
+    probe.close()
+
+
+def test_a_run_set_aside_by_the_segmenter_is_logged_once_with_its_reason(caplog):
+    bus = InProcessBus()
+    svc = TrackService(bus.transport(), ROBOT, worker="w0")
+    with caplog.at_level("INFO", logger="waggle.track"):
+        svc.pipeline.segmenter.dropped["not a closed shape"] += 1  # what _finish counts for an approach
+        svc.pipeline.segmenter.dropped["no still lead-in"] += 5  # every start while driving: counted only
+        svc.step()
+        svc.step()
+    lines = [r.getMessage() for r in caplog.records if "not a gesture" in r.getMessage()]
+    assert lines == ["a run of motion was not a gesture: not a closed shape (1 so far)"]
+    svc.close()
 
 
 def test_cli_rejects_bad_arguments():
@@ -370,7 +424,7 @@ def test_pose_flag_puts_the_observer_on_the_map():
     args = build_parser().parse_args(["--robot", "package", "--pose", "2.5,3.0,1.5707963"])
     pipeline = TrackPipeline(params_from_args(args))
     pipeline.on_odom(Odometry(x=1.0, y=0.0, yaw=0.5))
-    x, y, yaw = pipeline._observer_map_pose()
+    x, y, yaw = pipeline._observer_map_pose((1.0, 0.0, 0.5))
     assert (x, y) == pytest.approx((2.5, 4.0), abs=1e-6)
     assert yaw == pytest.approx(math.pi / 2 + 0.5, abs=1e-6)
     with pytest.raises(SystemExit):

@@ -27,13 +27,16 @@ from shared.messages import Classification, GestureTrace
 from shared.service import Service, Transport, run_service, service_parser
 
 NAME = "classify"
+#: [s] how far outside [t_start, t_end] a trace's samples may lie: the tracker starts a trace with the last still
+#: sample before the motion (services.track.segment.SegmentParams.lead_sample_s, 3 s); anything farther is garbage
+LEAD_SLACK_S = 5.0
 
 
 def trace_problem(trace: GestureTrace) -> str | None:
     """Why a (decoded, type-valid) trace must not be classified, or None."""
     if not all(math.isfinite(v) for v in trace.t + trace.x + trace.y):
         return "non-finite sample"
-    if trace.t and (trace.t[0] < trace.t_start - 1.0 or trace.t[-1] > trace.t_end + 1.0):
+    if trace.t and (trace.t[0] < trace.t_start - LEAD_SLACK_S or trace.t[-1] > trace.t_end + LEAD_SLACK_S):
         return "samples outside [t_start, t_end]"
     return None
 
@@ -56,7 +59,8 @@ class ClassifyService(Service):
             return None
         result = classify(trace.t, trace.x, trace.y, self.config, self.method)
         msg = Classification(shape=result.shape, confidence=float(result.confidence), extent=float(result.extent),
-                             method=result.method, trace=trace, stamp=trace.stamp)
+                             method=result.method, trace=trace, stamp=trace.stamp,
+                             reason=result.reason[:200])
         self.publish(keys.shape(self.robot), msg)
         self.processed += 1
         self.log.info("gesture %.1f-%.1f s: %s (confidence %.2f)%s", trace.t_start, trace.t_end, result.shape,

@@ -189,7 +189,13 @@ class DanceController:
             err = ref - st.turned
             if late and (abs(err) < p.angle_tol_rad or tau > seg.duration_s + p.grace_s):
                 return None
-            w = rate + p.k_angle * err
-            return self._clip(abs(rate) * seg.radius_m, w)
+            # Catch up (or wait) along the arc itself: the speed follows the turn rate, so the curvature stays
+            # 1/radius. Driving the reference speed while the angle catches up would cut across the circle
+            # after a stall (a starved process, a command timeout) and leave it open.
+            sign = 1.0 if seg.amount >= 0 else -1.0
+            w = sign * max(0.0, sign * (rate + p.k_angle * err))  # never back along the arc
+            v = abs(w) * seg.radius_m
+            scale = min(1.0, p.max_linear_m_s / v if v > 0 else 1.0, p.max_angular_rad_s / abs(w) if w else 1.0)
+            return v * scale, w * scale
         raise ValueError(f"unknown segment kind {seg.kind!r}")
 

@@ -300,7 +300,8 @@ class Behaviour(Following):
             self.detail = f"stopped: ignored a {result.shape} gesture (only a human command resumes)"
             return False
         if result.shape == UNKNOWN or result.confidence < self.params.min_shape_confidence:
-            self.detail = f"ignored gesture {result.shape!r} (confidence {result.confidence:.2f}): no motion"
+            why = f": {result.reason}" if result.reason else ""
+            self.detail = f"ignored gesture {result.shape!r} (confidence {result.confidence:.2f}{why}): no motion"
             return False
         meaning = MEANING_OF_SHAPE.get(result.shape)  # what the shape tells this robot (shared.vocabulary)
         if meaning == MEANS_FOLLOW_MESSENGER:

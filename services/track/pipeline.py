@@ -21,8 +21,11 @@ directly. Per camera frame it
    (:mod:`~services.track.kalman`) -- predict-only when the frame gave no
    usable measurement. With odometry, the filter runs in the observer's
    (world-fixed) odom frame, so the observer's own turning and driving is not
-   mistaken for target motion; estimates are published back in the
-   observer's frame at that frame's odometry pose;
+   mistaken for target motion; each frame is put there with the odometry
+   pose *of its own stamp* (:class:`~shared.pose_history.PoseHistory`, not
+   the latest pose: a frame handled late while the robot turns would land
+   off by the turn), and estimates are published back in the observer's
+   frame at that pose;
 4. feeds the gesture segmenter (:mod:`~services.track.segment`), unless ``TrackParams.gestures`` is off.
 
 Every input is checked; bad input never raises, it calls ``reject(reason,
@@ -46,6 +49,7 @@ from services.track.kalman import KalmanParams, TargetTracker
 from services.track.segment import GestureSegmenter, SegmentParams
 from shared.camera import map_to_robot, robot_to_map
 from shared.messages import CameraInfo, Detections, GestureTrace, Image, Odometry, TrackEstimate
+from shared.pose_history import PoseHistory
 
 Reject = Callable[[str, str], None]
 
@@ -107,6 +111,7 @@ class TrackPipeline:
         self.segmenter = GestureSegmenter(params.segment)
         self.info: CameraInfo | None = None
         self.odom: Odometry | None = None
+        self.odom_history = PoseHistory()  # odometry poses by stamp: each frame is placed at its own moment's pose
         self.depth: collections.OrderedDict[int, Image] = collections.OrderedDict()
         self._pending: list[tuple[int, float, Detections]] = []  # heap of (frame_seq, arrival wall time, msg)
         self._pending_seqs: set[int] = set()
@@ -136,6 +141,7 @@ class TrackPipeline:
 
     def on_odom(self, odom: Odometry) -> None:
         self.odom = odom
+        self.odom_history.add(odom.stamp, odom.x, odom.y, odom.yaw)
 
     def on_depth(self, image: Image) -> None:
         if image.encoding != "depth_mm":
@@ -218,12 +224,13 @@ class TrackPipeline:
             return False
         return True
 
-    def _observer_map_pose(self) -> tuple[float, float, float] | None:
+    def _observer_map_pose(self, ego: tuple[float, float, float]) -> tuple[float, float, float] | None:
+        """The observer's map pose at odometry pose ``ego`` (None without odometry)."""
         if self.odom is None:
             return None
         ox, oy, oyaw = self.params.odom_to_map
-        mx, my = robot_to_map(self.odom.x, self.odom.y, ox, oy, oyaw)
-        return float(mx), float(my), float(oyaw + self.odom.yaw)
+        mx, my = robot_to_map(ego[0], ego[1], ox, oy, oyaw)
+        return float(mx), float(my), float(oyaw + ego[2])
 
     def _process(self, det: Detections) -> FrameResult:
         result = FrameResult(det.frame_seq)
@@ -245,7 +252,9 @@ class TrackPipeline:
             self.segmenter.reset()
         # The filter and the segmenter work in the odom frame (world-fixed), so the observer's own
         # motion does not look like target motion; without odometry the odom frame is the observer's.
-        ego = (self.odom.x, self.odom.y, self.odom.yaw) if self.odom is not None else (0.0, 0.0, 0.0)
+        ego = (0.0, 0.0, 0.0)
+        if self.odom is not None:
+            ego = self.odom_history.at(stamp) or (self.odom.x, self.odom.y, self.odom.yaw)
         z = r = None
         if m is not None:
             zx, zy, r = to_map(m.x_m, m.y_m, *ego, covariance=m.covariance)
@@ -258,7 +267,7 @@ class TrackPipeline:
         if state.gated:
             self.reject("gated measurement", f"frame {det.frame_seq}: measurement far from the prediction")
         x_obs, y_obs, v_obs, cov_obs = _into_observer(state, ego)
-        pose = self._observer_map_pose()
+        pose = self._observer_map_pose(ego)
         map_x = map_y = math.nan
         if pose is not None:
             map_x, map_y = (float(v) for v in to_map(x_obs, y_obs, *pose))

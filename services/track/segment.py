@@ -110,6 +110,10 @@ class SegmentParams:
     accel_m_s2: float = 0.8  # [m/s²]
     decel_m_s2: float = math.inf  # [m/s²]
     history_s: float = 10.0  # samples kept before a gesture starts [s]
+    # [s] the trace begins with the last still sample before the start, if it is no older than this: where the
+    # shape began, even when frames were lost just as it set off (a starved detector left 1-2 s gaps), so the
+    # classifier sees the shape closed. The classify service accepts samples up to LEAD_SLACK_S before t_start
+    lead_sample_s: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -395,7 +399,9 @@ class GestureSegmenter:
         if math.isfinite(p.decel_m_s2):
             t_stop += self._cruise_speed(t, all_x, all_y, last) / (2.0 * p.decel_m_s2)
         moving = sum(e - b for b, e in act.motions)
-        keep = (t >= t_start) & (t <= t_stop + p.final_turn_s)
+        lead = int(np.searchsorted(t, t_start, side="right")) - 1  # the last sample at or before the start
+        t_from = t[lead] if lead >= 0 and t_start - t[lead] <= p.lead_sample_s else t_start
+        keep = (t >= t_from) & (t <= t_stop + p.final_turn_s)
         inside = (t >= t_start) & (t <= t_stop)
         path = path_length_m(t[inside], all_x[inside], all_y[inside], p.path_sample_s)
         if path < p.min_path_m:

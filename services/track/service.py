@@ -4,10 +4,13 @@ Subscribes (all under ``waggle/<robot>/``):
 
 * ``detect/detections`` -- a bounded queue: results of one or several detect
   workers, possibly out of order (the pipeline reorders them);
-* ``camera/depth`` -- a small bounded queue drained every step into a buffer
-  of the last ``depth_buffer`` frames, so detections can be paired with the
-  depth frame of the same ``frame_seq``;
-* ``camera/info`` and ``base/odom`` -- latest value only.
+* ``camera/depth`` -- a bounded queue (``depth_buffer`` frames, so a
+  starved step loses none that queued detections need) drained every step
+  into a buffer of the last ``depth_buffer`` frames, so detections can be
+  paired with the depth frame of the same ``frame_seq``;
+* ``camera/info`` -- latest value only; ``base/odom`` -- a bounded queue, every
+  message kept in a short pose history, so that each frame is placed at the
+  odometry pose of its own stamp.
 
 Publishes ``track/estimate`` (:class:`~shared.messages.TrackEstimate`, one
 per handled frame while a track exists) and ``track/gesture``
@@ -40,6 +43,12 @@ from shared.localization import OdomOnMap
 from shared.messages import CameraInfo, Detections, Image, Odometry, Pose2D
 from shared.service import Service, Transport, pose_arg, run_service, service_parser, unit_interval_arg
 
+#: Why the segmenter set aside a run of motion it had taken up: each is logged once, so a shape the robot saw
+#: drawn but never read says why in the log. (It also counts motion without a still lead-in, which is every
+#: start while the messenger drives; that one is only counted.)
+LOGGED_DROPS = ("target lost", "too long", "too few points", "path too short", "too little motion",
+                "not a closed shape")
+
 
 class TrackService(Service):
     """The track service for one robot's camera."""
@@ -54,14 +63,18 @@ class TrackService(Service):
                                        reject=self._reject_for(label))
                          for label in follow if label != params.label]
         self.detections = self.queue(keys.detections(self.robot), Detections, maxlen=64)
-        self.depth_in = self.queue(keys.depth(self.robot), Image, maxlen=8, drives_clock=True)
+        # as deep as the pairing buffer: a step loop starved for a moment (a loaded CPU) must not lose the depth
+        # frames that the detections still queued for it belong to
+        self.depth_in = self.queue(keys.depth(self.robot), Image, maxlen=params.depth_buffer, drives_clock=True)
         self.info_in = self.latest(keys.camera_info(self.robot), CameraInfo)
-        self.odom_in = self.latest(keys.odom(self.robot), Odometry)
+        # every odometry message, not the latest: frames are placed at the pose of their own stamp
+        self.odom_in = self.queue(keys.odom(self.robot), Odometry, maxlen=256)
         # the odometry frame on the map: the start pose until the robot's localize service corrects it
         self.frame = OdomOnMap(params.odom_to_map, self.latest(keys.map_to_odom(self.robot), Pose2D))
         self.estimate_key = keys.track_estimate(self.robot)
         self.gesture_key = keys.gesture_trace(self.robot)
         self.gestures = 0
+        self._drops_logged = {why: 0 for why in LOGGED_DROPS}
 
     def _reject_for(self, label: str):
         """The reject counter of a followed class's pipeline: its reasons carry the label."""
@@ -72,7 +85,7 @@ class TrackService(Service):
         if self.frame.poll():
             for pl in pipelines:
                 pl.params = dataclasses.replace(pl.params, odom_to_map=self.frame.origin)
-        info, odom = self.info_in.take(), self.odom_in.take()
+        info, odoms = self.info_in.take(), self.odom_in.drain()
         images = self.depth_in.drain()
         # The reorder wait (a detection waiting for its depth frame) runs on sim time, as in waggle eval, so that
         # a run in lock-step with the simulator is deterministic and the wait means the same at any sim rate.
@@ -81,7 +94,7 @@ class TrackService(Service):
         for pl in pipelines:
             if info is not None:
                 pl.on_camera_info(info)
-            if odom is not None:
+            for odom in odoms:
                 pl.on_odom(odom)
             for image in images:
                 pl.on_depth(image)
@@ -103,6 +116,11 @@ class TrackService(Service):
                 self.log.info("gesture %d: T = %.2f s, %d points", self.gestures, res.gesture.duration_s,
                               len(res.gesture.t))
                 self.publish(self.gesture_key, res.gesture)
+        dropped = self.pipeline.segmenter.dropped
+        for why, logged in self._drops_logged.items():
+            if dropped[why] > logged:
+                self._drops_logged[why] = dropped[why]
+                self.log.info("a run of motion was not a gesture: %s (%d so far)", why, dropped[why])
 
 
 def build_parser() -> argparse.ArgumentParser:
