@@ -250,3 +250,19 @@ def test_decode_cli_rejects_bad_flags(capsys):
     with pytest.raises(SystemExit) as exc:
         decode_service.main(["--robot", "package", "--theta-method", "magic"])
     assert exc.value.code == 2
+
+
+@pytest.mark.parametrize("where", ["start", "end"])
+def test_a_triangle_whose_start_or_end_fell_in_a_hole_in_the_frames_gives_no_goal(where):
+    """Frames lost where the motion began or ended leave T, and so r, unknown: no goal, and why."""
+    tr = synth_trace("triangle", np.random.default_rng(3), noise=NoiseModel.off(), theta_rad=0.4, speed_m_s=0.1)
+    t0, t1 = tr.t_gesture_start, tr.t_gesture_end
+    instant = t0 if where == "start" else t1 - 4.0  # the motion's end: T less the unseen last corner turn
+    for hole, refused in ((0.5, False), (3.0, True)):  # 0.28 m of r per second of T: 0.14 m, 0.83 m
+        keep = ~((tr.t > instant - hole / 2) & (tr.t < instant + hole / 2))
+        args = (tr.t[keep], tr.x[keep], tr.y[keep], t0, t1)
+        if refused:
+            with pytest.raises(DecodeError, match=f"the {where}.* gap in the observations: r uncertain"):
+                decode_arrays(*args)
+        else:
+            assert decode_arrays(*args).r_m == pytest.approx(decode_arrays(tr.t, tr.x, tr.y, t0, t1).r_m)

@@ -74,6 +74,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.classify.features import despike, prepare_contour
+from services.decode.timing import timing_problem
 from shared import equations
 from shared.gesture_code import GestureCode
 
@@ -121,6 +122,10 @@ class DecodeParams:
     vertex_radius_m : float
         If > 0, the ends' median then moves to the densest cluster within
         this radius [m] (see :func:`_ends`).
+    max_timing_error_m : float
+        A trace whose start or motion end fell in a gap in the observations
+        longer than this much distance (through the code's dr/dT) is refused
+        [m]: :mod:`services.decode.timing`. 0.3 m is issue 12's e_d target.
     """
 
     theta_method: str = "paper"
@@ -134,6 +139,7 @@ class DecodeParams:
     fit_rounds: int = 3
     vertex_from: str = "ends"
     vertex_radius_m: float = 0.0  # [m]
+    max_timing_error_m: float = 0.3  # [m]
 
     def __post_init__(self) -> None:
         if self.theta_method not in THETA_METHODS:
@@ -433,6 +439,8 @@ def decode_arrays(t, x, y, t_start: float, t_end: float, code: GestureCode | Non
     t, x, y = t[ok], x[ok], y[ok]
     if t.size < p.min_points:
         raise DecodeError(f"too few points ({t.size} < {p.min_points})")
+    if (problem := timing_problem(t, t_start, t_end, code, p.max_timing_error_m)) is not None:
+        raise DecodeError(problem)
     extent = float(max(np.ptp(x), np.ptp(y)))
     if extent < MIN_EXTENT_FRACTION * code.side_m:  # eqs. 8-9 would still return a direction: refuse it
         raise DecodeError(f"the trace spans {extent:.3f} m, not a triangle of {code.side_m} m sides (it barely moved)")
