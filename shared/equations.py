@@ -120,9 +120,28 @@ def paper_band_shape(extent: float, bands: dict[str, tuple[float, float]] = PAPE
     return "unknown"
 
 
-def centroid(x, y) -> tuple[float, float]:
-    """Eq. 8: the mean of the observed points."""
-    return float(np.mean(x)), float(np.mean(y))
+def centroid(x, y, t=None) -> tuple[float, float]:
+    """Eq. 8: the mean of the observed points.
+
+    With their stamps ``t`` [s]: the path's time average instead (each point
+    weighted by half the time to its neighbours). On evenly spaced frames the
+    two agree; when frames are lost unevenly (a loaded detector) the plain
+    mean leans towards where more frames came through, the time average does
+    not.
+
+    >>> centroid([0, 1, 1], [0, 0, 0]), centroid([0, 1, 1], [0, 0, 0], t=[0, 5, 6])
+    ((0.6666666666666666, 0.0), (0.5833333333333334, 0.0))
+    """
+    if t is None:
+        return float(np.mean(x)), float(np.mean(y))
+    t = np.asarray(t, dtype=float)
+    w = np.zeros_like(t)
+    step = np.diff(t)
+    w[:-1] += 0.5 * step
+    w[1:] += 0.5 * step
+    if t.size < 2 or not w.sum() > 0:
+        return float(np.mean(x)), float(np.mean(y))
+    return float(w @ np.asarray(x, dtype=float) / w.sum()), float(w @ np.asarray(y, dtype=float) / w.sum())
 
 
 def start_vertex(x, y, n: int = VERTEX_END_POINTS) -> tuple[float, float]:
@@ -135,9 +154,9 @@ def start_vertex(x, y, n: int = VERTEX_END_POINTS) -> tuple[float, float]:
     return float(ends_x.mean()), float(ends_y.mean())
 
 
-def direction_rad(x, y, n: int = VERTEX_END_POINTS) -> float:
-    """Eq. 9: θ = atan2(y_vtx − y_ctd, x_vtx − x_ctd) [rad]."""
-    cx, cy = centroid(x, y)
+def direction_rad(x, y, n: int = VERTEX_END_POINTS, t=None) -> float:
+    """Eq. 9: θ = atan2(y_vtx − y_ctd, x_vtx − x_ctd) [rad] (with ``t``, the centroid is the time average)."""
+    cx, cy = centroid(x, y, t)
     vx, vy = start_vertex(x, y, n)
     return math.atan2(vy - cy, vx - cx)
 

@@ -28,7 +28,8 @@ def main(argv: list[str] | None = None) -> int:
     if not runs:
         print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         return 2
-    methods = {"default (paper)": DecodeParams(), "fit": DecodeParams(theta_method="fit", duration_method="motion")}
+    methods = {"default (paper)": DecodeParams(), "timed": DecodeParams(theta_method="timed"),
+               "fit": DecodeParams(theta_method="fit", duration_method="motion")}
     errors: dict[str, list[float]] = {m: [] for m in methods}
     closer = 0
     for run in runs:
@@ -58,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
             per_run[name] = e
             errors[name].append(e)
             line.append(f"{name} {math.degrees(d.theta_rad):.1f} ({e:+.1f})")
-        if len(per_run) == 2 and abs(per_run["default (paper)"]) < abs(per_run["fit"]):
+        if {"default (paper)", "fit"} <= per_run.keys() and abs(per_run["default (paper)"]) < abs(per_run["fit"]):
             closer += 1
         print("; ".join(line))
     n = min(len(v) for v in errors.values())

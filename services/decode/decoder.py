@@ -15,6 +15,14 @@ Direction θ (observer frame)
     (``python tools/replay_gestures.py``). The fit is the choice for noisier
     traces than the simulator's (synthetic grid below: 2.85° vs 6.16°). A
     trace that barely moved is refused (eqs. 8–9 would return a direction).
+``timed``
+    Eqs. 8–9 with the centroid the path's *time* average (each point
+    weighted by the time around it) instead of the mean of the points. On
+    evenly spaced frames it is the paper's estimator; when frames are lost
+    unevenly (a starved detector) the points' mean leans to where more
+    frames came through. On a trace from a loaded demo run (gaps of 0.5-0.7 s
+    on some sides) the paper's eqs. read 21.0° for a triangle drawn at
+    15.0°, the time average 15.1°.
 ``fit``
     Fit the triangle the messenger drew, with its timing. First a geometric
     fit: the trace is despiked (running median in time), the three corners
@@ -78,7 +86,7 @@ from services.decode.timing import timing_problem
 from shared import equations
 from shared.gesture_code import GestureCode
 
-THETA_METHODS = ("fit", "paper")
+THETA_METHODS = ("fit", "paper", "timed")
 DURATION_METHODS = ("motion", "segment")
 
 
@@ -95,7 +103,7 @@ class DecodeParams:
 
     Parameters
     ----------
-    theta_method : {"fit", "paper"}
+    theta_method : {"fit", "paper", "timed"}
     duration_method : {"motion", "segment"}
     min_points : int
         Fewest samples for any decoding.
@@ -318,9 +326,10 @@ def polygon_centroid(points: np.ndarray) -> tuple[float, float]:
     return float(((x + x1) * cross).sum() / (6 * a)), float(((y + y1) * cross).sum() / (6 * a))
 
 
-def theta_paper(x, y, n: int = equations.VERTEX_END_POINTS) -> float:
-    """The paper's direction, eqs. 8–9 [rad]."""
-    return equations.direction_rad(x, y, n)
+def theta_paper(x, y, n: int = equations.VERTEX_END_POINTS, t=None) -> float:
+    """The paper's direction, eqs. 8–9 [rad]; with the stamps ``t``, the centroid is the path's time average
+    (``timed``)."""
+    return equations.direction_rad(x, y, n, t)
 
 
 def _path_weights(t: np.ndarray, t_leave: float, side_s: float, turn_s: float) -> np.ndarray:
@@ -467,6 +476,8 @@ def decode_arrays(t, x, y, t_start: float, t_end: float, code: GestureCode | Non
         side = float(np.mean([np.hypot(*(corners[i] - corners[(i + 1) % 3])) for i in range(3)]))
     if p.theta_method == "paper":
         theta = theta_paper(x, y, p.vertex_points)
+    elif p.theta_method == "timed":
+        theta = theta_paper(x, y, p.vertex_points, t)
     if p.duration_method == "motion" and motion_t is not None:
         duration, duration_method = motion_t, "motion"
     try:

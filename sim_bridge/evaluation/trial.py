@@ -140,7 +140,8 @@ def run_case(case: Case, params: EvalParams, detector=None) -> dict[str, Any]:
         record["segment_T_s"] = float(trace.t_end - trace.t_start)
         if case.shape == "triangle":
             for name, dp in (("fit", DecodeParams(theta_method="fit", duration_method="motion")),
-                             ("paper", DecodeParams(theta_method="paper", duration_method="segment"))):
+                             ("paper", DecodeParams(theta_method="paper", duration_method="segment")),
+                             ("timed", DecodeParams(theta_method="timed", duration_method="segment"))):
                 try:
                     d = decode_trace(trace, code, dp)
                 except DecodeError as exc:
