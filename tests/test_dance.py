@@ -111,7 +111,8 @@ def test_square_and_circle_are_closed_comparable_and_recognised(shape):
 @pytest.mark.parametrize("stall_s", [0.5, 1.0])
 def test_a_shape_stalled_midway_is_still_drawn_whole(shape, stall_s):
     """A messenger whose process is starved for a moment (its base stops on the command timeout) still
-    draws the whole shape: it catches up along the shape's own path, not across it."""
+    draws the whole shape, on time: it catches up along the shape's own path, not across it, and the
+    segments after a late one keep the planned schedule."""
     cfg = load_config()
     plan = plan_shape(shape, 0.7)
     moving = [seg for seg in plan.segments if seg.kind in ("arc", "line")]
@@ -124,6 +125,9 @@ def test_a_shape_stalled_midway_is_still_drawn_whole(shape, stall_s):
         assert math.hypot(x[-1] - x[0], y[-1] - y[0]) < 0.05, (frac, x[-1] - x[0], y[-1] - y[0])
         assert 0.3 < max(np.ptp(x), np.ptp(y)) < 0.6
         assert classify(t, x, y, cfg).shape == shape
+        if shape == "triangle":  # and on time: T carries the distance (0.28 m per second with the paper's code)
+            _, duration = drawn_theta_and_duration(path)
+            assert duration == pytest.approx(float(equations.triangle_duration_s(0.1)), abs=0.25)
 
 
 def test_stop_aborts_at_once():

@@ -74,8 +74,11 @@ class DanceParams:
         Longest a segment may run past its time to reach its tolerance [s].
     resync_s : float
         A segment that ends at most this late [s] (control-tick quantisation,
-        a lagging base) hands over at its *planned* end time, so the next one
-        catches up and the lateness does not add up over the gesture.
+        a lagging base, a process starved past the base's 0.5 s command
+        timeout) hands over at its *planned* end time, so the next one
+        catches up and the lateness does not add up over the gesture: T
+        carries the distance, 0.28 m per second. With 0.3 s, a 1 s stall on a
+        side at 0.1 m/s drew T 0.6 s long; with 2 s, on time (tests/test_dance.py).
     observer_yaw_offset_rad : float
         The messenger's heading in the package robot's frame is π + this [rad].
     """
@@ -101,7 +104,7 @@ class DanceParams:
     angle_tol_rad: float = math.radians(3.0)  # [rad]
     along_tol_m: float = 0.02  # [m]
     grace_s: float = 1.5  # [s]
-    resync_s: float = 0.3  # [s]
+    resync_s: float = 2.0  # [s]
     observer_yaw_offset_rad: float = 0.0  # [rad]
 
 
