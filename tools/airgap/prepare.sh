@@ -109,7 +109,7 @@ else
                   | awk '{print $2}' | grep -E '/debian/?$' | head -n 1 || true)"
         rootfs="$CACHE/rootfs.tmp"
         rm -rf "$rootfs"
-        log "debootstrap --variant=minbase $SUITE (python3, python3-venv) ${mirror:+from $mirror} (log: $CACHE/debootstrap.log)"
+        log "debootstrap --variant=minbase $SUITE (python3, python3-venv)${mirror:+ from the mirror in the apt sources here} (log: $CACHE/debootstrap.log)"
         debootstrap --variant=minbase --include=python3,python3-venv "$SUITE" "$rootfs" ${mirror:+"$mirror"} \
             >"$CACHE/debootstrap.log" 2>&1 \
             || { tail -n 30 "$CACHE/debootstrap.log" >&2; die "debootstrap failed (log: $CACHE/debootstrap.log)"; }
