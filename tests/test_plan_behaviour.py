@@ -652,3 +652,21 @@ def test_a_robot_that_left_its_camera_scan_s_view_is_remembered_a_while_and_one_
     loop.step()
     loop.b.on_scan(_scan_of_disc(loop.robot, *messenger, 0.12, loop.t, fov_deg=69.0, range_min_m=0.3), loop.t)
     assert len(loop.b._with_scan(loop.t, np.zeros((0, 5)), [])[0]) == 0  # out of view too long: forgotten
+
+
+def test_receiving_times_out_from_the_messengers_last_motion_not_from_when_it_began():
+    """A long approach does not use up the wait for a shape: the package robot keeps receiving while the
+    messenger moves, and goes back to watching gesture_timeout_s after it last moved."""
+    start = DWAState(2.0, 5.0, 0.0)
+    loop = Loop(behaviour_at(start), start, dt=0.5)
+    timeout = loop.b.params.gesture_timeout_s
+    loop.step([("messenger", 5.0, 5.0, 0.0, 0.0)])
+    while loop.t < timeout + 30.0:  # it drives about in front of it, slowly, for longer than the timeout
+        out = loop.step([("messenger", 5.0, 5.0 + 0.3 * math.sin(0.05 * loop.t), 0.0, 0.1)])
+        assert loop.b.state == "receiving_gesture", (loop.t, loop.b.detail)
+        assert out.cmd.linear == 0.0  # it holds its ground (it may turn to keep facing the messenger)
+    moved = loop.t
+    while loop.b.state == "receiving_gesture" and loop.t < moved + timeout + 10.0:
+        loop.step([("messenger", 5.0, 5.0, 0.0, 0.0)])
+    assert loop.b.state == "watching" and "no gesture classified" in loop.b.detail
+    assert loop.t - moved == pytest.approx(timeout, abs=1.5)

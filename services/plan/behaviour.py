@@ -155,6 +155,7 @@ class Behaviour(Following):
         self._facing = False  # turning towards the messenger's last position
         self._turning = False  # this tick turns in place to keep the messenger in view
         self._messenger_last_seen = 0.0  # [s] when a messenger track last arrived
+        self._messenger_moved_at = -math.inf  # [s] when a messenger was last seen moving at gesture speed
         self._messenger_at_gesture: tuple[float, float] | None = None  # [m] where it was when its gesture was read
         self._gesture_read_at = -math.inf  # [s] when that was
         # Once per gesture, face a messenger that came to rest in front of it head-on (services/plan/square_up.py).
@@ -251,6 +252,8 @@ class Behaviour(Following):
                         and math.dist(seen, self._messenger_seen_at) > self.params.messenger_gate_m):
                     self._messenger_seen_at = seen
             self._square_up.saw(seen, math.hypot(track.vx, track.vy))
+            if math.hypot(track.vx, track.vy) >= self.params.gesture_speed_m_s:
+                self._messenger_moved_at = now
             if self.state == IDLE:
                 self._enter(WATCHING, f"watching {label}", now)
             elif (self.state == WATCHING and not self._turning
@@ -455,7 +458,8 @@ class Behaviour(Following):
             if self._expect_goal_until > -math.inf and now > self._expect_goal_until:
                 self._expect_goal_until = -math.inf
                 self._enter(WATCHING, "triangle read but no goal arrived: no motion", now)
-            elif self._expect_goal_until == -math.inf and now - self.entered_at > p.gesture_timeout_s:
+            elif (self._expect_goal_until == -math.inf
+                  and now - max(self.entered_at, self._messenger_moved_at) > p.gesture_timeout_s):
                 self._enter(WATCHING, "no gesture classified: back to watching", now)
             return 0.0, 0.0, False
         if self.state == GOING:

@@ -67,7 +67,9 @@ class BehaviourParams:
     search_rate_rad_s: float = 0.5  # [rad/s] (a full turn in 12.6 s: the 10-15 Hz detector sees each bearing)
     search_pause_s: float = 20.0  # [s] still between turns (a messenger on its way is easier to see)
     gesture_speed_m_s: float = 0.03  # [m/s] a tracked messenger this fast is drawing
-    gesture_timeout_s: float = 90.0  # [s] receiving without a classification: back to watching
+    # [s] receiving with no classification this long after the messenger last moved: back to watching (counted
+    # from its last motion, so a long approach does not use it up and turn this robot to square up mid-shape)
+    gesture_timeout_s: float = 90.0
     goal_wait_s: float = 15.0  # [s] after a triangle, wait this long for its goal
     track_timeout_s: float = 0.5  # [s] a track older than this is not used
     follow_lost_s: float = 10.0  # [s] follow target lost this long: back to watching
