@@ -59,10 +59,12 @@ from services.dance.controller import DanceController
 from services.dance.frames import target_in_package_frame
 from services.dance.people import people_boxes
 from services.dance.rendezvous import Rendezvous, RendezvousParams, sighting_on_map
+from services.dance.room import roomiest_plan
 from services.dance.shapes import DanceParams, plan_shape
 from services.plan.dwa import DWAState
 from services.plan.scan_obstacles import ScanObstacleParams, unmapped_returns
 from shared import keys
+from shared.bodies import BODIES
 from shared.camera import pixel_ray
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code
 from shared.localization import OdomOnMap
@@ -84,6 +86,7 @@ NAME = "dance"
 MAX_DETECTION_AGE_S = 0.5  # [s]
 RANGE_MEDIAN_FRAMES = 10  # about the approach's 1 s settle at the messenger's 10 Hz camera, when it stands still
 PERSON_OVERLAP = 0.5  # share of a package-robot box inside a person box beyond which it is taken for her
+ROOM_MARGIN_M = 0.05  # [m] a square's or circle's path keeps the messenger's body this much off the walls
 APPROACH_STATUS_PERIOD_S = 1.0  # [s] the approach's status goes out this often (and whenever it changes kind)
 
 
@@ -270,7 +273,6 @@ class DanceService(Service):
         det, cam = self.last_detections, self.camera_info
         if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
             return []
-        from shared.bodies import BODIES
         from shared.box_ranging import box_range_bearing
 
         person = BODIES["person"]
@@ -393,7 +395,7 @@ class DanceService(Service):
             self.log.info("triangle: r=%.2f m theta=%.1f deg -> v=%.3f m/s, T=%.1f s", r_told, math.degrees(theta),
                           speed, plan.gesture_duration_s)
         else:
-            plan = plan_shape(shape, 0.0, 0.0, self.dance_params)
+            plan = self._roomy_plan(shape)
             self.log.info("%s for %s", shape, cmd.command)
         self.controller = DanceController(plan, self.dance_params)
         self._drawing_target = (cmd.target_x, cmd.target_y) if shape == "triangle" else None
@@ -401,6 +403,18 @@ class DanceService(Service):
         remembered = getattr(self.approacher, "remembered_people", None)
         self._people_seen = remembered() if remembered is not None else []
         self.mode, self.approacher, self.pending = "drawing", None, None
+
+    def _roomy_plan(self, shape: str):
+        """A square or circle turned so that its path keeps the messenger off the map's walls (room.py)."""
+        odom = self.last_odom
+        if self._rendezvous is None or odom is None:
+            return plan_shape(shape, 0.0, 0.0, self.dance_params)
+        need = BODIES["messenger"].obstacle_radius_m + ROOM_MARGIN_M
+        plan, room = roomiest_plan(shape, self._rendezvous.navigator.static,
+                                   self.frame.to_map(odom.x, odom.y, odom.yaw), need, self.dance_params)
+        if room < need:
+            self.log.warning("no room for a whole %s here: its path comes within %.2f m of a wall", shape, room)
+        return plan
 
     def _send(self, cmd: CmdVel) -> None:
         cmd.stamp = max(0.0, self.clock.now())
