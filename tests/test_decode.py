@@ -111,8 +111,23 @@ def _grid(noise, seed=0, thetas=THETAS):
 FIT = DecodeParams(theta_method="fit", duration_method="motion")
 
 
-def test_the_default_is_the_papers_estimator_and_segment_timing():
-    assert (DecodeParams().theta_method, DecodeParams().duration_method) == ("paper", "segment")
+def test_the_default_is_the_papers_estimator_with_a_time_average_centroid_and_segment_timing():
+    assert (DecodeParams().theta_method, DecodeParams().duration_method) == ("timed", "segment")
+
+
+def test_the_time_average_centroid_is_the_papers_on_even_frames_and_holds_when_frames_are_lost_unevenly():
+    tr = synth_trace("triangle", np.random.default_rng(7), noise=NoiseModel.off(), theta_rad=0.3, speed_m_s=0.1)
+    args = (tr.t_gesture_start, tr.t_gesture_end)
+    paper, timed = DecodeParams(theta_method="paper"), DecodeParams(theta_method="timed")
+    even = [decode_arrays(tr.t, tr.x, tr.y, *args, params=p).theta_rad for p in (paper, timed)]
+    assert math.degrees(abs(even[0] - even[1])) < 0.05
+    # nine frames in ten lost while it turns at the first corner (a starved detector): the points' mean leaves
+    # that corner's dwell out (9.5 deg off), the time average does not
+    corner_1 = (tr.t > args[0] + 4.0) & (tr.t < args[0] + 8.0)
+    keep = ~corner_1 | (np.arange(tr.t.size) % 10 == 0)
+    lossy = [decode_arrays(tr.t[keep], tr.x[keep], tr.y[keep], *args, params=p).theta_rad for p in (paper, timed)]
+    errors = [abs(float(equations.angle_errors_deg(th, 0.3))) for th in lossy]
+    assert errors[1] < 0.1 and errors[0] > 5.0, errors
 
 
 def test_noise_free_decoding_is_exact_for_both_estimators():

@@ -52,7 +52,7 @@ def test_json_has_every_field_with_sane_types(tiny):
     assert all(_is_num(doc["per_speed"]["0.2"][b][k]) for b in ("rmse", "paper_form")
                for k in ("theta_deg", "r_m", "d_m"))
     # one case: the paper's form (1/N)sqrt(sum e^2) equals |e|, as does the RMSE
-    e = records[0]["errors_paper"]  # the main fields are the decoder default's: the paper's estimator
+    e = records[0]["errors_timed"]  # the main fields are the decoder default's: eqs. 8-9, time-average centroid
     assert doc["rmse"]["theta_deg"] == pytest.approx(abs(e["theta_deg"]))
     assert doc["paper_form"]["d_m"] == pytest.approx(e["d_m"])
     assert [r["kind"] for r in records] == ["direction", "shape", "shape", "shape"]

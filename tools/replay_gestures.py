@@ -4,7 +4,8 @@
 
 Reads ``gestures.json`` (the classified traces) and the direction the messenger told (its dance log line
 ``triangle: r=... theta=...``) from each run's output folder, decodes the triangle with the decoder's
-default (the paper's eqs. 8-9 and the segmenter's T) and with the triangle fit, and prints per run and in
+default (the paper's eqs. 8-9, the centroid a time average, and the segmenter's T), with the paper's own
+eqs. 8-9 and with the triangle fit, and prints per run and in
 total how far each decoded direction is from the told one. (Told, not intended: the messenger's own odometry
 error is not the package robot's to fix.)
 """
@@ -28,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     if not runs:
         print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         return 2
-    methods = {"default (paper)": DecodeParams(), "timed": DecodeParams(theta_method="timed"),
+    methods = {"default (timed)": DecodeParams(), "paper": DecodeParams(theta_method="paper"),
                "fit": DecodeParams(theta_method="fit", duration_method="motion")}
     errors: dict[str, list[float]] = {m: [] for m in methods}
     closer = 0
@@ -59,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
             per_run[name] = e
             errors[name].append(e)
             line.append(f"{name} {math.degrees(d.theta_rad):.1f} ({e:+.1f})")
-        if {"default (paper)", "fit"} <= per_run.keys() and abs(per_run["default (paper)"]) < abs(per_run["fit"]):
+        if {"default (timed)", "fit"} <= per_run.keys() and abs(per_run["default (timed)"]) < abs(per_run["fit"]):
             closer += 1
         print("; ".join(line))
     n = min(len(v) for v in errors.values())

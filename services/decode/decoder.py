@@ -2,7 +2,7 @@
 
 Direction θ (observer frame)
 ----------------------------
-``paper`` (default)
+``paper``
     Eq. 8–9 via :func:`shared.equations.direction_rad`: the centroid is the
     mean of all observed points, the start/end vertex the mean of the first
     5 and last 5 points, ``θ = atan2(vertex − centroid)``. Both means are
@@ -15,14 +15,17 @@ Direction θ (observer frame)
     (``python tools/replay_gestures.py``). The fit is the choice for noisier
     traces than the simulator's (synthetic grid below: 2.85° vs 6.16°). A
     trace that barely moved is refused (eqs. 8–9 would return a direction).
-``timed``
+``timed`` (default)
     Eqs. 8–9 with the centroid the path's *time* average (each point
     weighted by the time around it) instead of the mean of the points. On
     evenly spaced frames it is the paper's estimator; when frames are lost
     unevenly (a starved detector) the points' mean leans to where more
     frames came through. On a trace from a loaded demo run (gaps of 0.5-0.7 s
     on some sides) the paper's eqs. read 21.0° for a triangle drawn at
-    15.0°, the time average 15.1°.
+    15.0°, the time average 15.1°. On the development grid (seed 1, eight
+    directions, 32 triangles, commit 977baf8) the two gave 1.1516° and
+    1.1517° RMS, so it became the default there; the report grid scores
+    both (``estimators`` in ``docs/eval/report.json``).
 ``fit``
     Fit the triangle the messenger drew, with its timing. First a geometric
     fit: the trace is despiked (running median in time), the three corners
@@ -136,7 +139,7 @@ class DecodeParams:
         [m]: :mod:`services.decode.timing`. 0.3 m is issue 12's e_d target.
     """
 
-    theta_method: str = "paper"
+    theta_method: str = "timed"
     duration_method: str = "segment"
     min_points: int = 12
     vertex_points: int = equations.VERTEX_END_POINTS

@@ -77,7 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = service_parser(NAME, "decode triangle gestures into map goals")
     defaults = DecodeParams()
     parser.add_argument("--theta-method", choices=THETA_METHODS, default=defaults.theta_method,
-                        help=f"direction estimator (default {defaults.theta_method}: the paper's eqs. 8-9)")
+                        help=f"direction estimator (default {defaults.theta_method}: the paper's eqs. 8-9, "
+                             "the centroid a time average; paper: its point mean)")
     parser.add_argument("--duration-method", choices=DURATION_METHODS, default=defaults.duration_method,
                         help=f"duration estimator (default {defaults.duration_method})")
     parser.add_argument("--min-confidence", type=float, default=0.7, help="least classifier confidence (default 0.7)")

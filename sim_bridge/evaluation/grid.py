@@ -24,13 +24,14 @@ DEV_DIRECTIONS_DEG = tuple(float(d) for d in np.linspace(-140.0, 140.0, 8))
 #: grid name -> (seed, directions [deg]). Defaults are chosen on "development" and reported on "report".
 SPLITS: dict[str, tuple[int, tuple[float, ...]]] = {"report": (0, DIRECTIONS_DEG),
                                                     "development": (1, DEV_DIRECTIONS_DEG)}
-#: direction/distance estimators scored: the paper's eqs. 8-9 + segmenter T (the decoder's default), the triangle
-#: fit, and a candidate
+#: direction/distance estimators scored: the paper's eqs. 8-9 + segmenter T, the same with a time-average centroid
+#: (the decoder's default), the triangle fit, and a candidate
 ESTIMATORS = ("fit", "paper", "timed", "vertices")
-DEFAULT_ESTIMATOR = "paper"
+DEFAULT_ESTIMATOR = "timed"
 ESTIMATOR_TEXT = {"fit": "triangle fit (ends median, area centroid) and motion-timed T",
-                  "paper": "decoder default: the paper's eqs. 8-9 (5+5 end points, point mean) and the segmenter's T",
-                  "timed": "the paper's eqs. 8-9 with the centroid the path's time average, and the segmenter's T",
+                  "paper": "the paper's eqs. 8-9 (5+5 end points, point mean) and the segmenter's T",
+                  "timed": "decoder default: the paper's eqs. 8-9 with the centroid the path's time average, and "
+                           "the segmenter's T",
                   "vertices": "candidate: theta from the three fitted corners, T as the fit"}
 PAPER_TABLE2 = {  # constants quoted from the paper (Table 2, simulation column): NOT results
     "per_speed": {"0.05": (5.295, 0.391), "0.08": (6.378, 0.371), "0.1": (7.621, 0.343), "0.2": (8.542, 0.292)},
