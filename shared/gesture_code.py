@@ -145,6 +145,11 @@ class GestureCode:
         return self.d_max_m / (self.t_max_s - self.t0_s)
 
     @property
+    def metres_per_second(self) -> float:
+        """dr/dT [m/s]: distance told per second of duration (k for the paper's code, c for the full-range one)."""
+        return self.k_m_s if self.name == "paper" else self.c_m_s
+
+    @property
     def r_min_m(self) -> float:
         """Smallest distance the code can express within the speed limit [m]."""
         if self.name == "full_range":

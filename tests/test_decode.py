@@ -281,3 +281,10 @@ def test_a_triangle_whose_start_or_end_fell_in_a_hole_in_the_frames_gives_no_goa
                 decode_arrays(*args)
         else:
             assert decode_arrays(*args).r_m == pytest.approx(decode_arrays(tr.t, tr.x, tr.y, t0, t1).r_m)
+
+
+@pytest.mark.parametrize("name", ["paper", "full_range"])
+def test_the_codes_metres_per_second_is_the_slope_of_its_decoding(name):
+    code = GestureCode(name=name)
+    t = code.encode(0.8 * code.d_max_m)
+    assert code.metres_per_second == pytest.approx((code.decode(t + 0.5) - code.decode(t - 0.5)) / 1.0)

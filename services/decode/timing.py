@@ -10,7 +10,7 @@ is worse than none: it would drive somewhere wrong, while no goal leaves it
 watching for the shape again.
 
 The rule: the hole's length, turned into distance by the code's own slope
-dr/dT, must stay within ``max_error_m``.
+dr/dT (:attr:`GestureCode.metres_per_second`), must stay within ``max_error_m``.
 
 Examples
 --------
@@ -51,25 +51,14 @@ def hole_s(t, instant: float) -> float:
     return float(t[i] - t[i - 1])
 
 
-def metres_per_second(code: GestureCode, duration_s: float) -> float:
-    """dr/dT of ``code`` near ``duration_s`` [m/s] (the steepest of its two sides, where both decode)."""
-    slopes = []
-    for a, b in ((duration_s - 0.5, duration_s), (duration_s, duration_s + 0.5)):
-        try:
-            slopes.append(abs(code.decode(b) - code.decode(a)) / 0.5)
-        except ValueError:  # outside the code's range on that side
-            continue
-    return max(slopes) if slopes else math.inf
-
-
 def timing_problem(t, t_start: float, t_end: float, code: GestureCode, max_error_m: float) -> str | None:
     """Why the trace's T cannot be trusted, or None.
 
     ``t_end`` is the segmenter's: the end of the motion plus the unseen last
     corner turn, (2π/3)/ω_δ of the code.
     """
-    motion_end = t_end - (2.0 * math.pi / 3.0) / code.corner_rate_rad_s
-    slope = metres_per_second(code, t_end - t_start)
+    motion_end = t_end - code.turning_s / 3.0  # the last of the three corner turns is not seen
+    slope = code.metres_per_second
     for what, instant in (("start", t_start), ("end of its motion", motion_end)):
         gap = hole_s(t, instant)
         error = gap * slope
