@@ -410,11 +410,34 @@ def test_a_lidar_return_from_a_mapped_pole_is_not_taken_for_the_package_robot():
     grid = np.zeros((100, 160), dtype=np.int8)
     grid[49:52, 59:62] = 100  # a pole at (3.0, 2.5): 2 m ahead, on the map
     svc = _messenger_seeing_a_box_on_a_map(grid, 3.0, 0.9)  # the package robot 3 m ahead, behind the pole
-    svc.last_scan = _scan(1.93 if abs(i - 180) <= 2 else 0.0 for i in range(360))  # the pole's face, 1.93 m ahead
+    # the pole's face 1.93 m ahead; beside it, within the lidar's 3.5 m, the package robot's face at 2.82 m
+    svc.last_scan = _scan(1.93 if abs(i - 180) <= 2 else 2.82 if abs(i - 180) <= 4 else 0.0 for i in range(360))
     bearing, rng = svc._target_bearing_range(1.0)
     # not 1.93 + 0.18 m (the pole's return); the box's own range, about 3 m
-    assert rng == pytest.approx(3.0, abs=0.35)
+    assert rng == pytest.approx(3.0, abs=0.35) and svc.false_boxes == 0
     svc.close()
+
+
+def test_open_shelving_read_as_the_package_robot_is_not_taken_for_it():
+    """Depot development seed 511: shelving on the map (posts with gaps between them) read as a package robot
+    2 m ahead. The lidar's beams across the box end on the posts or pass through the gaps with no return: a
+    robot standing there, within the lidar's reach, would have stopped them. Beyond its reach the gaps say
+    nothing, and the box is believed."""
+    grid = np.zeros((100, 160), dtype=np.int8)
+    for row in (47, 50, 52):
+        grid[row, 59:62] = 100  # three posts of shelving at x = 2.95-3.1 m (2 m ahead), 0.12 m apart
+    svc = _messenger_seeing_a_box_on_a_map(grid, 2.1, 0.5)
+    # beam i points -180 + i deg: the posts straight ahead and 3-4 deg to either side, gaps between
+    posts = [2.0 if abs(i - 180) in (0, 3, 4) else 0.0 for i in range(360)]
+    svc.last_scan = _scan(posts)
+    assert svc._target_bearing_range(1.0) == (None, None) and svc.false_boxes == 1
+    # a package robot 5 m ahead behind the same shelving: beyond the lidar's reach, the gaps say nothing
+    far = _messenger_seeing_a_box_on_a_map(grid, 5.0, 0.5)
+    far.last_scan = _scan(posts)
+    bearing, rng = far._target_bearing_range(1.0)
+    assert rng == pytest.approx(5.0, abs=0.5) and far.false_boxes == 0
+    svc.close()
+    far.close()
 
 
 def test_a_mapped_wall_read_as_the_package_robot_is_not_followed():

@@ -32,6 +32,8 @@ from shared.bodies import BODIES
 from shared.messages import CmdVel
 
 _PACKAGE_ROBOT = BODIES["package_robot"]
+# [m] a lidar's returns are trusted to say "nothing here" only this much short of its range_max
+LIDAR_REACH_MARGIN_M = 0.15
 
 
 @dataclass(frozen=True)
@@ -328,7 +330,7 @@ def range_from_scan(bearing_rad: float, box_range_m: float | None, angle_min_rad
 
 def scan_sees_through(bearing_rad: float, box_range_m: float, angle_min_rad: float, increment_rad: float, ranges,
                       range_max_m: float, near_surface_m: float = _PACKAGE_ROBOT.near_surface_m,
-                      half_width_rad: float = 0.035, gate_m: float = 0.8, margin_m: float = 0.15,
+                      half_width_rad: float = 0.035, gate_m: float = 0.8, margin_m: float = LIDAR_REACH_MARGIN_M,
                       min_beams: int = 3) -> bool:
     """Whether the lidar shows nothing where a box says a robot stands: a false detection.
 
@@ -455,7 +457,8 @@ def face_open_command(angle_min_rad: float, increment_rad: float, ranges, params
 
 
 def only_map_at(bearings_rad: tuple[float, float], box_range_m: float, angle_min_rad: float, increment_rad: float,
-                ranges, masked, gate_m: float = 0.8, min_fraction: float = 0.8, min_beams: int = 2) -> bool:
+                ranges, masked, gate_m: float = 0.8, min_fraction: float = 0.8, min_beams: int = 2,
+                reach_m: float = 0.0) -> bool:
     """Whether the lidar shows only the map across a box that says a robot stands there: a wall read as one.
 
     ``bearings_rad`` is the box's (left, right) edge bearings [rad]; ``ranges`` the scan, ``masked`` the same with
@@ -463,6 +466,12 @@ def only_map_at(bearings_rad: tuple[float, float], box_range_m: float, angle_min
     box, at least ``min_fraction`` (and ``min_beams``) ended on the map no farther than the box's range plus
     ``gate_m``, and none hit anything else: a robot there, in front of that wall, would have returned first. A
     pole in front of the package robot covers only part of its box.
+
+    Where the box puts the robot within the lidar's ``reach_m`` (its range less a margin; 0: not used), a beam
+    across the box that returned nothing, or from beyond the box's range plus ``gate_m``, passed where the robot
+    would stand: it says "nothing here" as surely as a wall. Then the box is false when every beam across it
+    either ended on the map or passed through (shelving with gaps between its posts, read as a robot: depot
+    development seed 511). Beyond the lidar's reach a beam that returned nothing says nothing.
 
     >>> import math
     >>> ranges = [0.0] * 360
@@ -474,6 +483,15 @@ def only_map_at(bearings_rad: tuple[float, float], box_range_m: float, angle_min
     >>> masked[180] = 2.2                                            # something not on the map in front of it
     >>> only_map_at(box, 2.4, -math.pi, 2 * math.pi / 360, ranges, masked)
     False
+    >>> ranges = [0.0] * 360                                         # open shelving: posts, and gaps between
+    >>> for i in (176, 177, 182, 183): ranges[i] = 2.6
+    >>> masked = [-1.0 if r > 0 else r for r in ranges]
+    >>> only_map_at(box, 2.4, -math.pi, 2 * math.pi / 360, ranges, masked)              # no reach: the gaps say nothing
+    False
+    >>> only_map_at(box, 2.4, -math.pi, 2 * math.pi / 360, ranges, masked, reach_m=3.35)
+    True
+    >>> only_map_at(box, 5.0, -math.pi, 2 * math.pi / 360, ranges, masked, reach_m=3.35)   # beyond its reach
+    False
     """
     n = len(ranges)
     lo, hi = sorted(bearings_rad)
@@ -484,7 +502,10 @@ def only_map_at(bearings_rad: tuple[float, float], box_range_m: float, angle_min
     if len(idx) < min_beams or any(masked[j] > 0 for j in idx):
         return False
     walls = [j for j in idx if ranges[j] > 0 and masked[j] < 0 and ranges[j] <= box_range_m + gate_m]
-    return len(walls) >= max(min_beams, min_fraction * len(idx))
+    if len(walls) >= max(min_beams, min_fraction * len(idx)):
+        return True
+    # (masked[j] <= 0 for every beam here: each ended on the map, or returned nothing)
+    return box_range_m - _PACKAGE_ROBOT.near_surface_m <= reach_m and len(walls) >= min_beams
 
 
 def mapped_returns(ranges, angle_min_rad: float, increment_rad: float, pose: tuple[float, float, float],

@@ -39,6 +39,7 @@ import sys
 from dataclasses import dataclass
 
 from services.dance.approach import (
+    LIDAR_REACH_MARGIN_M,
     Approach,
     FaceOpenParams,
     FacePersonParams,
@@ -85,6 +86,7 @@ from shared.vocabulary import MEANING_OF_SHAPE, MEANS_FOLLOW_HUMAN, SHAPE_FOR_CO
 NAME = "dance"
 MAX_DETECTION_AGE_S = 0.5  # [s]
 RANGE_MEDIAN_FRAMES = 10  # about the approach's 1 s settle at the messenger's 10 Hz camera, when it stands still
+MASK_HALF_WIDTH_RAD = 0.1  # [rad] at least this either side of a box's bearing, mapped returns are masked
 PERSON_OVERLAP = 0.5  # share of a package-robot box inside a person box beyond which it is taken for her
 ROOM_MARGIN_M = 0.05  # [m] a square's or circle's path keeps the messenger's body this much off the walls
 APPROACH_STATUS_PERIOD_S = 1.0  # [s] the approach's status goes out this often (and whenever it changes kind)
@@ -340,11 +342,14 @@ class DanceService(Service):
         if scan is not None and abs(scan.stamp - det.frame_stamp) <= MAX_DETECTION_AGE_S:
             ranges = scan.ranges
             odom = self.last_odom
+            edges = (_pixel_bearing(b.x1, 0.5 * (b.y1 + b.y2), cam), _pixel_bearing(b.x2, 0.5 * (b.y1 + b.y2), cam))
             if self._rendezvous is not None and odom is not None:
-                # returns from the map's walls and poles are not the package robot (a pole in front of it)
+                # returns from the map's walls and poles are not the package robot (a pole in front of it); masked
+                # across the whole box, so that the wall test below sees every beam of it
+                half = max(MASK_HALF_WIDTH_RAD, *(abs(math.remainder(e - bearing, 2 * math.pi)) for e in edges))
                 ranges = mask_mapped_returns(ranges, scan.angle_min_rad, scan.angle_increment_rad,
                                              self.frame.to_map(odom.x, odom.y, odom.yaw),
-                                             self._rendezvous.navigator.static.clearance_at, bearing)
+                                             self._rendezvous.navigator.static.clearance_at, bearing, half)
             # the camera sits mount_x ahead of the lidar at the centre: the same bearing within a degree at 2.5 m
             lidar = range_from_scan(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad, ranges,
                                     self.approach_params.target_radius_m, near_box_m=self.approach_params.near_box_m)
@@ -356,10 +361,11 @@ class DanceService(Service):
                 # the map at its bearing: a wall or a pole read as a robot
                 self.false_boxes += 1
                 return None, None
-            edges = (_pixel_bearing(b.x1, 0.5 * (b.y1 + b.y2), cam), _pixel_bearing(b.x2, 0.5 * (b.y1 + b.y2), cam))
+            reach = scan.range_max_m - LIDAR_REACH_MARGIN_M
             if ranges is not scan.ranges and only_map_at(edges, rng, scan.angle_min_rad, scan.angle_increment_rad,
-                                                         scan.ranges, ranges):
-                self.false_boxes += 1  # every beam there ends on a mapped wall, at or before the box's range
+                                                         scan.ranges, ranges, reach_m=reach):
+                # every beam there ends on a mapped wall at or before the box's range, or passes where it stands
+                self.false_boxes += 1
                 return None, None
             # the raw returns: a beam that ended on a mapped wall beyond where the box puts the robot's face passed
             # that place as surely as one that returned nothing (a mapped pole in front of it returns nearer)
