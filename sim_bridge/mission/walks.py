@@ -41,6 +41,9 @@ SIGHT_CLEARANCE_M = 0.4  # [m] a robot this near the line of sight blocks it
 # [m] either side of her, the camera's lines to her must miss every wall: her arms out sideways (the
 # follow_messenger T) span 0.8 m each way, and a wall's edge that hides a hand hides the pose (development seed 411)
 VIEW_HALF_WIDTH_M = 0.85
+# [m] the lines to her lie this far apart across her: a pole narrower than the gap between two lines would hide
+# her arms unseen (depot development seed 516: two poles hid her stop between the lines 0.85 m apart)
+VIEW_LINE_SPACING_M = 0.1
 DETOUR_RADIUS_M = 1.6  # [m] a walk round a robot goes via a point this far beside it
 DETOUR_BEARINGS_DEG = tuple(range(0, 360, 30))  # [deg] bearings of those points from the robot
 OFF_LINE_DEG = 40.0  # [deg] a spot this far off the line between the robots keeps that line free...
@@ -75,6 +78,16 @@ class Clearance:
         if not (0 <= row < rows and 0 <= col < cols):
             return 0.0
         return float(self.grid[row, col])
+
+    def at_many(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """:meth:`at` for arrays of points [m]."""
+        cols = np.floor((np.asarray(xs, float) - self.x_min) / self.cell_m).astype(int)
+        rows = np.floor((np.asarray(ys, float) - self.y_min) / self.cell_m).astype(int)
+        r, c = self.grid.shape
+        inside = (rows >= 0) & (rows < r) & (cols >= 0) & (cols < c)
+        out = np.zeros(cols.shape)
+        out[inside] = self.grid[rows[inside], cols[inside]]
+        return out
 
 
 def clearance_field(static, cell_m: float = CLEARANCE_CELL_M) -> Clearance:
@@ -167,8 +180,8 @@ def in_sight(viewer: Sequence[float], target: Sequence[float], blocker: Sequence
 def body_in_view(viewer: Sequence[float], target: Sequence[float], clearance: Clearance,
                  half_width_m: float = VIEW_HALF_WIDTH_M) -> bool:
     """Whether no wall hides any of a person at ``target`` (x, y [m]) from a camera at ``viewer``: the lines
-    from the camera to her centre and to points ``half_width_m`` either side of her, across the line of sight,
-    cross no solid box (sampled every 5 cm, from 0.3 m out from the camera).
+    from the camera to points across her, up to ``half_width_m`` either side across the line of sight and
+    :data:`VIEW_LINE_SPACING_M` apart, cross no solid box (sampled every 5 cm, from 0.3 m out from the camera).
 
     >>> import numpy as np
     >>> grid = np.full((100, 100), 1.0); grid[60:, 60:65] = 0.0   # a wall piece x 3-3.25 m, y >= 3 m
@@ -177,11 +190,24 @@ def body_in_view(viewer: Sequence[float], target: Sequence[float], clearance: Cl
     False
     >>> body_in_view((1.0, 0.5), (1.0, 3.4), field)
     True
+    >>> grid = np.full((100, 100), 1.0); grid[40:43, 22:25] = 0.0  # a 0.15 m pole 0.1 m beside the line to her
+    >>> body_in_view((1.0, 0.5), (1.0, 3.4), Clearance(grid, 0.0, 0.0, 0.05))
+    False
     """
     (vx, vy), (tx, ty) = viewer[:2], target[:2]
     d = math.hypot(tx - vx, ty - vy)
     if d < 1e-6:
         return True
+    nx, ny = -(ty - vy) / d, (tx - vx) / d  # across the line of sight
+    n_side = math.ceil(half_width_m / VIEW_LINE_SPACING_M - 1e-9)
+    sides = np.linspace(-half_width_m, half_width_m, 2 * n_side + 1)
+    ex, ey = tx + sides * nx, ty + sides * ny  # (lines,) the ends of the lines, across her
+    steps = np.arange(0.3, math.hypot(tx - vx, ty - vy) + half_width_m, 0.05)
+    lengths = np.hypot(ex - vx, ey - vy)
+    s = steps[None, :] / lengths[:, None]
+    keep = s <= 1.0
+    xs, ys = vx + s * (ex - vx)[:, None], vy + s * (ey - vy)[:, None]
+    return not bool(np.any(clearance.at_many(xs[keep], ys[keep]) <= 0.0))
     nx, ny = -(ty - vy) / d, (tx - vx) / d  # across the line of sight
     for side in (0.0, half_width_m, -half_width_m):
         ex, ey = tx + side * nx, ty + side * ny
