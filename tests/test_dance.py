@@ -312,7 +312,8 @@ def test_service_approaches_from_detections_then_draws():
 
 
 def test_a_package_robot_box_that_mostly_covers_a_person_is_taken_for_her():
-    from services.dance.service import PERSON_OVERLAP, _overlap
+    from services.dance.sighting import PERSON_OVERLAP
+    from services.dance.sighting import overlap as _overlap
     from shared.messages import Box
 
     her = Box(label="person", x1=100, y1=50, x2=160, y2=300)

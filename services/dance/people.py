@@ -73,3 +73,20 @@ def people_boxes(boxes, camera: CameraInfo, scan: LaserScan | None, pose: tuple[
     return [b for b in people
             if not on_the_map(*box_bearings(b, camera), scan.angle_min_rad, scan.angle_increment_rad, scan.ranges,
                               pose, clearance_at)]
+
+
+def people_on_map(boxes, camera: CameraInfo, pose: tuple[float, float, float]) -> list[tuple[float, float]]:
+    """Where the people whose ``boxes`` it sees stand on the map [m], ranged by each box's height from ``pose``
+    (x [m], y [m], yaw [rad]); a box that ranges nearer than 0.3 m or beyond 10 m is left out."""
+    from shared.bodies import BODIES
+    from shared.box_ranging import box_range_bearing
+
+    from .rendezvous import sighting_on_map
+
+    person = BODIES["person"]
+    out = []
+    for b in boxes:
+        where = box_range_bearing(b, camera, person.height_m, person.near_surface_m, person.box_width_m)
+        if math.isfinite(where.range_m) and 0.3 < where.range_m < 10.0:
+            out.append(sighting_on_map(pose, where.bearing_rad, where.range_m))
+    return out

@@ -39,7 +39,6 @@ import sys
 from dataclasses import dataclass
 
 from services.dance.approach import (
-    LIDAR_REACH_MARGIN_M,
     Approach,
     FaceOpenParams,
     FacePersonParams,
@@ -48,25 +47,20 @@ from services.dance.approach import (
     face_open_command,
     face_person_command,
     mapped_returns,
-    mask_mapped_returns,
-    only_map_at,
-    range_from_scan,
-    range_package_robot,
     rear_range_m,
-    scan_sees_through,
 )
 from services.dance.clear_way import ClearWay, ClearWayParams
 from services.dance.controller import DanceController
 from services.dance.frames import target_in_package_frame
-from services.dance.people import people_boxes
-from services.dance.rendezvous import Rendezvous, RendezvousParams, sighting_on_map
+from services.dance.people import people_boxes, people_on_map
+from services.dance.rendezvous import Rendezvous, RendezvousParams
 from services.dance.room import roomiest_plan
 from services.dance.shapes import DanceParams, plan_shape
+from services.dance.sighting import package_robot_box, pixel_bearing, sight_package_robot
 from services.plan.dwa import DWAState
 from services.plan.scan_obstacles import ScanObstacleParams, unmapped_returns
 from shared import keys
 from shared.bodies import BODIES
-from shared.camera import pixel_ray
 from shared.gesture_code import CodeRangeError, GestureCode, load_gesture_code
 from shared.localization import OdomOnMap
 from shared.messages import (
@@ -86,8 +80,6 @@ from shared.vocabulary import MEANING_OF_SHAPE, MEANS_FOLLOW_HUMAN, SHAPE_FOR_CO
 NAME = "dance"
 MAX_DETECTION_AGE_S = 0.5  # [s]
 RANGE_MEDIAN_FRAMES = 10  # about the approach's 1 s settle at the messenger's 10 Hz camera, when it stands still
-MASK_HALF_WIDTH_RAD = 0.1  # [rad] at least this either side of a box's bearing, mapped returns are masked
-PERSON_OVERLAP = 0.5  # share of a package-robot box inside a person box beyond which it is taken for her
 ROOM_MARGIN_M = 0.05  # [m] a square's or circle's path keeps the messenger's body this much off the walls
 APPROACH_STATUS_PERIOD_S = 1.0  # [s] the approach's status goes out this often (and whenever it changes kind)
 
@@ -252,8 +244,7 @@ class DanceService(Service):
         if not boxes:
             return None, None
         b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
-        ray = pixel_ray(0.5 * (b.x1 + b.x2), 0.5 * (b.y1 + b.y2), cam)
-        return math.atan2(ray[1], ray[0]), b
+        return pixel_bearing(0.5 * (b.x1 + b.x2), 0.5 * (b.y1 + b.y2), cam), b
 
     def _back_off(self, box: Box | None) -> float:
         """Speed [m/s] to back away from the person it faces while her face is cut off (FacePersonParams)."""
@@ -275,15 +266,7 @@ class DanceService(Service):
         det, cam = self.last_detections, self.camera_info
         if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
             return []
-        from shared.box_ranging import box_range_bearing
-
-        person = BODIES["person"]
-        out = []
-        for b in self._people_boxes(det, cam):
-            where = box_range_bearing(b, cam, person.height_m, person.near_surface_m, person.box_width_m)
-            if math.isfinite(where.range_m) and 0.3 < where.range_m < 10.0:
-                out.append(sighting_on_map(pose, where.bearing_rad, where.range_m))
-        return out
+        return people_on_map(self._people_boxes(det, cam), cam, pose)
 
     def _idle_step(self, now: float) -> None:
         """Idle: turn to a person off the middle of the view; with nobody in view for a while and a wall of the map
@@ -330,50 +313,21 @@ class DanceService(Service):
         det, cam = self.last_detections, self.camera_info
         if det is None or cam is None or now - det.frame_stamp > MAX_DETECTION_AGE_S:
             return None, None
-        people = [b for b in det.boxes if b.label == "person"]
-        # a box that mostly covers a person's box is the person read as a robot, not the package robot
-        boxes = [b for b in det.boxes if b.label == self.settings.target_label
-                 and not any(_overlap(b, h) > PERSON_OVERLAP and h.score >= b.score for h in people)]
-        if not boxes:
+        box = package_robot_box(det.boxes, self.settings.target_label)
+        if box is None:
             return None, None
-        b = max(boxes, key=lambda b: b.score * (b.y2 - b.y1))
-        bearing, rng = range_package_robot(b.x1, b.y1, b.x2, b.y2, cam, self.approach_params)
-        scan = self.last_scan
-        if scan is not None and abs(scan.stamp - det.frame_stamp) <= MAX_DETECTION_AGE_S:
-            ranges = scan.ranges
-            odom = self.last_odom
-            edges = (_pixel_bearing(b.x1, 0.5 * (b.y1 + b.y2), cam), _pixel_bearing(b.x2, 0.5 * (b.y1 + b.y2), cam))
-            if self._rendezvous is not None and odom is not None:
-                # returns from the map's walls and poles are not the package robot (a pole in front of it); masked
-                # across the whole box, so that the wall test below sees every beam of it
-                half = max(MASK_HALF_WIDTH_RAD, *(abs(math.remainder(e - bearing, 2 * math.pi)) for e in edges))
-                ranges = mask_mapped_returns(ranges, scan.angle_min_rad, scan.angle_increment_rad,
-                                             self.frame.to_map(odom.x, odom.y, odom.yaw),
-                                             self._rendezvous.navigator.static.clearance_at, bearing, half)
-            # the camera sits mount_x ahead of the lidar at the centre: the same bearing within a degree at 2.5 m
-            lidar = range_from_scan(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad, ranges,
-                                    self.approach_params.target_radius_m, near_box_m=self.approach_params.near_box_m)
-            if lidar is not None:
-                self.lidar_ranged = True
-                return bearing, lidar
-            if rng is None:
-                # the box gives no range (cut by the image's edge: it would be near) and the lidar shows nothing but
-                # the map at its bearing: a wall or a pole read as a robot
-                self.false_boxes += 1
-                return None, None
-            reach = scan.range_max_m - LIDAR_REACH_MARGIN_M
-            if ranges is not scan.ranges and only_map_at(edges, rng, scan.angle_min_rad, scan.angle_increment_rad,
-                                                         scan.ranges, ranges, reach_m=reach):
-                # every beam there ends on a mapped wall at or before the box's range, or passes where it stands
-                self.false_boxes += 1
-                return None, None
-            # the raw returns: a beam that ended on a mapped wall beyond where the box puts the robot's face passed
-            # that place as surely as one that returned nothing (a mapped pole in front of it returns nearer)
-            if scan_sees_through(bearing, rng, scan.angle_min_rad, scan.angle_increment_rad, scan.ranges,
-                                 scan.range_max_m, self.approach_params.target_radius_m):
-                self.false_boxes += 1  # the lidar's beams pass where the box puts a robot: nothing stands there
-                return None, None
-        return bearing, rng
+        scan, odom = self.last_scan, self.last_odom
+        if scan is not None and abs(scan.stamp - det.frame_stamp) > MAX_DETECTION_AGE_S:
+            scan = None
+        on_map = self._rendezvous is not None and odom is not None
+        seen = sight_package_robot(box, cam, scan, self.frame.to_map(odom.x, odom.y, odom.yaw) if on_map else None,
+                                   self._rendezvous.navigator.static.clearance_at if on_map else None,
+                                   self.approach_params)
+        if seen.false_box:
+            self.false_boxes += 1
+            return None, None
+        self.lidar_ranged = seen.lidar_ranged
+        return seen.bearing_rad, seen.range_m
 
     # -- drawing -----------------------------------------------------------
     def _start_drawing(self, now: float) -> None:
@@ -501,20 +455,6 @@ class DanceService(Service):
             self.publish(keys.gesture_progress(self.robot),
                          GestureProgress(shape=self.last_drawn or "", phase=status[:200], fraction=1.0, done=True,
                                          stamp=max(0.0, now)))
-
-
-def _pixel_bearing(u: float, v: float, cam) -> float:
-    """Bearing [rad] in the robot's frame of the ray through pixel (u, v)."""
-    ray = pixel_ray(u, v, cam)
-    return math.atan2(ray[1], ray[0])
-
-
-def _overlap(a, b) -> float:
-    """The share of box ``a``'s area that lies inside box ``b``."""
-    w = max(0.0, min(a.x2, b.x2) - max(a.x1, b.x1))
-    h = max(0.0, min(a.y2, b.y2) - max(a.y1, b.y1))
-    area = max(1e-9, (a.x2 - a.x1) * (a.y2 - a.y1))
-    return w * h / area
 
 
 def _config_origin(path: str | None) -> tuple[float, float, float] | None:
