@@ -11,6 +11,7 @@ import math
 import pytest
 
 from sim_bridge.demo import step_supervisors
+from sim_bridge.mission import walks
 from sim_bridge.mission.judge import Seen
 from sim_bridge.mission.phases import DemoError, MissionRunner, PhaseResult
 from sim_bridge.mission.report import build_report
@@ -226,16 +227,18 @@ def test_with_no_room_in_front_of_the_package_robot_she_steps_in_once_the_messen
     walks_tried = []
 
     def walk_in_front_of_package(phase, robot, distances, offsets, face_away=False,
-                                 room_wait_s=human_walks.ROOM_WAIT_S):
+                                 room_wait_s=human_walks.ROOM_WAIT_S, half_width_m=walks.VIEW_HALF_WIDTH_M):
         drawing = r._drawing("square", 0.0)
-        walks_tried.append((robot, room_wait_s, drawing, face_away))
+        walks_tried.append((robot, room_wait_s, drawing, face_away, half_width_m))
         return drawing  # a spot in front of it only once it has squared up to the messenger drawing
 
     monkeypatch.setattr(r, "human_walks_in_front_of_messenger", lambda phase: None)
     monkeypatch.setattr(r, "human_walks_in_front_of", walk_in_front_of_package)
     line = r.order("square", "follow_me", "follow_me", "square", "following_human")
     package = r.m.package
-    assert walks_tried == [(package, None, False, True), (package, human_walks.ROOM_WAIT_S, True, True)]
+    # standing to be followed, her arms down: only her body need be in view
+    body = walks.BODY_HALF_WIDTH_M
+    assert walks_tried == [(package, None, False, True, body), (package, human_walks.ROOM_WAIT_S, True, True, body)]
     assert "package robot read square" in line
     assert judge.orders[0] == {"body": "follow_me"}
 

@@ -63,7 +63,8 @@ class HumanWalker:
                                      farther=FARTHER_READ_DISTANCES_M)
 
     def human_walks_in_front_of(self, phase: str, robot: str, distances, offsets, face_away: bool = False,
-                                room_wait_s: float | None = ROOM_WAIT_S, farther=()) -> bool:
+                                room_wait_s: float | None = ROOM_WAIT_S, farther=(),
+                                half_width_m: float = walks.VIEW_HALF_WIDTH_M) -> bool:
         """The human walks round the robots into ``robot``'s camera view, facing it (or facing away).
 
         A robot may still be turning while she walks (it squares up, or turns to a person it sees): like a
@@ -71,11 +72,13 @@ class HumanWalker:
         (at most :data:`VIEW_TRIES` walks). With no room in front of it she waits up to ``room_wait_s`` for it
         to turn round, then fails the phase; with ``room_wait_s`` None she does not wait and returns False
         (the caller has her try again later). ``farther`` distances are tried only when none of ``distances``
-        has a spot. True once she has walked."""
+        has a spot; ``half_width_m`` is how much of her either side must be in view (her arms out: the default).
+        True once she has walked."""
         other = self.m.package if robot == self.m.messenger else self.m.messenger
         for _ in range(VIEW_TRIES):
             waited = 0.0
-            while (walk := self._walk_in_front_of(robot, other, distances, offsets, face_away, farther)) is None:
+            while (walk := self._walk_in_front_of(robot, other, distances, offsets, face_away, farther,
+                                                  half_width_m)) is None:
                 # no room in front of it (it faces a wall, the other robot beside it): she waits for it to turn
                 # round, as an idle messenger facing a wall does, then looks again
                 if room_wait_s is None:
@@ -95,13 +98,15 @@ class HumanWalker:
                 return True
         return True
 
-    def _walk_in_front_of(self, robot: str, other: str, distances, offsets, face_away: bool, farther):
+    def _walk_in_front_of(self, robot: str, other: str, distances, offsets, face_away: bool, farther,
+                          half_width_m: float = walks.VIEW_HALF_WIDTH_M):
         """Her best walk into ``robot``'s view at ``distances``, else at ``farther`` ones (None: no spot)."""
         for ds in (distances, farther):
             if not ds:
                 continue
             walk = walks.walk_in_front_of(self.judge.pose(robot), self.judge.pose(other), self.judge.pose(self.m.human),
-                                          self.static, self.clearance(), ds, offsets, face_away=face_away)
+                                          self.static, self.clearance(), ds, offsets, face_away=face_away,
+                                          half_width_m=half_width_m)
             if walk is not None:
                 return walk
         return None

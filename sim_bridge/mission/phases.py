@@ -356,7 +356,8 @@ class MissionRunner(HumanWalker, DecodeMeasure):
             # to be followed she steps into the package robot's view while the messenger draws; when it faces a
             # wall or shelf (no spot in front of it: it stopped at a goal) she waits until the messenger has come
             # and the package robot has squared up to it, then steps in while the square is drawn
-            in_front = dict(distances=(3.2, 3.6), offsets=(22, -22, 28, -28), face_away=True)
+            in_front = dict(distances=(3.2, 3.6), offsets=(22, -22, 28, -28), face_away=True,
+                            half_width_m=walks.BODY_HALF_WIDTH_M)
             if not self.human_walks_in_front_of(phase, self.m.package, room_wait_s=None, **in_front):
                 self.wait(phase, f"the messenger to start drawing the {shape} (no room in front of the package "
                                  "robot for her yet)", lambda: self._drawing(shape, since), 200.0)
@@ -388,7 +389,8 @@ class MissionRunner(HumanWalker, DecodeMeasure):
             # it turned after the messenger while it drew: she steps back in front of it, as a person who wants
             # to be followed would
             self.human_walks_in_front_of("follow_human", self.m.package, distances=(4.5, 4.9, 3.6),
-                                         offsets=(0, 12, -12, 22, -22), face_away=True)
+                                         offsets=(0, 12, -12, 22, -22), face_away=True,
+                                         half_width_m=walks.BODY_HALF_WIDTH_M)
         # a package robot that took the square nearer her than its set distance first backs off to it (slowly);
         # she waits for that before she walks on, as a person waits for a robot she has called to follow
         for _ in range(FOLLOW_SETTLE_S):
@@ -419,7 +421,9 @@ class MissionRunner(HumanWalker, DecodeMeasure):
             # where its camera has her face in frame (MediaPipe's envelope: a 1.75 m person from 3.6 m on), and
             # as far to the side as its view lets her whole body be seen
             self.human_walks_in_front_of("stop", self.m.package, distances=stop_distances(self.m.human_height_m),
-                                         offsets=(0, 8, -8, 15, -15, 22, -22))
+                                         offsets=(0, 8, -8, 15, -15, 22, -22),
+                                         half_width_m=walks.BODY_HALF_WIDTH_M if self.m.stop_body == "stop_crossed"
+                                         else walks.VIEW_HALF_WIDTH_M)  # her arms crossed, or raised
         # she turns round to face the package robot, then gives the stop
         hx, hy, _ = self.judge.pose(self.m.human)
         px, py, _ = self.judge.pose(self.m.package)

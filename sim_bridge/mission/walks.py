@@ -41,6 +41,8 @@ SIGHT_CLEARANCE_M = 0.4  # [m] a robot this near the line of sight blocks it
 # [m] either side of her, the camera's lines to her must miss every wall: her arms out sideways (the
 # follow_messenger T) span 0.8 m each way, and a wall's edge that hides a hand hides the pose (development seed 411)
 VIEW_HALF_WIDTH_M = 0.85
+# [m] the same with her arms down or crossed (the stop, and standing to be followed): her shoulders and elbows
+BODY_HALF_WIDTH_M = 0.3
 # [m] the lines to her lie this far apart across her: a pole narrower than the gap between two lines would hide
 # her arms unseen (depot development seed 516: two poles hid her stop between the lines 0.85 m apart)
 VIEW_LINE_SPACING_M = 0.1
@@ -193,6 +195,10 @@ def body_in_view(viewer: Sequence[float], target: Sequence[float], clearance: Cl
     >>> grid = np.full((100, 100), 1.0); grid[40:43, 22:25] = 0.0  # a 0.15 m pole 0.1 m beside the line to her
     >>> body_in_view((1.0, 0.5), (1.0, 3.4), Clearance(grid, 0.0, 0.0, 0.05))
     False
+    >>> grid = np.full((100, 100), 1.0); grid[58:61, 30:33] = 0.0  # a pole just in front of her hand held out
+    >>> field = Clearance(grid, 0.0, 0.0, 0.05)
+    >>> body_in_view((1.0, 0.5), (1.0, 3.4), field), body_in_view((1.0, 0.5), (1.0, 3.4), field, BODY_HALF_WIDTH_M)
+    (False, True)
     """
     (vx, vy), (tx, ty) = viewer[:2], target[:2]
     d = math.hypot(tx - vx, ty - vy)
@@ -208,14 +214,6 @@ def body_in_view(viewer: Sequence[float], target: Sequence[float], clearance: Cl
     keep = s <= 1.0
     xs, ys = vx + s * (ex - vx)[:, None], vy + s * (ey - vy)[:, None]
     return not bool(np.any(clearance.at_many(xs[keep], ys[keep]) <= 0.0))
-    nx, ny = -(ty - vy) / d, (tx - vx) / d  # across the line of sight
-    for side in (0.0, half_width_m, -half_width_m):
-        ex, ey = tx + side * nx, ty + side * ny
-        length = math.hypot(ex - vx, ey - vy)
-        for s in np.arange(0.3, length, 0.05) / length:
-            if clearance.at(vx + s * (ex - vx), vy + s * (ey - vy)) <= 0.0:
-                return False
-    return True
 
 
 class RouteField:
@@ -326,8 +324,8 @@ class HumanWalk:
 
 
 def walk_in_front_of(robot: Pose, other: Pose, human: Sequence[float], static, clearance: Clearance,
-                     distances: Iterable[float], offsets_deg: Iterable[float], face_away: bool = False
-                     ) -> HumanWalk | None:
+                     distances: Iterable[float], offsets_deg: Iterable[float], face_away: bool = False,
+                     half_width_m: float = VIEW_HALF_WIDTH_M) -> HumanWalk | None:
     """The human's walk round both robots into ``robot``'s camera view, facing it (or facing away from it).
 
     Parameters
@@ -346,6 +344,9 @@ def walk_in_front_of(robot: Pose, other: Pose, human: Sequence[float], static, c
         [deg] bearings of the spots tried, from the robot's heading.
     face_away : bool
         Turn her back to the robot at the spot (to be followed) instead of facing it.
+    half_width_m : float
+        [m] how far either side of her must be in view (:func:`body_in_view`): :data:`VIEW_HALF_WIDTH_M` for a
+        pose with her arms out, :data:`BODY_HALF_WIDTH_M` with them down or crossed.
 
     Returns
     -------
@@ -368,7 +369,7 @@ def walk_in_front_of(robot: Pose, other: Pose, human: Sequence[float], static, c
             a = myaw + math.radians(offset_deg)
             x, y = mx + dist * math.cos(a), my + dist * math.sin(a)
             if (not is_free(x, y, static, clearance, robots) or not in_sight((mx, my), (x, y), blocker=other)
-                    or not body_in_view((mx, my), (x, y), clearance)):
+                    or not body_in_view((mx, my), (x, y), clearance, half_width_m)):
                 continue
             routes = [[(x, y)]] + [[(mx + DETOUR_RADIUS_M * math.cos(b), my + DETOUR_RADIUS_M * math.sin(b)), (x, y)]
                                    for b in np.radians(DETOUR_BEARINGS_DEG)]
