@@ -210,6 +210,35 @@ def test_it_first_looks_where_it_sent_the_package_robot():
     assert len(statuses) < len(without)  # sooner than by searching
 
 
+def test_a_sighting_that_comes_to_nothing_sends_it_back_to_where_it_sent_the_package_robot():
+    """Development seed depot 519: on its way to where it had sent the package robot, the messenger believed a
+    false box elsewhere, found nothing there and searched the far side of the depot for 180 s. Now it first goes
+    back to look where it sent it."""
+    occ = hall(wall=False)
+    sight = costmap(occ)
+    package = (8.0, 3.0)  # it stands where it was sent
+    r = Rendezvous.on_map(occ)
+    r.expected_xy = package
+    x, y, yaw = 2.0, 3.0, math.pi / 2  # facing away from it, across the hall
+    v = w = 0.0
+    statuses = []
+    for i in range(int(120.0 / 0.1)):
+        now = 0.1 * i
+        # for half a second a false box 2 m ahead and a little left: believed (three agreeing sightings)
+        bearing, rng = (0.3, 2.0) if now < 0.5 else _sighting((x, y, yaw), package, sight)
+        out = r.step((x, y, yaw, v, w), bearing, rng, now)
+        statuses.append(out.status)
+        if out.done:
+            break
+        v, w = max(-0.22, min(0.22, out.cmd.linear)), max(-2.0, min(2.0, out.cmd.angular))
+        x, y, yaw = x + v * math.cos(yaw) * 0.1, y + v * math.sin(yaw) * 0.1, yaw + w * 0.1
+    back = next(i for i, st in enumerate(statuses) if "looking where it sent it (8.00, 3.00)" in st)
+    assert "not where it was seen" in statuses[back]
+    assert not any(st.startswith("searching") for st in statuses[back:])  # straight back there, no search
+    assert statuses[-1].startswith("in front of the package robot")
+    assert math.dist((x, y), package) == pytest.approx(RendezvousParams().standoff_m, abs=0.15)
+
+
 def test_a_box_where_a_person_stood_lately_is_that_person():
     """The human who gave the messenger its command, boxed as a package robot (development seed 454): her box ranges
     short by their heights' ratio; the lidar ranges her body too. Not believed while it remembers her there."""

@@ -67,6 +67,10 @@ from .approach import Approach, GestureApproachParams
 from .rendezvous_params import MESSENGER_LIMITS, RendezvousParams
 from .spots import gesture_spots, line_is_clear, segment_distance, sighting_on_map
 
+#: a sighting that came to nothing sends it back to where it sent the package robot at most this often per
+#: approach (a false box that keeps coming back where it looks from would otherwise hand it to and fro)
+BACK_TO_EXPECTED_MAX = 2
+
 __all__ = ["MESSENGER_LIMITS", "Rendezvous", "RendezvousParams", "RendezvousStep", "gesture_spots", "line_is_clear",
            "sighting_on_map"]
 
@@ -111,6 +115,11 @@ class Rendezvous:
     # [m] where the messenger last sent the package robot (a triangle's target): looked at first, unseen
     expected_xy: tuple[float, float] | None = None
     _expecting: bool = False  # package_xy is expected_xy, not a sighting yet
+    # it looked where it sent the package robot and did not see it there; until then, a sighting that comes to
+    # nothing sends it back there (a false box on the way had sent it searching the depot's far side for 180 s
+    # while the package robot stood at its goal: development seed depot 519)
+    _expected_looked: bool = False
+    _back_to_expected_count: int = 0  # times it went back there (at most ``BACK_TO_EXPECTED_MAX``)
     _doubted: list = field(default_factory=list)  # (x, y, until) of places it could not align on
     _failed: list = field(default_factory=list)  # (x, y, until) of every failed align, lidar or not
     _lidar_saw_body: bool = False  # while aligning, a sighting was ranged by the lidar
@@ -141,6 +150,26 @@ class Rendezvous:
             self._approach = Approach(self.approach_params)
             if self._align_spent == 0.0:  # a fresh alignment, not one resumed after a turn
                 self._lidar_saw_body = False
+
+    def _elsewhere(self, now: float) -> str:
+        """After a sighting came to nothing: back to where it sent the package robot, or else search; says which."""
+        if self._back_to_expected(now):
+            x, y = self.expected_xy
+            return f"looking where it sent it ({x:.2f}, {y:.2f})"
+        return "searching" if self.mode == "turning" else "searching elsewhere"
+
+    def _back_to_expected(self, now: float) -> bool:
+        """Where a sighting came to nothing: go back to where it sent the package robot, if it has not looked
+        there yet. True if it does (``package_xy`` is that place again, and a spot in front of it is chosen)."""
+        if (self.expected_xy is None or self._expected_looked or self._expecting
+                or self._back_to_expected_count >= BACK_TO_EXPECTED_MAX):
+            return False
+        self._back_to_expected_count += 1
+        self.package_xy, self._expecting, self._spot_for, self.spot = self.expected_xy, True, None, None
+        self._sightings = []
+        self.navigator.clear()
+        self._enter("driving", now)
+        return True
 
     def people(self) -> list[tuple[float, float]]:
         """Where it saw people lately [m]."""
@@ -361,7 +390,8 @@ class Rendezvous:
                         self.package_xy, self._sightings = None, []
                         return RendezvousStep(CmdVel(stamp=max(0.0, now)), False,
                                               f"could not align on ({where[0]:.2f}, {where[1]:.2f}) "
-                                              f"{p.doubt_failures} times: not the package robot, searching elsewhere")
+                                              f"{p.doubt_failures} times: not the package robot, "
+                                              + self._elsewhere(now))
                 if self.package_xy is not None and not self._expecting and not self._lidar_saw_body:
                     # the lidar never hit a body there: doubted, and forgotten (not driven to again on the strength
                     # of its old sightings)
@@ -370,7 +400,7 @@ class Rendezvous:
                     self.package_xy, self._sightings = None, []
                     return RendezvousStep(CmdVel(stamp=max(0.0, now)), False,
                                           f"could not align in {p.align_timeout_s:.0f} s on ({where[0]:.2f}, "
-                                          f"{where[1]:.2f}), where the lidar found no body: searching elsewhere")
+                                          f"{where[1]:.2f}), where the lidar found no body: " + self._elsewhere(now))
                 return RendezvousStep(CmdVel(stamp=max(0.0, now)), False,
                                       f"could not align in {p.align_timeout_s:.0f} s: choosing a spot again")
             if seen or now - self._seen_at < p.lost_s:
@@ -429,11 +459,12 @@ class Rendezvous:
                                   f"turning to where the package robot was seen ({math.degrees(error):+.0f} deg)")
         if now - self._mode_since > p.lost_s:
             where, how = self.package_xy, "sent" if self._expecting else "seen"
+            self._expected_looked = self._expected_looked or self._expecting
             self.package_xy, self._spot_for, self._expecting = None, None, False
             self._enter("turning", now)
             return RendezvousStep(CmdVel(stamp=max(0.0, now)), False,
                                   f"the package robot is not where it was {how} ({where[0]:.2f}, {where[1]:.2f}): "
-                                  "searching")
+                                  + self._elsewhere(now))
         return RendezvousStep(CmdVel(stamp=max(0.0, now)), False, "facing where the package robot was seen")
 
     def _search(self, state: DWAState, now: float) -> RendezvousStep:
