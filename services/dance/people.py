@@ -27,10 +27,13 @@ import math
 
 import numpy as np
 
+from shared.bodies import BODIES
+from shared.box_ranging import box_range_bearing
 from shared.camera import CameraInfo, pixel_ray
 from shared.messages import Box, LaserScan
 
 from .approach import beams_near, ends_on_map
+from .spots import sighting_on_map
 
 __all__ = ["MIDDLE_FRACTION", "box_bearings", "on_the_map", "people_boxes"]
 
@@ -78,11 +81,6 @@ def people_boxes(boxes, camera: CameraInfo, scan: LaserScan | None, pose: tuple[
 def people_on_map(boxes, camera: CameraInfo, pose: tuple[float, float, float]) -> list[tuple[float, float]]:
     """Where the people whose ``boxes`` it sees stand on the map [m], ranged by each box's height from ``pose``
     (x [m], y [m], yaw [rad]); a box that ranges nearer than 0.3 m or beyond 10 m is left out."""
-    from shared.bodies import BODIES
-    from shared.box_ranging import box_range_bearing
-
-    from .rendezvous import sighting_on_map
-
     person = BODIES["person"]
     out = []
     for b in boxes:

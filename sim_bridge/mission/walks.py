@@ -208,7 +208,7 @@ def body_in_view(viewer: Sequence[float], target: Sequence[float], clearance: Cl
     n_side = math.ceil(half_width_m / VIEW_LINE_SPACING_M - 1e-9)
     sides = np.linspace(-half_width_m, half_width_m, 2 * n_side + 1)
     ex, ey = tx + sides * nx, ty + sides * ny  # (lines,) the ends of the lines, across her
-    steps = np.arange(0.3, math.hypot(tx - vx, ty - vy) + half_width_m, 0.05)
+    steps = np.arange(0.3, d + half_width_m, 0.05)  # [m] along each line (none is longer than this)
     lengths = np.hypot(ex - vx, ey - vy)
     s = steps[None, :] / lengths[:, None]
     keep = s <= 1.0
