@@ -67,10 +67,6 @@ from .approach import Approach, GestureApproachParams
 from .rendezvous_params import MESSENGER_LIMITS, RendezvousParams
 from .spots import gesture_spots, line_is_clear, segment_distance, sighting_on_map
 
-#: a sighting that came to nothing sends it back to where it sent the package robot at most this often per
-#: approach (a false box that keeps coming back where it looks from would otherwise hand it to and fro)
-BACK_TO_EXPECTED_MAX = 2
-
 __all__ = ["MESSENGER_LIMITS", "Rendezvous", "RendezvousParams", "RendezvousStep", "gesture_spots", "line_is_clear",
            "sighting_on_map"]
 
@@ -119,7 +115,7 @@ class Rendezvous:
     # nothing sends it back there (a false box on the way had sent it searching the depot's far side for 180 s
     # while the package robot stood at its goal: development seed depot 519)
     _expected_looked: bool = False
-    _back_to_expected_count: int = 0  # times it went back there (at most ``BACK_TO_EXPECTED_MAX``)
+    _back_to_expected_count: int = 0  # times it went back there (at most ``params.back_to_expected_max``)
     _doubted: list = field(default_factory=list)  # (x, y, until) of places it could not align on
     _failed: list = field(default_factory=list)  # (x, y, until) of every failed align, lidar or not
     _lidar_saw_body: bool = False  # while aligning, a sighting was ranged by the lidar
@@ -162,7 +158,7 @@ class Rendezvous:
         """Where a sighting came to nothing: go back to where it sent the package robot, if it has not looked
         there yet. True if it does (``package_xy`` is that place again, and a spot in front of it is chosen)."""
         if (self.expected_xy is None or self._expected_looked or self._expecting
-                or self._back_to_expected_count >= BACK_TO_EXPECTED_MAX):
+                or self._back_to_expected_count >= self.params.back_to_expected_max):
             return False
         self._back_to_expected_count += 1
         self.package_xy, self._expecting, self._spot_for, self.spot = self.expected_xy, True, None, None

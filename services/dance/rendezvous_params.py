@@ -72,6 +72,9 @@ class RendezvousParams:
     # [m] while aligning, a box whose sighting lies farther than this from where the agreeing sightings put the
     # package robot is something else (a shelf, a person read as a robot): not aligned on
     align_agree_m: float = 1.0
+    # a sighting that came to nothing sends it back to where it sent the package robot at most this often per
+    # approach (a false box that keeps coming back where it looks from would otherwise hand it to and fro)
+    back_to_expected_max: int = 2
     # a place it aligned on for ``align_timeout_s`` without settling is doubted for ``doubt_s``: a box within
     # ``doubt_radius_m`` of it is believed only when the lidar ranged a body there (the detector's false package
     # robots on a depot's walls and doorways come back at the same place every time it looks; development seed 413)
